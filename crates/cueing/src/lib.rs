@@ -1,0 +1,252 @@
+//! Motion-cueing (washout) algorithms behind one interface.
+//!
+//! A cueing algorithm turns the vehicle's motion at each control tick (specific force and angular
+//! velocity in the vehicle frame) into a platform command (pose, pose rate, pose acceleration).
+//! Two are provided, selectable at runtime through [`build`]:
+//! * [`classical`]: the filter-and-feedback washout of Thöndel's paper (Fig. 4);
+//! * [`mpc`]: a model-predictive washout solving one Clarabel QP per tick.
+#![deny(missing_docs)]
+
+use nalgebra::{Vector3, Vector6};
+use serde::{Deserialize, Serialize};
+use washout_kinematics::{Platform, Pose};
+
+pub mod classical;
+pub mod mpc;
+
+/// The vehicle's motion at one tick, in the vehicle frame (x forward, y left, z up).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct VehicleMotion {
+    /// Specific force `f = a - g` felt by the occupant, m/s^2 (`(0, 0, +9.81)` at rest on level
+    /// ground, with `g = (0, 0, -9.81)`).
+    pub specific_force: Vector3<f64>,
+    /// Angular velocity of the vehicle, rad/s (x roll rate, y pitch rate, z yaw rate).
+    pub angular_velocity: Vector3<f64>,
+}
+
+impl VehicleMotion {
+    /// The vehicle at rest on level ground.
+    pub fn at_rest() -> Self {
+        VehicleMotion {
+            specific_force: Vector3::new(0.0, 0.0, washout_kinematics::G),
+            angular_velocity: Vector3::zeros(),
+        }
+    }
+
+    /// From the vehicle's acceleration without gravity `a` (as in the scenario CSV) and its
+    /// angular velocity `w`: `f = a + (0, 0, g)` (level road; the vehicle's own attitude is not part
+    /// of the input).
+    pub fn from_acceleration(a: Vector3<f64>, w: Vector3<f64>) -> Self {
+        VehicleMotion {
+            specific_force: a + Vector3::new(0.0, 0.0, washout_kinematics::G),
+            angular_velocity: w,
+        }
+    }
+
+    /// True when every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.specific_force.iter().chain(self.angular_velocity.iter()).all(|v| v.is_finite())
+    }
+}
+
+/// Platform motion: pose and its first two time derivatives (of the pose coordinates
+/// `x, y, z, roll, pitch, yaw` as in [`Pose`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlatformMotion {
+    /// Pose (m, rad).
+    pub pose: Pose,
+    /// d pose / dt (m/s, rad/s).
+    pub velocity: Vector6<f64>,
+    /// d² pose / dt² (m/s², rad/s²).
+    pub acceleration: Vector6<f64>,
+}
+
+impl PlatformMotion {
+    /// At rest in the neutral pose.
+    pub fn neutral() -> Self {
+        Self::default()
+    }
+
+    /// True when every number is finite.
+    pub fn is_finite(&self) -> bool {
+        self.pose.is_finite()
+            && self.velocity.iter().all(|v| v.is_finite())
+            && self.acceleration.iter().all(|v| v.is_finite())
+    }
+}
+
+/// What the algorithm did this tick. Not an error: the command is usable in every case, but a
+/// caller must look at it (count fallbacks, log them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[must_use]
+pub enum CueStatus {
+    /// The algorithm ran as designed.
+    Nominal,
+    /// The optimiser failed or ran over budget; the command follows the previous plan or brakes
+    /// to neutral.
+    Fallback(FallbackReason),
+}
+
+/// Why a tick fell back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FallbackReason {
+    /// The QP solver returned a status other than Solved.
+    SolverStatus,
+    /// The solve exceeded the per-tick time budget.
+    OverBudget,
+    /// The solution was non-finite or broke a limit when checked.
+    BadSolution,
+}
+
+/// The command of one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CueOutput {
+    /// Platform command.
+    pub command: PlatformMotion,
+    /// Whether the algorithm ran nominally.
+    pub status: CueStatus,
+}
+
+/// The input of one tick.
+#[derive(Debug, Clone, Copy)]
+pub struct CueInput<'a> {
+    /// The vehicle's motion now.
+    pub now: VehicleMotion,
+    /// Tick length, s; must equal the rate the algorithm was built for.
+    pub dt: f64,
+    /// Optional preview: the vehicle's motion at the following ticks (`preview[0]` one tick
+    /// ahead). Empty when the future is unknown (live driving). Using it is an oracle, for
+    /// research comparisons only.
+    pub preview: &'a [VehicleMotion],
+}
+
+/// Errors of a cueing algorithm.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CueingError {
+    /// A configuration value is invalid.
+    #[error("cueing config `{field}` = {value}: {reason}")]
+    Config {
+        /// Dotted name, e.g. `classical.tilt_rate_limit_deg_s`.
+        field: String,
+        /// Value as given.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// The configuration file could not be read or parsed.
+    #[error("cueing config {origin}: {message}")]
+    Parse {
+        /// File name.
+        origin: String,
+        /// Parser message.
+        message: String,
+    },
+    /// The vehicle input contains NaN or infinity.
+    #[error("vehicle input is not finite: {0:?}")]
+    NonFiniteInput(VehicleMotion),
+    /// The tick length differs from the one the algorithm was built for.
+    #[error("tick length {got} s differs from the configured {expected} s")]
+    TickMismatch {
+        /// Configured tick, s.
+        expected: f64,
+        /// Tick passed, s.
+        got: f64,
+    },
+    /// The starting platform state is unusable (non-finite or outside the limits).
+    #[error("cannot start from platform state: {0}")]
+    BadStart(String),
+    /// Setting up the optimiser failed.
+    #[error("MPC setup failed: {0}")]
+    Setup(String),
+}
+
+/// A cueing (washout) algorithm.
+pub trait CueingAlgorithm: Send {
+    /// Short name: `classical` or `mpc`.
+    fn name(&self) -> &'static str;
+
+    /// Tick length the algorithm was built for, s.
+    fn dt(&self) -> f64;
+
+    /// Restart from the platform's current motion (bumpless switch) with the vehicle's current
+    /// motion as the steady input. Internal filter states are set so that the next command
+    /// continues from `state` without a jump.
+    fn reset(&mut self, state: &PlatformMotion, vehicle: &VehicleMotion) -> Result<(), CueingError>;
+
+    /// One control tick.
+    fn step(&mut self, input: &CueInput<'_>) -> Result<CueOutput, CueingError>;
+}
+
+/// Which algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// The paper's classical washout.
+    Classical,
+    /// Model-predictive washout.
+    Mpc,
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Mode::Classical => "classical",
+            Mode::Mpc => "mpc",
+        })
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "classical" => Ok(Mode::Classical),
+            "mpc" => Ok(Mode::Mpc),
+            other => Err(format!("unknown mode `{other}`: expected `classical` or `mpc`")),
+        }
+    }
+}
+
+/// The controller configuration file: one table per algorithm, every key optional (defaults
+/// documented on each field).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CueingConfig {
+    /// Classical washout parameters.
+    pub classical: classical::ClassicalConfig,
+    /// MPC parameters.
+    pub mpc: mpc::MpcConfig,
+}
+
+impl CueingConfig {
+    /// Parse a TOML config; `origin` names the source in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, CueingError> {
+        toml::from_str(text).map_err(|e| CueingError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Read a TOML config file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self, CueingError> {
+        let text = std::fs::read_to_string(path).map_err(|e| CueingError::Parse {
+            origin: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+}
+
+/// Build the algorithm for `mode` at tick `dt` (s) for `platform`.
+pub fn build(
+    mode: Mode,
+    config: &CueingConfig,
+    platform: &Platform,
+    dt: f64,
+) -> Result<Box<dyn CueingAlgorithm>, CueingError> {
+    match mode {
+        Mode::Classical => Ok(Box::new(classical::ClassicalWashout::new(&config.classical, platform, dt)?)),
+        Mode::Mpc => Ok(Box::new(mpc::MpcWashout::new(&config.mpc, platform, dt)?)),
+    }
+}

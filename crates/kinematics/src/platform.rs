@@ -1,0 +1,461 @@
+use std::path::Path;
+
+use nalgebra::{Vector3, Vector6};
+use serde::Deserialize;
+
+use crate::{Pose, LEGS};
+
+/// The default platform file (`problems/platforms/ifv-hydraulic.toml`), embedded in the binary.
+pub const DEFAULT_PLATFORM_TOML: &str =
+    include_str!("../../../problems/platforms/ifv-hydraulic.toml");
+
+/// Why a platform file was rejected. Messages name the field, the value and the reason.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlatformError {
+    /// The file could not be read.
+    #[error("cannot read platform file {path}: {reason}")]
+    Io {
+        /// The path given.
+        path: String,
+        /// The operating system's reason.
+        reason: String,
+    },
+    /// TOML syntax error, a missing field, or a value of the wrong type.
+    #[error("platform file {origin}: {message}")]
+    Parse {
+        /// File name or `<embedded>`.
+        origin: String,
+        /// The parser's message (names the field and line).
+        message: String,
+    },
+    /// A field has an invalid value.
+    #[error("platform field `{field}` = {value}: {reason}")]
+    Field {
+        /// Dotted field name, e.g. `actuators.stroke_min`.
+        field: String,
+        /// The offending value as written.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// The joint layout cannot make a working platform.
+    #[error("degenerate geometry: {0}")]
+    Geometry(String),
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlatformFile {
+    name: String,
+    geometry: GeometryFile,
+    actuators: ActuatorFile,
+    pose_limits: PoseLimitsFile,
+    cab: CabFile,
+    hydraulics: Option<toml::Table>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GeometryFile {
+    z0: f64,
+    base_joints: Option<Vec<[f64; 3]>>,
+    top_joints: Option<Vec<[f64; 3]>>,
+    base_radius: Option<f64>,
+    base_half_angle_deg: Option<f64>,
+    top_radius: Option<f64>,
+    top_half_angle_deg: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+enum OneOrSix {
+    One(f64),
+    Six(Vec<f64>),
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ActuatorFile {
+    v0: Option<OneOrSix>,
+    stroke_min: f64,
+    stroke_max: f64,
+    max_speed: f64,
+    max_accel: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PoseLimitsFile {
+    x: [f64; 2],
+    y: [f64; 2],
+    z: [f64; 2],
+    roll_deg: [f64; 2],
+    pitch_deg: [f64; 2],
+    yaw_deg: [f64; 2],
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CabFile {
+    head: [f64; 3],
+}
+
+/// Per-axis pose limits (m and rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseLimits {
+    /// Lower limits.
+    pub min: Pose,
+    /// Upper limits.
+    pub max: Pose,
+}
+
+/// A validated 6-6 Stewart platform.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Platform {
+    /// Human-readable name.
+    pub name: String,
+    /// Lower joints `b_i` in the fixed frame O1, m.
+    pub base: [Vector3<f64>; LEGS],
+    /// Upper joints `a_i` in the moving frame O2, m.
+    pub top: [Vector3<f64>; LEGS],
+    /// Height of O2 above O1 at neutral, m.
+    pub z0: f64,
+    /// Cylinder length at neutral, per leg, m (`v0` of eq. 6).
+    pub v0: Vector6<f64>,
+    /// Smallest allowed piston displacement `v` (eq. 6), m (negative: retracted from neutral).
+    pub stroke_min: f64,
+    /// Largest allowed piston displacement `v`, m.
+    pub stroke_max: f64,
+    /// Largest piston speed (hydraulic flow limit), m/s.
+    pub max_speed: f64,
+    /// Largest piston acceleration, m/s^2.
+    pub max_accel: f64,
+    /// Per-axis pose limits.
+    pub pose_limits: PoseLimits,
+    /// The cab's reference point (driver's head) in the upper frame O2, m.
+    pub head: Vector3<f64>,
+    /// The `[hydraulics]` table, untouched: read by the simulated rig (`washout-rig`).
+    pub hydraulics: Option<toml::Table>,
+}
+
+fn field_err(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> PlatformError {
+    PlatformError::Field {
+        field: field.to_string(),
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<f64, PlatformError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(field_err(field, v, "must be a finite number"))
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<f64, PlatformError> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(field_err(field, v, "must be positive"))
+    }
+}
+
+fn range(field: &str, r: [f64; 2], scale: f64, must_contain_zero: bool) -> Result<(f64, f64), PlatformError> {
+    let shown = format!("[{}, {}]", r[0], r[1]);
+    if !r[0].is_finite() || !r[1].is_finite() {
+        return Err(field_err(field, shown, "limits must be finite numbers"));
+    }
+    if r[0] >= r[1] {
+        return Err(field_err(field, shown, "minimum must be below maximum"));
+    }
+    if must_contain_zero && !(r[0] < 0.0 && r[1] > 0.0) {
+        return Err(field_err(field, shown, "the neutral value 0 must lie strictly inside"));
+    }
+    Ok((r[0] * scale, r[1] * scale))
+}
+
+fn joints(field: &str, pts: &[[f64; 3]]) -> Result<[Vector3<f64>; LEGS], PlatformError> {
+    if pts.len() != LEGS {
+        return Err(field_err(field, format!("{} points", pts.len()), "exactly 6 joints are needed"));
+    }
+    let mut out = [Vector3::zeros(); LEGS];
+    for (i, p) in pts.iter().enumerate() {
+        for v in p {
+            if !v.is_finite() {
+                return Err(field_err(&format!("{field}[{i}]"), format!("{p:?}"), "coordinates must be finite"));
+            }
+        }
+        out[i] = Vector3::new(p[0], p[1], p[2]);
+    }
+    Ok(out)
+}
+
+/// Joints of the usual 6-6 layout: three pairs at 120°, the upper pairs turned by 60°.
+///
+/// Leg `i` (0-based) has its lower joint at angle `120° * ((i+1)/2) ± α_b` (+ for even `i`) and
+/// its upper joint at `60° + 120° * (i/2) ∓ α_t`, so each leg joins a lower pair to the nearest
+/// joint of the neighbouring upper pair. Angles are measured from +x towards +y; both frames are
+/// symmetric about the x–z plane.
+fn generated_joints(rb: f64, ab: f64, rt: f64, at: f64) -> ([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]) {
+    let mut base = [Vector3::zeros(); LEGS];
+    let mut top = [Vector3::zeros(); LEGS];
+    for i in 0..LEGS {
+        let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let tb = (120.0 * ((i + 1) / 2) as f64 + sign * ab).to_radians();
+        let tt = (60.0 + 120.0 * (i / 2) as f64 - sign * at).to_radians();
+        base[i] = Vector3::new(rb * tb.cos(), rb * tb.sin(), 0.0);
+        top[i] = Vector3::new(rt * tt.cos(), rt * tt.sin(), 0.0);
+    }
+    (base, top)
+}
+
+fn check_layout(which: &str, pts: &[Vector3<f64>; LEGS]) -> Result<(), PlatformError> {
+    for i in 0..LEGS {
+        for j in i + 1..LEGS {
+            let d = (pts[i] - pts[j]).norm();
+            if d < 1e-3 {
+                return Err(PlatformError::Geometry(format!(
+                    "{which} joints {} and {} coincide (distance {d:.2e} m, at least 1 mm needed)",
+                    i + 1,
+                    j + 1
+                )));
+            }
+        }
+    }
+    // All six joints on one line: every triple has zero area.
+    let mut max_area: f64 = 0.0;
+    for i in 0..LEGS {
+        for j in i + 1..LEGS {
+            for k in j + 1..LEGS {
+                max_area = max_area.max((pts[j] - pts[i]).cross(&(pts[k] - pts[i])).norm());
+            }
+        }
+    }
+    let scale = pts.iter().map(|p| p.norm_squared()).fold(0.0, f64::max).max(1e-12);
+    if max_area < 1e-6 * scale {
+        return Err(PlatformError::Geometry(format!(
+            "{which} joints are collinear: the platform has no rotational stiffness"
+        )));
+    }
+    Ok(())
+}
+
+impl Platform {
+    /// The default platform: `problems/platforms/ifv-hydraulic.toml`, embedded.
+    pub fn default_ifv() -> Platform {
+        Platform::from_toml_str(DEFAULT_PLATFORM_TOML, "<embedded ifv-hydraulic.toml>")
+            .expect("the embedded default platform is valid (checked by the test suite)")
+    }
+
+    /// Read and validate a platform file.
+    pub fn from_file(path: &Path) -> Result<Platform, PlatformError> {
+        let text = std::fs::read_to_string(path).map_err(|e| PlatformError::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        Platform::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Parse and validate platform TOML; `origin` names the source in error messages.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Platform, PlatformError> {
+        let file: PlatformFile = toml::from_str(text).map_err(|e| PlatformError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        Platform::from_file_struct(file)
+    }
+
+    fn from_file_struct(f: PlatformFile) -> Result<Platform, PlatformError> {
+        let g = &f.geometry;
+        let z0 = positive("geometry.z0", g.z0)?;
+        let (base, top) = match (&g.base_joints, &g.top_joints) {
+            (Some(b), Some(t)) => {
+                for (name, v) in [
+                    ("geometry.base_radius", g.base_radius),
+                    ("geometry.top_radius", g.top_radius),
+                    ("geometry.base_half_angle_deg", g.base_half_angle_deg),
+                    ("geometry.top_half_angle_deg", g.top_half_angle_deg),
+                ] {
+                    if let Some(v) = v {
+                        return Err(field_err(name, v, "give either explicit joints or radii and angles, not both"));
+                    }
+                }
+                (joints("geometry.base_joints", b)?, joints("geometry.top_joints", t)?)
+            }
+            (None, None) => {
+                let get = |name: &str, v: Option<f64>| {
+                    v.ok_or_else(|| PlatformError::Parse {
+                        origin: "geometry".into(),
+                        message: format!(
+                            "missing field `geometry.{name}` (give base_joints and top_joints, or base_radius, base_half_angle_deg, top_radius and top_half_angle_deg)"
+                        ),
+                    })
+                };
+                let rb = positive("geometry.base_radius", get("base_radius", g.base_radius)?)?;
+                let rt = positive("geometry.top_radius", get("top_radius", g.top_radius)?)?;
+                let ab = finite("geometry.base_half_angle_deg", get("base_half_angle_deg", g.base_half_angle_deg)?)?;
+                let at = finite("geometry.top_half_angle_deg", get("top_half_angle_deg", g.top_half_angle_deg)?)?;
+                for (name, v) in [("geometry.base_half_angle_deg", ab), ("geometry.top_half_angle_deg", at)] {
+                    if !(0.0..60.0).contains(&v) {
+                        return Err(field_err(name, v, "must lie in [0, 60) degrees"));
+                    }
+                }
+                generated_joints(rb, ab, rt, at)
+            }
+            _ => {
+                return Err(field_err(
+                    "geometry.base_joints / geometry.top_joints",
+                    "only one given",
+                    "give both joint lists, or neither (then radii and angles)",
+                ))
+            }
+        };
+        check_layout("lower", &base)?;
+        check_layout("upper", &top)?;
+
+        let a = &f.actuators;
+        let stroke_min = finite("actuators.stroke_min", a.stroke_min)?;
+        let stroke_max = finite("actuators.stroke_max", a.stroke_max)?;
+        if stroke_min >= stroke_max {
+            return Err(field_err(
+                "actuators.stroke_min",
+                stroke_min,
+                format!("must be below actuators.stroke_max = {stroke_max}"),
+            ));
+        }
+        if !(stroke_min < 0.0 && stroke_max > 0.0) {
+            return Err(field_err(
+                "actuators.stroke_min / stroke_max",
+                format!("[{stroke_min}, {stroke_max}]"),
+                "the neutral pose (displacement 0) lies outside the stroke range",
+            ));
+        }
+        let max_speed = positive("actuators.max_speed", a.max_speed)?;
+        let max_accel = positive("actuators.max_accel", a.max_accel)?;
+
+        // Leg lengths at neutral; v0 must agree with them (eq. 6 gives v = 0 at neutral).
+        let mut v0 = Vector6::zeros();
+        for i in 0..LEGS {
+            let l = (top[i] + Vector3::new(0.0, 0.0, z0) - base[i]).norm();
+            if l < 1e-3 {
+                return Err(PlatformError::Geometry(format!(
+                    "leg {} has zero length at neutral (upper joint on the lower joint)",
+                    i + 1
+                )));
+            }
+            v0[i] = l;
+        }
+        if let Some(given) = &a.v0 {
+            let given: Vec<f64> = match given {
+                OneOrSix::One(v) => vec![*v; LEGS],
+                OneOrSix::Six(v) if v.len() == LEGS => v.clone(),
+                OneOrSix::Six(v) => {
+                    return Err(field_err("actuators.v0", format!("{} values", v.len()), "give one value or six"))
+                }
+            };
+            for i in 0..LEGS {
+                let gv = positive("actuators.v0", given[i])?;
+                if (gv - v0[i]).abs() > 1e-3 {
+                    return Err(field_err(
+                        &format!("actuators.v0 (leg {})", i + 1),
+                        gv,
+                        format!(
+                            "the geometry gives a neutral cylinder length of {:.4} m at z0 = {z0} m (tolerance 1 mm)",
+                            v0[i]
+                        ),
+                    ));
+                }
+                v0[i] = gv;
+            }
+        }
+
+        let p = &f.pose_limits;
+        let d2r = std::f64::consts::PI / 180.0;
+        let (xn, xx) = range("pose_limits.x", p.x, 1.0, true)?;
+        let (yn, yx) = range("pose_limits.y", p.y, 1.0, true)?;
+        let (zn, zx) = range("pose_limits.z", p.z, 1.0, true)?;
+        let (rn, rx) = range("pose_limits.roll_deg", p.roll_deg, d2r, true)?;
+        let (pn, px) = range("pose_limits.pitch_deg", p.pitch_deg, d2r, true)?;
+        let (wn, wx) = range("pose_limits.yaw_deg", p.yaw_deg, d2r, true)?;
+        for (name, lo, hi) in [("pose_limits.roll_deg", rn, rx), ("pose_limits.pitch_deg", pn, px)] {
+            if lo <= -std::f64::consts::FRAC_PI_2 || hi >= std::f64::consts::FRAC_PI_2 {
+                return Err(field_err(name, format!("[{}, {}]", lo / d2r, hi / d2r), "must lie within (-90, 90) degrees"));
+            }
+        }
+        if zn <= -z0 {
+            return Err(field_err("pose_limits.z", zn, format!("would put the upper frame below the lower one (z0 = {z0} m)")));
+        }
+        let head = Vector3::new(
+            finite("cab.head[0]", f.cab.head[0])?,
+            finite("cab.head[1]", f.cab.head[1])?,
+            finite("cab.head[2]", f.cab.head[2])?,
+        );
+        if f.name.trim().is_empty() {
+            return Err(field_err("name", "\"\"", "must not be empty"));
+        }
+        let platform = Platform {
+            name: f.name,
+            base,
+            top,
+            z0,
+            v0,
+            stroke_min,
+            stroke_max,
+            max_speed,
+            max_accel,
+            pose_limits: PoseLimits {
+                min: Pose { x: xn, y: yn, z: zn, roll: rn, pitch: pn, yaw: wn },
+                max: Pose { x: xx, y: yx, z: zx, roll: rx, pitch: px, yaw: wx },
+            },
+            head,
+            hydraulics: f.hydraulics,
+        };
+        // A singular Jacobian at neutral: the platform cannot hold or move its neutral pose.
+        let j = platform.jacobian_pose(&Pose::NEUTRAL);
+        let sv = j.singular_values();
+        let (smin, smax) = (sv.min(), sv.max());
+        if !(smax > 0.0) || smin / smax < 1e-6 {
+            return Err(PlatformError::Geometry(format!(
+                "the leg Jacobian is singular at the neutral pose (singular values {smin:.3e} .. {smax:.3e}): the platform cannot hold its pose"
+            )));
+        }
+        Ok(platform)
+    }
+
+    /// Leg vectors `l_i = R a_i + p - b_i` in O1 for a pose, m.
+    pub fn leg_vectors(&self, pose: &Pose) -> [Vector3<f64>; LEGS] {
+        let r = pose.rotation();
+        let p = pose.origin(self.z0);
+        std::array::from_fn(|i| r * self.top[i] + p - self.base[i])
+    }
+
+    /// Cylinder lengths `|l_i|`, m.
+    pub fn leg_lengths(&self, pose: &Pose) -> Vector6<f64> {
+        let l = self.leg_vectors(pose);
+        Vector6::from_fn(|i, _| l[i].norm())
+    }
+
+    /// Inverse kinematics, eq. 6: piston displacements `v_i = |R a_i + p - b_i| - v0_i`, m.
+    pub fn displacements(&self, pose: &Pose) -> Vector6<f64> {
+        self.leg_lengths(pose) - self.v0
+    }
+
+    /// Unit vectors along the legs (lower joint to upper joint) in O1.
+    pub fn leg_units(&self, pose: &Pose) -> [Vector3<f64>; LEGS] {
+        self.leg_vectors(pose).map(|l| l / l.norm())
+    }
+
+    /// Fraction of the stroke used by displacement `v`: 0 at neutral, 1 at the nearer limit on
+    /// its side (`v / stroke_max` for `v > 0`, `v / stroke_min` for `v < 0`).
+    pub fn stroke_fraction(&self, v: f64) -> f64 {
+        if v >= 0.0 {
+            v / self.stroke_max
+        } else {
+            v / self.stroke_min
+        }
+    }
+}

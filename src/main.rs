@@ -1,0 +1,29 @@
+//! `washout`: the command-line application. See README.md for every command.
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "washout", version, about = "Motion cueing for 6-DOF hydraulic Stewart platforms")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one scenario offline and write time series, summary and plots.
+    Run(washout::run::RunArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => washout::run::main(args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
