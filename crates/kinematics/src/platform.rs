@@ -9,6 +9,10 @@ use crate::{Pose, LEGS};
 pub const DEFAULT_PLATFORM_TOML: &str =
     include_str!("../../../problems/platforms/ifv-hydraulic.toml");
 
+/// Smallest accepted ratio of the smallest to the largest singular value of the leg Jacobian
+/// [`Platform::jacobian_pose`] at the neutral pose; below it the layout is rejected as singular.
+pub const SINGULAR_RATIO: f64 = 1e-6;
+
 /// Why a platform file was rejected. Messages name the field, the value and the reason.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -139,7 +143,11 @@ pub struct Platform {
     pub hydraulics: Option<toml::Table>,
 }
 
-fn field_err(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> PlatformError {
+fn field_err(
+    field: &str,
+    value: impl std::fmt::Display,
+    reason: impl Into<String>,
+) -> PlatformError {
     PlatformError::Field {
         field: field.to_string(),
         value: value.to_string(),
@@ -164,7 +172,12 @@ fn positive(field: &str, v: f64) -> Result<f64, PlatformError> {
     }
 }
 
-fn range(field: &str, r: [f64; 2], scale: f64, must_contain_zero: bool) -> Result<(f64, f64), PlatformError> {
+fn range(
+    field: &str,
+    r: [f64; 2],
+    scale: f64,
+    must_contain_zero: bool,
+) -> Result<(f64, f64), PlatformError> {
     let shown = format!("[{}, {}]", r[0], r[1]);
     if !r[0].is_finite() || !r[1].is_finite() {
         return Err(field_err(field, shown, "limits must be finite numbers"));
@@ -173,20 +186,32 @@ fn range(field: &str, r: [f64; 2], scale: f64, must_contain_zero: bool) -> Resul
         return Err(field_err(field, shown, "minimum must be below maximum"));
     }
     if must_contain_zero && !(r[0] < 0.0 && r[1] > 0.0) {
-        return Err(field_err(field, shown, "the neutral value 0 must lie strictly inside"));
+        return Err(field_err(
+            field,
+            shown,
+            "the neutral value 0 must lie strictly inside",
+        ));
     }
     Ok((r[0] * scale, r[1] * scale))
 }
 
 fn joints(field: &str, pts: &[[f64; 3]]) -> Result<[Vector3<f64>; LEGS], PlatformError> {
     if pts.len() != LEGS {
-        return Err(field_err(field, format!("{} points", pts.len()), "exactly 6 joints are needed"));
+        return Err(field_err(
+            field,
+            format!("{} points", pts.len()),
+            "exactly 6 joints are needed",
+        ));
     }
     let mut out = [Vector3::zeros(); LEGS];
     for (i, p) in pts.iter().enumerate() {
         for v in p {
             if !v.is_finite() {
-                return Err(field_err(&format!("{field}[{i}]"), format!("{p:?}"), "coordinates must be finite"));
+                return Err(field_err(
+                    &format!("{field}[{i}]"),
+                    format!("{p:?}"),
+                    "coordinates must be finite",
+                ));
             }
         }
         out[i] = Vector3::new(p[0], p[1], p[2]);
@@ -200,12 +225,17 @@ fn joints(field: &str, pts: &[[f64; 3]]) -> Result<[Vector3<f64>; LEGS], Platfor
 /// its upper joint at `60° + 120° * (i/2) ∓ α_t`, so each leg joins a lower pair to the nearest
 /// joint of the neighbouring upper pair. Angles are measured from +x towards +y; both frames are
 /// symmetric about the x–z plane.
-fn generated_joints(rb: f64, ab: f64, rt: f64, at: f64) -> ([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]) {
+fn generated_joints(
+    rb: f64,
+    ab: f64,
+    rt: f64,
+    at: f64,
+) -> ([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]) {
     let mut base = [Vector3::zeros(); LEGS];
     let mut top = [Vector3::zeros(); LEGS];
     for i in 0..LEGS {
         let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
-        let tb = (120.0 * ((i + 1) / 2) as f64 + sign * ab).to_radians();
+        let tb = (120.0 * i.div_ceil(2) as f64 + sign * ab).to_radians();
         let tt = (60.0 + 120.0 * (i / 2) as f64 - sign * at).to_radians();
         base[i] = Vector3::new(rb * tb.cos(), rb * tb.sin(), 0.0);
         top[i] = Vector3::new(rt * tt.cos(), rt * tt.sin(), 0.0);
@@ -235,7 +265,11 @@ fn check_layout(which: &str, pts: &[Vector3<f64>; LEGS]) -> Result<(), PlatformE
             }
         }
     }
-    let scale = pts.iter().map(|p| p.norm_squared()).fold(0.0, f64::max).max(1e-12);
+    let scale = pts
+        .iter()
+        .map(|p| p.norm_squared())
+        .fold(0.0, f64::max)
+        .max(1e-12);
     if max_area < 1e-6 * scale {
         return Err(PlatformError::Geometry(format!(
             "{which} joints are collinear: the platform has no rotational stiffness"
@@ -266,10 +300,10 @@ impl Platform {
             origin: origin.to_string(),
             message: e.to_string(),
         })?;
-        Platform::from_file_struct(file)
+        Platform::from_file_struct(file, origin)
     }
 
-    fn from_file_struct(f: PlatformFile) -> Result<Platform, PlatformError> {
+    fn from_file_struct(f: PlatformFile, origin: &str) -> Result<Platform, PlatformError> {
         let g = &f.geometry;
         let z0 = positive("geometry.z0", g.z0)?;
         let (base, top) = match (&g.base_joints, &g.top_joints) {
@@ -281,15 +315,22 @@ impl Platform {
                     ("geometry.top_half_angle_deg", g.top_half_angle_deg),
                 ] {
                     if let Some(v) = v {
-                        return Err(field_err(name, v, "give either explicit joints or radii and angles, not both"));
+                        return Err(field_err(
+                            name,
+                            v,
+                            "give either explicit joints or radii and angles, not both",
+                        ));
                     }
                 }
-                (joints("geometry.base_joints", b)?, joints("geometry.top_joints", t)?)
+                (
+                    joints("geometry.base_joints", b)?,
+                    joints("geometry.top_joints", t)?,
+                )
             }
             (None, None) => {
                 let get = |name: &str, v: Option<f64>| {
                     v.ok_or_else(|| PlatformError::Parse {
-                        origin: "geometry".into(),
+                        origin: origin.to_string(),
                         message: format!(
                             "missing field `geometry.{name}` (give base_joints and top_joints, or base_radius, base_half_angle_deg, top_radius and top_half_angle_deg)"
                         ),
@@ -297,9 +338,18 @@ impl Platform {
                 };
                 let rb = positive("geometry.base_radius", get("base_radius", g.base_radius)?)?;
                 let rt = positive("geometry.top_radius", get("top_radius", g.top_radius)?)?;
-                let ab = finite("geometry.base_half_angle_deg", get("base_half_angle_deg", g.base_half_angle_deg)?)?;
-                let at = finite("geometry.top_half_angle_deg", get("top_half_angle_deg", g.top_half_angle_deg)?)?;
-                for (name, v) in [("geometry.base_half_angle_deg", ab), ("geometry.top_half_angle_deg", at)] {
+                let ab = finite(
+                    "geometry.base_half_angle_deg",
+                    get("base_half_angle_deg", g.base_half_angle_deg)?,
+                )?;
+                let at = finite(
+                    "geometry.top_half_angle_deg",
+                    get("top_half_angle_deg", g.top_half_angle_deg)?,
+                )?;
+                for (name, v) in [
+                    ("geometry.base_half_angle_deg", ab),
+                    ("geometry.top_half_angle_deg", at),
+                ] {
                     if !(0.0..60.0).contains(&v) {
                         return Err(field_err(name, v, "must lie in [0, 60) degrees"));
                     }
@@ -354,11 +404,15 @@ impl Platform {
                 OneOrSix::One(v) => vec![*v; LEGS],
                 OneOrSix::Six(v) if v.len() == LEGS => v.clone(),
                 OneOrSix::Six(v) => {
-                    return Err(field_err("actuators.v0", format!("{} values", v.len()), "give one value or six"))
+                    return Err(field_err(
+                        "actuators.v0",
+                        format!("{} values", v.len()),
+                        "give one value or six",
+                    ))
                 }
             };
             for i in 0..LEGS {
-                let gv = positive("actuators.v0", given[i])?;
+                let gv = positive(&format!("actuators.v0 (leg {})", i + 1), given[i])?;
                 if (gv - v0[i]).abs() > 1e-3 {
                     return Err(field_err(
                         &format!("actuators.v0 (leg {})", i + 1),
@@ -373,6 +427,21 @@ impl Platform {
             }
         }
 
+        for i in 0..LEGS {
+            if v0[i] + stroke_min <= 0.0 {
+                return Err(field_err(
+                    "actuators.stroke_min",
+                    stroke_min,
+                    format!(
+                        "fully retracted, leg {} would be {:.4} m long (neutral length v0 = {:.4} m): the cylinder length must stay positive",
+                        i + 1,
+                        v0[i] + stroke_min,
+                        v0[i]
+                    ),
+                ));
+            }
+        }
+
         let p = &f.pose_limits;
         let d2r = std::f64::consts::PI / 180.0;
         let (xn, xx) = range("pose_limits.x", p.x, 1.0, true)?;
@@ -381,13 +450,24 @@ impl Platform {
         let (rn, rx) = range("pose_limits.roll_deg", p.roll_deg, d2r, true)?;
         let (pn, px) = range("pose_limits.pitch_deg", p.pitch_deg, d2r, true)?;
         let (wn, wx) = range("pose_limits.yaw_deg", p.yaw_deg, d2r, true)?;
-        for (name, lo, hi) in [("pose_limits.roll_deg", rn, rx), ("pose_limits.pitch_deg", pn, px)] {
+        for (name, lo, hi) in [
+            ("pose_limits.roll_deg", rn, rx),
+            ("pose_limits.pitch_deg", pn, px),
+        ] {
             if lo <= -std::f64::consts::FRAC_PI_2 || hi >= std::f64::consts::FRAC_PI_2 {
-                return Err(field_err(name, format!("[{}, {}]", lo / d2r, hi / d2r), "must lie within (-90, 90) degrees"));
+                return Err(field_err(
+                    name,
+                    format!("[{}, {}]", lo / d2r, hi / d2r),
+                    "must lie within (-90, 90) degrees",
+                ));
             }
         }
         if zn <= -z0 {
-            return Err(field_err("pose_limits.z", zn, format!("would put the upper frame below the lower one (z0 = {z0} m)")));
+            return Err(field_err(
+                "pose_limits.z",
+                zn,
+                format!("would put the upper frame below the lower one (z0 = {z0} m)"),
+            ));
         }
         let head = Vector3::new(
             finite("cab.head[0]", f.cab.head[0])?,
@@ -408,8 +488,22 @@ impl Platform {
             max_speed,
             max_accel,
             pose_limits: PoseLimits {
-                min: Pose { x: xn, y: yn, z: zn, roll: rn, pitch: pn, yaw: wn },
-                max: Pose { x: xx, y: yx, z: zx, roll: rx, pitch: px, yaw: wx },
+                min: Pose {
+                    x: xn,
+                    y: yn,
+                    z: zn,
+                    roll: rn,
+                    pitch: pn,
+                    yaw: wn,
+                },
+                max: Pose {
+                    x: xx,
+                    y: yx,
+                    z: zx,
+                    roll: rx,
+                    pitch: px,
+                    yaw: wx,
+                },
             },
             head,
             hydraulics: f.hydraulics,
@@ -418,9 +512,10 @@ impl Platform {
         let j = platform.jacobian_pose(&Pose::NEUTRAL);
         let sv = j.singular_values();
         let (smin, smax) = (sv.min(), sv.max());
-        if !(smax > 0.0) || smin / smax < 1e-6 {
+        let ratio = smin / smax;
+        if !smax.is_finite() || smax <= 0.0 || ratio.is_nan() || ratio < SINGULAR_RATIO {
             return Err(PlatformError::Geometry(format!(
-                "the leg Jacobian is singular at the neutral pose (singular values {smin:.3e} .. {smax:.3e}): the platform cannot hold its pose"
+                "the leg Jacobian is singular at the neutral pose (singular values {smin:.3e} .. {smax:.3e}, ratio {ratio:.1e} below the limit {SINGULAR_RATIO:.0e}): the platform cannot hold its pose"
             )));
         }
         Ok(platform)

@@ -28,7 +28,13 @@ const AXES: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
 
 impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let side = if self.value > self.limit { "above" } else { "below" };
+        let side = if self.value.is_nan() {
+            "not a number, so outside"
+        } else if self.value > self.limit {
+            "above"
+        } else {
+            "below"
+        };
         match self.kind {
             ViolationKind::Leg(i) => write!(
                 f,
@@ -76,7 +82,8 @@ impl WorkspaceReport {
 
     /// Legs outside their stroke.
     pub fn leg_violations(&self) -> impl Iterator<Item = &Violation> {
-        self.violations().filter(|v| matches!(v.kind, ViolationKind::Leg(_)))
+        self.violations()
+            .filter(|v| matches!(v.kind, ViolationKind::Leg(_)))
     }
 }
 
@@ -97,11 +104,26 @@ impl fmt::Display for WorkspaceReport {
 
 fn check(kind: ViolationKind, value: f64, lo: f64, hi: f64) -> Option<Violation> {
     if value > hi {
-        Some(Violation { kind, value, limit: hi, excess: value - hi })
+        Some(Violation {
+            kind,
+            value,
+            limit: hi,
+            excess: value - hi,
+        })
     } else if value < lo {
-        Some(Violation { kind, value, limit: lo, excess: lo - value })
+        Some(Violation {
+            kind,
+            value,
+            limit: lo,
+            excess: lo - value,
+        })
     } else if value.is_nan() {
-        Some(Violation { kind, value, limit: hi, excess: f64::NAN })
+        Some(Violation {
+            kind,
+            value,
+            limit: hi,
+            excess: f64::NAN,
+        })
     } else {
         None
     }
@@ -114,7 +136,12 @@ impl Platform {
         let d = self.displacements(pose);
         let mut violations = [None; 2 * LEGS];
         for i in 0..LEGS {
-            violations[i] = check(ViolationKind::Leg(i), d[i], self.stroke_min, self.stroke_max);
+            violations[i] = check(
+                ViolationKind::Leg(i),
+                d[i],
+                self.stroke_min,
+                self.stroke_max,
+            );
         }
         let q = pose.to_array();
         let lo = self.pose_limits.min.to_array();
@@ -122,6 +149,9 @@ impl Platform {
         for k in 0..6 {
             violations[LEGS + k] = check(ViolationKind::Axis(k), q[k], lo[k], hi[k]);
         }
-        WorkspaceReport { violations, displacements: d }
+        WorkspaceReport {
+            violations,
+            displacements: d,
+        }
     }
 }
