@@ -321,10 +321,11 @@ impl VestibularConfig {
 
 /// Young & Meiry's otolith `1.5 (s + 0.076) / ((s + 0.19)(s + 1.5))` as published.
 fn young_meiry_otolith_tf() -> Result<TransferFunction, PerceptionError> {
-    let num = TransferFunction::new(vec![1.5, 1.5 * 0.076], vec![1.0])?;
-    let p1 = TransferFunction::new(vec![1.0], vec![1.0, 0.19])?;
-    let p2 = TransferFunction::new(vec![1.0], vec![1.0, 1.5])?;
-    Ok(num.series(&p1).series(&p2))
+    // (s + 0.19)(s + 1.5) = s² + (0.19 + 1.5) s + 0.19 · 1.5
+    Ok(TransferFunction::new(
+        vec![1.5, 1.5 * 0.076],
+        vec![1.0, 0.19 + 1.5, 0.19 * 1.5],
+    )?)
 }
 
 fn positive(prefix: &str, name: &str, value: f64) -> Result<(), PerceptionError> {
