@@ -71,11 +71,43 @@ struct GeometryFile {
     top_half_angle_deg: Option<f64>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
-#[serde(untagged)]
+/// `actuators.v0`: one number for all legs, or one per leg.
+#[derive(Debug, Clone)]
 enum OneOrSix {
     One(f64),
     Six(Vec<f64>),
+}
+
+impl<'de> Deserialize<'de> for OneOrSix {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = OneOrSix;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a length in m, or an array of 6 lengths (one per leg)")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<OneOrSix, E> {
+                Ok(OneOrSix::One(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<OneOrSix, E> {
+                Ok(OneOrSix::One(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<OneOrSix, E> {
+                Ok(OneOrSix::One(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<OneOrSix, A::Error> {
+                let mut out = Vec::with_capacity(LEGS);
+                while let Some(x) = seq.next_element::<f64>()? {
+                    out.push(x);
+                }
+                Ok(OneOrSix::Six(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -475,7 +507,11 @@ impl Platform {
             finite("cab.head[2]", f.cab.head[2])?,
         );
         if f.name.trim().is_empty() {
-            return Err(field_err("name", "\"\"", "must not be empty"));
+            return Err(field_err(
+                "name",
+                format!("{:?}", f.name),
+                "must not be empty",
+            ));
         }
         let platform = Platform {
             name: f.name,

@@ -53,9 +53,21 @@ fn generated_joints_match_the_hand_table() {
     for i in 0..LEGS {
         let b = on_circle(RB, BASE_DEG[i]);
         let t = on_circle(RT, TOP_DEG[i]);
-        assert!((p.base[i] - b).norm() < 1e-12, "lower joint {i}: {} vs {b}", p.base[i]);
-        assert!((p.top[i] - t).norm() < 1e-12, "upper joint {i}: {} vs {t}", p.top[i]);
-        assert!(close(v0_hand(), V0_FILE, 1e-10), "hand v0 {} vs file {V0_FILE}", v0_hand());
+        assert!(
+            (p.base[i] - b).norm() < 1e-12,
+            "lower joint {i}: {} vs {b}",
+            p.base[i]
+        );
+        assert!(
+            (p.top[i] - t).norm() < 1e-12,
+            "upper joint {i}: {} vs {t}",
+            p.top[i]
+        );
+        assert!(
+            close(v0_hand(), V0_FILE, 1e-10),
+            "hand v0 {} vs file {V0_FILE}",
+            v0_hand()
+        );
         assert_eq!(p.v0[i], V0_FILE, "v0[{i}]");
     }
     // Hand arithmetic: cos 38° = 0.788011, r_h² = 1.69 + 0.9025 − 2.47·0.788011 = 0.646113.
@@ -82,13 +94,23 @@ fn pure_heave_lengthens_all_legs_equally() {
     for dz in [-0.25, -0.1, 0.05, 0.1, 0.25] {
         // v = sqrt(r_h² + (z0 + dz)²) − v0
         let want = length(DELTA_DEG, Z0 + dz) - V0_FILE;
-        let d = p.displacements(&Pose { z: dz, ..Pose::NEUTRAL });
+        let d = p.displacements(&Pose {
+            z: dz,
+            ..Pose::NEUTRAL
+        });
         for i in 0..LEGS {
-            assert!(close(d[i], want, 1e-12), "dz {dz}, leg {i}: {} vs {want}", d[i]);
+            assert!(
+                close(d[i], want, 1e-12),
+                "dz {dz}, leg {i}: {} vs {want}",
+                d[i]
+            );
         }
     }
     // dz = 0.1: sqrt(0.646113 + 1.44) − 1.362393 = 1.444339 − 1.362393 = 0.081946 m.
-    let d = p.displacements(&Pose { z: 0.1, ..Pose::NEUTRAL });
+    let d = p.displacements(&Pose {
+        z: 0.1,
+        ..Pose::NEUTRAL
+    });
     assert!(close(d[0], 0.081_946, 1e-6), "{}", d[0]);
 }
 
@@ -97,22 +119,35 @@ fn pure_yaw_alternates_between_two_values_and_mirrors_with_its_opposite() {
     let p = Platform::default_ifv();
     for psi_deg in [-25.0, -10.0, 3.0, 12.5, 25.0] {
         let psi = f64::to_radians(psi_deg);
-        let d = p.displacements(&Pose { yaw: psi, ..Pose::NEUTRAL });
+        let d = p.displacements(&Pose {
+            yaw: psi,
+            ..Pose::NEUTRAL
+        });
         // Turning the top by ψ about z opens the even legs' angle to Δ + ψ and closes the odd
         // legs' to Δ − ψ.
         let even = length(DELTA_DEG + psi_deg, Z0) - V0_FILE;
         let odd = length(DELTA_DEG - psi_deg, Z0) - V0_FILE;
         for i in 0..LEGS {
             let want = if i % 2 == 0 { even } else { odd };
-            assert!(close(d[i], want, 1e-12), "yaw {psi_deg}°, leg {i}: {} vs {want}", d[i]);
+            assert!(
+                close(d[i], want, 1e-12),
+                "yaw {psi_deg}°, leg {i}: {} vs {want}",
+                d[i]
+            );
         }
         // Positive yaw lengthens the even legs.
         assert_eq!(d[0] > d[1], psi > 0.0);
         // −ψ swaps the two values: d_i(−ψ) = d_{i±1}(ψ) (leg pairs 0–1, 2–3, 4–5).
-        let m = p.displacements(&Pose { yaw: -psi, ..Pose::NEUTRAL });
+        let m = p.displacements(&Pose {
+            yaw: -psi,
+            ..Pose::NEUTRAL
+        });
         for i in 0..LEGS {
             let partner = i ^ 1;
-            assert!(close(m[i], d[partner], 1e-12), "leg {i} at −ψ vs leg {partner} at ψ");
+            assert!(
+                close(m[i], d[partner], 1e-12),
+                "leg {i} at −ψ vs leg {partner} at ψ"
+            );
         }
     }
 }
@@ -121,18 +156,30 @@ fn pure_yaw_alternates_between_two_values_and_mirrors_with_its_opposite() {
 fn pure_surge_is_mirror_symmetric_and_matches_the_joint_table() {
     let p = Platform::default_ifv();
     for dx in [-0.3, -0.12, 0.07, 0.3] {
-        let d = p.displacements(&Pose { x: dx, ..Pose::NEUTRAL });
+        let d = p.displacements(&Pose {
+            x: dx,
+            ..Pose::NEUTRAL
+        });
         for i in 0..LEGS {
             // l² = (rt cos θt + dx − rb cos θb)² + (rt sin θt − rb sin θb)² + z0²
             let (tb, tt) = (BASE_DEG[i].to_radians(), TOP_DEG[i].to_radians());
             let lx = RT * tt.cos() + dx - RB * tb.cos();
             let ly = RT * tt.sin() - RB * tb.sin();
             let want = (lx * lx + ly * ly + Z0 * Z0).sqrt() - V0_FILE;
-            assert!(close(d[i], want, 1e-12), "dx {dx}, leg {i}: {} vs {want}", d[i]);
+            assert!(
+                close(d[i], want, 1e-12),
+                "dx {dx}, leg {i}: {} vs {want}",
+                d[i]
+            );
         }
         // Mirror images about the x–z plane: legs 0–5, 1–4, 2–3.
         for (i, j) in [(0, 5), (1, 4), (2, 3)] {
-            assert!(close(d[i], d[j], 1e-12), "dx {dx}: legs {i}, {j}: {} vs {}", d[i], d[j]);
+            assert!(
+                close(d[i], d[j], 1e-12),
+                "dx {dx}: legs {i}, {j}: {} vs {}",
+                d[i],
+                d[j]
+            );
         }
         // Surge forward: legs whose top lies ahead of the base in x lengthen (legs 0, 5 at
         // 10° → 48°: the top is behind, lx = 0.636 − 1.280 + dx < 0, so they shorten).
@@ -152,7 +199,11 @@ fn jacobian_at_neutral_by_hand() {
     for i in 0..LEGS {
         let s = if i % 2 == 0 { 1.0 } else { -1.0 };
         assert!(close(j[(i, 2)], Z0 / v0, 1e-12), "heave column, leg {i}");
-        assert!(close(j[(i, 5)], s * dyaw, 1e-12), "yaw column, leg {i}: {}", j[(i, 5)]);
+        assert!(
+            close(j[(i, 5)], s * dyaw, 1e-12),
+            "yaw column, leg {i}: {}",
+            j[(i, 5)]
+        );
         // At neutral E = I, so both Jacobians agree.
         for k in 0..6 {
             assert!(close(j[(i, k)], jt[(i, k)], 1e-15));

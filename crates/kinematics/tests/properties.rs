@@ -23,21 +23,21 @@ fn pose_in_limits() -> impl Strategy<Value = Pose> {
         lo[4]..hi[4],
         lo[5]..hi[5],
     )
-        .prop_map(|(x, y, z, roll, pitch, yaw)| Pose { x, y, z, roll, pitch, yaw })
+        .prop_map(|(x, y, z, roll, pitch, yaw)| Pose {
+            x,
+            y,
+            z,
+            roll,
+            pitch,
+            yaw,
+        })
 }
 
 /// A small perturbation: up to 5 mm per translation, up to 0.3 degrees per angle.
 fn perturbation() -> impl Strategy<Value = [f64; 6]> {
     let mm = 5e-3;
     let deg = 0.3f64.to_radians();
-    [
-        -mm..mm,
-        -mm..mm,
-        -mm..mm,
-        -deg..deg,
-        -deg..deg,
-        -deg..deg,
-    ]
+    [-mm..mm, -mm..mm, -mm..mm, -deg..deg, -deg..deg, -deg..deg]
 }
 
 /// `exp(h [e_k]x)` by Rodrigues' formula: rotation by `h` rad about the fixed axis `e_k`.
