@@ -1,0 +1,315 @@
+//! The paper's classical washout (Thöndel, Fig. 4), per axis:
+//!
+//! ```text
+//!            ┌─ B(s) ─ k_t ─ 1/(s - λ)² ───────────────────────────── x, y, z (position)
+//!  a = f - g ┤
+//!            └─ A(s) ─ asin(clamp(k_φ a/G)) ─ rate/accel limiter ─┐
+//!                                                                  + ─ roll, pitch
+//!  ω ───────── k_r ─ HP(s)/s ─────────────────────────────────────┘   (yaw: this path alone)
+//! ```
+//!
+//! * **Split.** The vehicle acceleration `a = f - (0, 0, G)` (specific force minus gravity, vehicle
+//!   frame) is split by complementary filters `A(s) + B(s) = 1` at `split_hz` (0.5 Hz, the paper).
+//!   First order by default: `A = wc/(s + wc)`, `B = s/(s + wc)`; second order optional
+//!   ([`ClassicalConfig::split_order`]). The low-pass part is computed as `a - B(s) a`, so the two
+//!   parts add up to the input exactly, tick by tick (exact ZOH discretisation is linear, hence
+//!   `A_d + B_d = 1` too).
+//! * **Translation** (x, y and heave z). `B(s) a` times the translation gain drives two integrators
+//!   closed by the paper's state feedback `x'' = u - g1 x' - g2 x`, `g1 = -2 λ`, `g2 = λ²`, so
+//!   `X/U = 1/(s - λ)²`: one double real pole, no overshoot. With `B(s)` in front the platform
+//!   returns to neutral after a sustained acceleration. The whole chain of an axis is one
+//!   state-space system discretised exactly (zero-order hold); position, velocity and acceleration
+//!   are read from its states.
+//! * **Tilt coordination** (x -> pitch, y -> roll; heave has none). `φ = asin(k_φ a_lf / G)` with
+//!   the argument clamped to `±sin(max tilt)` (platform pose limits, or
+//!   [`ClassicalConfig::max_tilt_deg`]); signs: forward `a_x > 0` -> `pitch = -asin(k_φ a_x / G)`
+//!   (nose up), leftward `a_y > 0` -> `roll = +asin(k_φ a_y / G)`. The tilt then follows this target
+//!   through a [`TiltLimiter`] (rate <= `tilt_rate_limit_deg_s`, acceleration <=
+//!   `tilt_accel_limit_deg_s2`, no overshoot).
+//! * **Rotation.** Each vehicle angular rate, times the rotation gain, goes through the
+//!   second-order high-pass `HP(s) = s²/(s² + 2 ζ wn s + wn²)` and is integrated to an angle:
+//!   angle/rate = `HP(s)/s = s/(s² + 2 ζ wn s + wn²)`. Angles add to the tilt (roll, pitch); yaw is
+//!   this channel alone. The vehicle's body rates are used as Euler-angle rates (small angles).
+//!
+//! **Timing.** A tick's command is the continuous design sampled at the start of the tick with the
+//! tick's input held over it: pose and rate from the states, acceleration including the direct
+//! feed-through of the input (an input step changes the acceleration at once, not the pose).
+//!
+//! **Limits.** The classical washout has no limits other than its tuning and the tilt clamp: the
+//! command is returned as designed, and may leave the platform's workspace for strong inputs. The
+//! safety supervisor downstream clamps it. Status is always [`CueStatus::Nominal`].
+
+mod chain;
+mod config;
+mod tilt;
+
+pub use config::ClassicalConfig;
+pub use tilt::{TiltLimiter, TiltSample};
+
+use nalgebra::{Vector3, Vector6};
+use washout_kinematics::{Platform, Pose, G};
+
+use crate::{
+    CueInput, CueOutput, CueStatus, CueingAlgorithm, CueingError, PlatformMotion, VehicleMotion,
+};
+use chain::{RotationAxis, RotationOut, TranslationAxis, TranslationOut};
+use config::config_err;
+
+/// Internal signals of the last tick, for logging and tests.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ClassicalDiagnostics {
+    /// Vehicle acceleration `a = f - (0, 0, G)` of the tick, m/s^2.
+    pub accel: Vector3<f64>,
+    /// Low-frequency part `A(s) a`, m/s^2.
+    pub a_lf: Vector3<f64>,
+    /// High-frequency part `B(s) a` (before the translation gain), m/s^2.
+    pub a_hf: Vector3<f64>,
+    /// Tilt target after the clamp, `[roll, pitch]`, rad.
+    pub tilt_target: [f64; 2],
+    /// Tilt part of the command `[roll, pitch]`: angle (rad), rate (rad/s), acceleration (rad/s^2).
+    pub tilt: [TiltSample; 2],
+    /// Rotational-channel part of the command `[roll, pitch, yaw]`: angle, rad.
+    pub rotation_angle: Vector3<f64>,
+    /// Rotational-channel rate, rad/s.
+    pub rotation_rate: Vector3<f64>,
+}
+
+/// The paper's classical washout; see the [module documentation](self) for the design.
+///
+/// ```
+/// use washout_cueing::{classical::{ClassicalConfig, ClassicalWashout}, CueInput, CueingAlgorithm,
+///     VehicleMotion};
+/// use washout_kinematics::{Platform, Vector3};
+/// let platform = Platform::default_ifv();
+/// let mut cw = ClassicalWashout::new(&ClassicalConfig::default(), &platform, 0.01).unwrap();
+/// let braking = VehicleMotion::from_acceleration(Vector3::new(-2.0, 0.0, 0.0), Vector3::zeros());
+/// for _ in 0..300 {
+///     let out = cw.step(&CueInput { now: braking, dt: 0.01, preview: &[] }).unwrap();
+///     assert!(out.command.pose.pitch >= 0.0); // braking: nose down
+/// }
+/// ```
+#[derive(Debug, Clone)]
+pub struct ClassicalWashout {
+    dt: f64,
+    translation: [TranslationAxis; 3],
+    rotation: [RotationAxis; 3],
+    tilt: [TiltLimiter; 2],
+    tilt_gain: f64,
+    /// Allowed range of `sin(roll)`, from the roll limits.
+    roll_sin: (f64, f64),
+    /// Allowed range of `sin(pitch)`, from the pitch limits.
+    pitch_sin: (f64, f64),
+    diag: ClassicalDiagnostics,
+}
+
+impl ClassicalWashout {
+    /// Build for `platform` at tick `dt` (s). Validates the config (errors name the field, e.g.
+    /// `classical.lambda[0]`); `dt` must be positive and finite, and the split below the Nyquist
+    /// frequency `1/(2 dt)`.
+    pub fn new(cfg: &ClassicalConfig, platform: &Platform, dt: f64) -> Result<Self, CueingError> {
+        cfg.validate()?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(config_err(
+                "dt",
+                dt,
+                "tick length must be a positive finite number of seconds",
+            ));
+        }
+        if cfg.split_hz >= 0.5 / dt {
+            return Err(config_err(
+                "split_hz",
+                cfg.split_hz,
+                &format!(
+                    "must be below the Nyquist frequency {} Hz of the tick {dt} s",
+                    0.5 / dt
+                ),
+            ));
+        }
+        let (_, high_pass) = cfg.split_filters()?;
+        let lti = |field: String, v: f64| {
+            move |e: washout_lti::LtiError| config_err(&field, v, &e.to_string())
+        };
+        let mk_t = |i: usize| {
+            TranslationAxis::new(&high_pass, cfg.translation_gain[i], cfg.lambda[i], dt)
+                .map_err(lti(format!("lambda[{i}]"), cfg.lambda[i]))
+        };
+        let mk_r = |i: usize| {
+            RotationAxis::new(&cfg.rotation_angle_filter(i)?, cfg.rotation_gain[i], dt)
+                .map_err(lti(format!("rotation_hp_wn[{i}]"), cfg.rotation_hp_wn[i]))
+        };
+        let d2r = std::f64::consts::PI / 180.0;
+        let rate = cfg.tilt_rate_limit_deg_s * d2r;
+        let acc = cfg.tilt_accel_limit_deg_s2 * d2r;
+        let mk_tilt = || {
+            TiltLimiter::new(rate, acc, dt).ok_or_else(|| {
+                config_err(
+                    "tilt_rate_limit_deg_s",
+                    cfg.tilt_rate_limit_deg_s,
+                    "limiter rejected",
+                )
+            })
+        };
+        let cap = cfg.max_tilt_deg.map_or(f64::INFINITY, |m| m * d2r);
+        let lim = &platform.pose_limits;
+        let sin_range = |lo: f64, hi: f64| {
+            // Pose limits lie inside (-90, 90) degrees (checked by the platform loader).
+            let lo = lo.max(-cap).clamp(-std::f64::consts::FRAC_PI_2, 0.0);
+            let hi = hi.min(cap).clamp(0.0, std::f64::consts::FRAC_PI_2);
+            (lo.sin(), hi.sin())
+        };
+        let mut s = Self {
+            dt,
+            translation: [mk_t(0)?, mk_t(1)?, mk_t(2)?],
+            rotation: [mk_r(0)?, mk_r(1)?, mk_r(2)?],
+            tilt: [mk_tilt()?, mk_tilt()?],
+            tilt_gain: cfg.tilt_gain,
+            roll_sin: sin_range(lim.min.roll, lim.max.roll),
+            pitch_sin: sin_range(lim.min.pitch, lim.max.pitch),
+            diag: ClassicalDiagnostics::default(),
+        };
+        s.reset(&PlatformMotion::neutral(), &VehicleMotion::at_rest())?;
+        Ok(s)
+    }
+
+    /// Internal signals of the last [`step`](CueingAlgorithm::step).
+    pub fn diagnostics(&self) -> &ClassicalDiagnostics {
+        &self.diag
+    }
+
+    /// Tilt targets `[roll, pitch]` (rad) for the low-frequency acceleration `a_lf`:
+    /// `roll = asin(clamp(k a_y / G))`, `pitch = -asin(clamp(k a_x / G))`.
+    fn tilt_targets(&self, a_lf: &Vector3<f64>) -> [f64; 2] {
+        let k = self.tilt_gain / G;
+        let roll = (k * a_lf.y).clamp(self.roll_sin.0, self.roll_sin.1).asin();
+        // pitch = -asin(arg), pitch in [min, max]  <=>  arg in [-sin(max), -sin(min)].
+        let pitch = -(k * a_lf.x)
+            .clamp(-self.pitch_sin.1, -self.pitch_sin.0)
+            .asin();
+        [roll, pitch]
+    }
+}
+
+fn accel_of(v: &VehicleMotion) -> Vector3<f64> {
+    v.specific_force - Vector3::new(0.0, 0.0, G)
+}
+
+impl CueingAlgorithm for ClassicalWashout {
+    fn name(&self) -> &'static str {
+        "classical"
+    }
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Bumpless restart. What is matched, so that the next command continues from `state`:
+    /// * translation (x, y, z): the split filters sit at their steady state for the current
+    ///   vehicle acceleration (high-pass output zero), the double integrator at the platform's
+    ///   offset and rate; pose and velocity are continued exactly, the acceleration restarts at
+    ///   the feedback's restoring value `-g1 v - g2 x`;
+    /// * roll and pitch: the tilt limiter starts at the platform's angle with its rate clamped to
+    ///   the tilt-rate limit; any rate beyond the limit is given to the rotational channel, which
+    ///   starts at angle zero with that rate;
+    /// * yaw: the rotational channel starts at the platform's yaw angle and rate.
+    ///
+    /// Angular accelerations follow from the channels' dynamics and are not matched. The start
+    /// state must be finite; it may lie outside the pose limits (the washout brings it back).
+    fn reset(
+        &mut self,
+        state: &PlatformMotion,
+        vehicle: &VehicleMotion,
+    ) -> Result<(), CueingError> {
+        if !state.is_finite() {
+            return Err(CueingError::BadStart(format!(
+                "non-finite platform state {state:?}"
+            )));
+        }
+        if !vehicle.is_finite() {
+            return Err(CueingError::NonFiniteInput(*vehicle));
+        }
+        let a = accel_of(vehicle);
+        let p = state.pose.to_vector();
+        let v = &state.velocity;
+        for i in 0..3 {
+            self.translation[i].reset(p[i], v[i], a[i]);
+        }
+        let w = &vehicle.angular_velocity;
+        for i in 0..2 {
+            self.tilt[i].reset(p[3 + i], v[3 + i]);
+            let excess = v[3 + i] - self.tilt[i].rate();
+            self.rotation[i].reset(0.0, excess, w[i]);
+        }
+        self.rotation[2].reset(p[5], v[5], w[2]);
+        self.diag = ClassicalDiagnostics::default();
+        Ok(())
+    }
+
+    /// One tick; allocation-free. Errors on a tick length other than [`dt`](Self::dt) (relative
+    /// tolerance 1e-9) and on non-finite input; the status is always nominal.
+    fn step(&mut self, input: &CueInput<'_>) -> Result<CueOutput, CueingError> {
+        if !(input.dt - self.dt).abs().le(&(1e-9 * self.dt)) {
+            return Err(CueingError::TickMismatch {
+                expected: self.dt,
+                got: input.dt,
+            });
+        }
+        if !input.now.is_finite() {
+            return Err(CueingError::NonFiniteInput(input.now));
+        }
+        let a = accel_of(&input.now);
+        let mut t = [TranslationOut::default(); 3];
+        for (i, out) in t.iter_mut().enumerate() {
+            *out = self.translation[i].step(a[i]);
+        }
+        let a_hf = Vector3::new(t[0].a_hf, t[1].a_hf, t[2].a_hf);
+        let a_lf = a - a_hf;
+        let target = self.tilt_targets(&a_lf);
+        let tilt = [self.tilt[0].step(target[0]), self.tilt[1].step(target[1])];
+        let w = &input.now.angular_velocity;
+        let mut r = [RotationOut::default(); 3];
+        for (i, out) in r.iter_mut().enumerate() {
+            *out = self.rotation[i].step(w[i]);
+        }
+        let pose = Pose {
+            x: t[0].pos,
+            y: t[1].pos,
+            z: t[2].pos,
+            roll: tilt[0].angle + r[0].angle,
+            pitch: tilt[1].angle + r[1].angle,
+            yaw: r[2].angle,
+        };
+        let velocity = Vector6::new(
+            t[0].vel,
+            t[1].vel,
+            t[2].vel,
+            tilt[0].rate + r[0].rate,
+            tilt[1].rate + r[1].rate,
+            r[2].rate,
+        );
+        let acceleration = Vector6::new(
+            t[0].acc,
+            t[1].acc,
+            t[2].acc,
+            tilt[0].accel + r[0].acc,
+            tilt[1].accel + r[1].acc,
+            r[2].acc,
+        );
+        self.diag = ClassicalDiagnostics {
+            accel: a,
+            a_lf,
+            a_hf,
+            tilt_target: target,
+            tilt,
+            rotation_angle: Vector3::new(r[0].angle, r[1].angle, r[2].angle),
+            rotation_rate: Vector3::new(r[0].rate, r[1].rate, r[2].rate),
+        };
+        Ok(CueOutput {
+            command: PlatformMotion {
+                pose,
+                velocity,
+                acceleration,
+            },
+            status: CueStatus::Nominal,
+        })
+    }
+}
