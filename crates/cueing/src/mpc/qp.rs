@@ -1,0 +1,350 @@
+//! The sparse QP of one MPC tick, assembled once with a fixed sparsity pattern and updated in
+//! place every tick (Jacobian entries of `A`, the vectors `q` and `b`).
+//!
+//! Variables, stage by stage: `z = [u_0, X_1, u_1, X_2, ..., u_{N-1}, X_N]` (`X_0` is data).
+//! Clarabel's form: minimise `½ zᵀ P z + qᵀ z` subject to `A z + s = b`, `s ∈ K`; `K` is a zero
+//! cone (equalities) followed by a nonnegative cone (`A z ≤ b`).
+//!
+//! Rows, in order:
+//! * dynamics `X_{k+1} - Ad_k X_k - Bd_k u_k = Ed_k y_k` (`+ Ad_0 X_0` for k = 0), `N nx` rows;
+//! * terminal rest `q'_N = 0`, 6 rows;
+//! * per node j = 1..N: leg strokes `±J_j q_j` (12), piston speeds `±J_j q'_j` (12), pose box
+//!   `±q_j` (12), false rotation rate `±E_b(q̄_j) q'_ang,j` (6);
+//! * per step k: acceleration box `±u_k` (12).
+use clarabel::algebra::CscMatrix;
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6};
+
+use super::model::{PredictionModel, Step, NQ};
+
+/// Cost weights (already validated), per unit time unless noted.
+#[derive(Debug, Clone)]
+pub struct Weights {
+    /// Perceived specific-force error, per axis x, y, z ((m/s²)⁻² s⁻¹).
+    pub perceived_f: [f64; 3],
+    /// Perceived angular-velocity error, per axis ((rad/s)⁻² s⁻¹).
+    pub perceived_w: [f64; 3],
+    /// Washout of the pose towards neutral, per coordinate.
+    pub position: [f64; 6],
+    /// Washout of the pose rate, per coordinate.
+    pub velocity: [f64; 6],
+    /// Input effort (pose acceleration), per coordinate.
+    pub effort: [f64; 6],
+    /// Smoothness: squared input change divided by the mean step length, per coordinate.
+    pub jerk: [f64; 6],
+    /// Terminal pose penalty (not per unit time).
+    pub terminal: [f64; 6],
+    /// Time constant of the discount on the perceived-error terms, s: the weight of step k is
+    /// `h_k exp(-t_k / τ)` with `t_k` the step's mid time (infinite: no discount).
+    pub perceived_discount_s: f64,
+}
+
+/// The QP with its fixed pattern and the bookkeeping to update it.
+pub struct Qp {
+    /// Number of prediction steps N.
+    pub n_steps: usize,
+    /// State dimension.
+    pub nx: usize,
+    /// Variables per stage `6 + nx`.
+    pub nz: usize,
+    /// Number of variables.
+    pub n: usize,
+    /// Equality rows.
+    pub n_eq: usize,
+    /// Inequality rows.
+    pub n_ineq: usize,
+    /// Hessian (upper triangle), constant.
+    pub p: CscMatrix<f64>,
+    /// Constraint matrix.
+    pub a: CscMatrix<f64>,
+    /// Linear cost.
+    pub q: Vec<f64>,
+    /// Right-hand side.
+    pub b: Vec<f64>,
+    /// Per stage: `2 h_k Gᵀ W F` (nz x 6), multiplies `y_ref,k` into `q`.
+    q_ref: Vec<DMatrix<f64>>,
+    /// Jerk weight of the first step divided by its mean step (for the `u_prev` term).
+    jerk0: [f64; 6],
+    /// nzval indices: legs `[(node*6 + leg)*6 + coord] -> [up, lo, spd_up, spd_lo]`.
+    leg_slots: Vec<[usize; 4]>,
+    /// nzval indices: rates `[(node*3 + axis)*3 + coord] -> [up, lo]`.
+    rate_slots: Vec<[usize; 2]>,
+    /// Discretised steps.
+    pub steps: Vec<Step>,
+}
+
+/// Row offsets of node j's inequality block (relative to the first inequality row).
+pub const NODE_ROWS: usize = 42;
+/// Rows per step of the input box.
+pub const INPUT_ROWS: usize = 12;
+
+impl Qp {
+    /// Column of `u_k`.
+    pub fn u_col(&self, k: usize) -> usize {
+        k * self.nz
+    }
+    /// Column of `X_j` (j = 1..=N).
+    pub fn x_col(&self, j: usize) -> usize {
+        (j - 1) * self.nz + NQ
+    }
+    /// First inequality row of node j (1-based).
+    pub fn node_row(&self, j: usize) -> usize {
+        self.n_eq + (j - 1) * NODE_ROWS
+    }
+    /// First inequality row of the input box of step k.
+    pub fn input_row(&self, k: usize) -> usize {
+        self.n_eq + self.n_steps * NODE_ROWS + k * INPUT_ROWS
+    }
+
+    /// Assemble the QP for the model, steps and weights, linearised at neutral with
+    /// Jacobian `j0`.
+    pub fn new(model: &PredictionModel, steps: Vec<Step>, w: &Weights, j0: &Matrix6<f64>) -> Qp {
+        let nx = model.nx;
+        let nz = NQ + nx;
+        let n_steps = steps.len();
+        let n = n_steps * nz;
+        let n_eq = n_steps * nx + NQ;
+        let n_ineq = n_steps * (NODE_ROWS + INPUT_ROWS);
+        let mut qp = Qp {
+            n_steps,
+            nx,
+            nz,
+            n,
+            n_eq,
+            n_ineq,
+            p: CscMatrix::zeros((n, n)),
+            a: CscMatrix::zeros((n_eq + n_ineq, n)),
+            q: vec![0.0; n],
+            b: vec![0.0; n_eq + n_ineq],
+            q_ref: Vec::with_capacity(n_steps),
+            jerk0: [0.0; 6],
+            leg_slots: vec![[0; 4]; n_steps * 36],
+            rate_slots: vec![[0; 2]; n_steps * 9],
+            steps,
+        };
+        qp.build_cost(model, w);
+        qp.build_constraints(j0);
+        qp
+    }
+
+    fn build_cost(&mut self, model: &PredictionModel, w: &Weights) {
+        let (n, nz, nx) = (self.n, self.nz, self.nx);
+        let mut p = DMatrix::<f64>::zeros(n, n);
+        let mut we = DMatrix::<f64>::zeros(6, 6);
+        for a in 0..3 {
+            we[(a, a)] = w.perceived_f[a];
+            we[(3 + a, 3 + a)] = w.perceived_w[a];
+        }
+        // Stage output e = G z_k + F y with z_k = [u_k, X_{k+1}].
+        let mut g = DMatrix::<f64>::zeros(6, nz);
+        g.view_mut((0, 0), (6, NQ)).copy_from(&model.de);
+        g.view_mut((0, NQ), (6, nx)).copy_from(&model.ce);
+        let gtw = g.transpose() * &we;
+        let gwg = &gtw * &g;
+        let gwf = &gtw * &model.fe;
+        let hbar = |k: usize| -> f64 {
+            if k == 0 {
+                self.steps[0].h
+            } else {
+                0.5 * (self.steps[k].h + self.steps[k - 1].h)
+            }
+        };
+        let mut t0 = 0.0;
+        for k in 0..self.n_steps {
+            let h = self.steps[k].h;
+            let hp = h * (-(t0 + 0.5 * h) / w.perceived_discount_s).exp();
+            t0 += h;
+            let o = k * nz;
+            let mut blk = p.view_mut((o, o), (nz, nz));
+            blk += &gwg * (2.0 * hp);
+            self.q_ref.push(&gwf * (2.0 * hp));
+            for c in 0..NQ {
+                // washout on X_{k+1}
+                p[(o + NQ + c, o + NQ + c)] += 2.0 * h * w.position[c];
+                p[(o + NQ + 6 + c, o + NQ + 6 + c)] += 2.0 * h * w.velocity[c];
+                // effort on u_k
+                p[(o + c, o + c)] += 2.0 * h * w.effort[c];
+                // smoothness (u_k - u_{k-1})² / hbar
+                let wj = 2.0 * w.jerk[c] / hbar(k);
+                p[(o + c, o + c)] += wj;
+                if k > 0 {
+                    let op = (k - 1) * nz;
+                    p[(op + c, op + c)] += wj;
+                    p[(op + c, o + c)] -= wj;
+                    p[(o + c, op + c)] -= wj;
+                } else {
+                    self.jerk0[c] = wj;
+                }
+            }
+        }
+        let last = (self.n_steps - 1) * nz + NQ;
+        for c in 0..NQ {
+            p[(last + c, last + c)] += 2.0 * w.terminal[c];
+        }
+        // Upper triangle, CSC.
+        let mut colptr = Vec::with_capacity(n + 1);
+        let mut rowval = Vec::new();
+        let mut nzval = Vec::new();
+        colptr.push(0);
+        for j in 0..n {
+            for i in 0..=j {
+                let v = p[(i, j)];
+                if v != 0.0 {
+                    rowval.push(i);
+                    nzval.push(v);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        self.p = CscMatrix::new(n, n, colptr, rowval, nzval);
+    }
+
+    fn build_constraints(&mut self, j0: &Matrix6<f64>) {
+        let (nx, ns) = (self.nx, self.n_steps);
+        // Triplets (col, row, value, slot) with slot = None or an index into a tag list.
+        #[derive(Clone, Copy)]
+        enum Tag {
+            None,
+            Leg(usize, usize),  // flat index, which (0..4)
+            Rate(usize, usize), // flat index, which (0..2)
+        }
+        let mut t: Vec<(usize, usize, f64, Tag)> = Vec::new();
+        // Dynamics.
+        for k in 0..ns {
+            let r0 = k * nx;
+            let st = &self.steps[k];
+            for i in 0..nx {
+                t.push((self.x_col(k + 1) + i, r0 + i, 1.0, Tag::None));
+                for c in 0..NQ {
+                    let v = -st.bd[(i, c)];
+                    if v != 0.0 {
+                        t.push((self.u_col(k) + c, r0 + i, v, Tag::None));
+                    }
+                }
+                if k > 0 {
+                    for jx in 0..nx {
+                        let v = -st.ad[(i, jx)];
+                        if v != 0.0 {
+                            t.push((self.x_col(k) + jx, r0 + i, v, Tag::None));
+                        }
+                    }
+                }
+            }
+        }
+        // Terminal rest.
+        for c in 0..NQ {
+            t.push((self.x_col(ns) + 6 + c, ns * nx + c, 1.0, Tag::None));
+        }
+        let eb0 = Matrix3::<f64>::identity();
+        for j in 1..=ns {
+            let r = self.node_row(j);
+            let xc = self.x_col(j);
+            for leg in 0..6 {
+                for c in 0..6 {
+                    let flat = ((j - 1) * 6 + leg) * 6 + c;
+                    let v = j0[(leg, c)];
+                    t.push((xc + c, r + leg, v, Tag::Leg(flat, 0)));
+                    t.push((xc + c, r + 6 + leg, -v, Tag::Leg(flat, 1)));
+                    t.push((xc + 6 + c, r + 12 + leg, v, Tag::Leg(flat, 2)));
+                    t.push((xc + 6 + c, r + 18 + leg, -v, Tag::Leg(flat, 3)));
+                }
+                t.push((xc + leg, r + 24 + leg, 1.0, Tag::None));
+                t.push((xc + leg, r + 30 + leg, -1.0, Tag::None));
+            }
+            for a in 0..3 {
+                for c in 0..3 {
+                    let flat = ((j - 1) * 3 + a) * 3 + c;
+                    let v = eb0[(a, c)];
+                    t.push((xc + 9 + c, r + 36 + a, v, Tag::Rate(flat, 0)));
+                    t.push((xc + 9 + c, r + 39 + a, -v, Tag::Rate(flat, 1)));
+                }
+            }
+        }
+        for k in 0..ns {
+            let r = self.input_row(k);
+            for c in 0..NQ {
+                t.push((self.u_col(k) + c, r + c, 1.0, Tag::None));
+                t.push((self.u_col(k) + c, r + 6 + c, -1.0, Tag::None));
+            }
+        }
+        t.sort_by_key(|e| (e.0, e.1));
+        let m = self.n_eq + self.n_ineq;
+        let mut colptr = vec![0usize; self.n + 1];
+        let mut rowval = Vec::with_capacity(t.len());
+        let mut nzval = Vec::with_capacity(t.len());
+        for (idx, (col, row, v, tag)) in t.iter().enumerate() {
+            colptr[col + 1] += 1;
+            rowval.push(*row);
+            nzval.push(*v);
+            match tag {
+                Tag::None => {}
+                Tag::Leg(f, w) => self.leg_slots[*f][*w] = idx,
+                Tag::Rate(f, w) => self.rate_slots[*f][*w] = idx,
+            }
+        }
+        for c in 0..self.n {
+            colptr[c + 1] += colptr[c];
+        }
+        self.a = CscMatrix::new(m, self.n, colptr, rowval, nzval);
+    }
+
+    /// Write the Jacobian `jac` (6x6) and body-rate matrix `eb` of node j (1-based) into `A`.
+    pub fn set_node_linearisation(&mut self, j: usize, jac: &Matrix6<f64>, eb: &Matrix3<f64>) {
+        for leg in 0..6 {
+            for c in 0..6 {
+                let s = self.leg_slots[((j - 1) * 6 + leg) * 6 + c];
+                let v = jac[(leg, c)];
+                self.a.nzval[s[0]] = v;
+                self.a.nzval[s[1]] = -v;
+                self.a.nzval[s[2]] = v;
+                self.a.nzval[s[3]] = -v;
+            }
+        }
+        for a in 0..3 {
+            for c in 0..3 {
+                let s = self.rate_slots[((j - 1) * 3 + a) * 3 + c];
+                self.a.nzval[s[0]] = eb[(a, c)];
+                self.a.nzval[s[1]] = -eb[(a, c)];
+            }
+        }
+    }
+
+    /// Linear cost from the references `y[k]` (one per step) and the previously applied input.
+    pub fn set_linear_cost(&mut self, y: &[DVector<f64>], u_prev: &[f64; 6]) {
+        for k in 0..self.n_steps {
+            let o = k * self.nz;
+            let m = &self.q_ref[k];
+            for i in 0..self.nz {
+                let mut acc = 0.0;
+                for c in 0..6 {
+                    acc += m[(i, c)] * y[k][c];
+                }
+                self.q[o + i] = acc;
+            }
+        }
+        for c in 0..NQ {
+            self.q[c] -= self.jerk0[c] * u_prev[c];
+        }
+    }
+
+    /// Dynamics right-hand side: `Ad_0 X_0 + Ed_0 y_0` for the first step, `Ed_k y_k` after.
+    pub fn set_dynamics_rhs(&mut self, x0: &DVector<f64>, y: &[DVector<f64>]) {
+        for k in 0..self.n_steps {
+            let st = &self.steps[k];
+            for i in 0..self.nx {
+                let mut acc = 0.0;
+                for c in 0..6 {
+                    acc += st.ed[(i, c)] * y[k][c];
+                }
+                if k == 0 {
+                    for jx in 0..self.nx {
+                        acc += st.ad[(i, jx)] * x0[jx];
+                    }
+                }
+                self.b[k * self.nx + i] = acc;
+            }
+        }
+        for c in 0..NQ {
+            self.b[self.n_steps * self.nx + c] = 0.0;
+        }
+    }
+}

@@ -1,0 +1,375 @@
+//! MPC washout: the QP against a hand-derived one, the linearised leg constraint against the
+//! true inverse kinematics, closed-loop limits and the fallback path.
+use nalgebra::{DMatrix, Vector3, Vector6};
+use washout_cueing::mpc::model::{felt_matrices, PredictionModel};
+use washout_cueing::mpc::qp::{Qp, Weights};
+use washout_cueing::mpc::{MpcConfig, MpcWashout};
+use washout_cueing::{CueInput, CueStatus, CueingAlgorithm, FallbackReason, VehicleMotion};
+use washout_kinematics::{Platform, Pose, G};
+use washout_lti::TransferFunction;
+
+const DT: f64 = 0.01;
+
+fn dense(m: &clarabel::algebra::CscMatrix<f64>) -> DMatrix<f64> {
+    let mut d = DMatrix::zeros(m.m, m.n);
+    for c in 0..m.n {
+        for k in m.colptr[c]..m.colptr[c + 1] {
+            d[(m.rowval[k], c)] = m.nzval[k];
+        }
+    }
+    d
+}
+
+/// One step, unit vestibular gains (no vestibular states), head at the upper-frame origin:
+/// every entry of P, q, A and b below is worked out by hand from the cost and constraints.
+#[test]
+fn tiny_qp_equals_hand_derived() {
+    let h = 0.1;
+    let unit: [TransferFunction; 6] = std::array::from_fn(|_| TransferFunction::gain(1.0));
+    let model = PredictionModel::new(&Vector3::zeros(), &unit);
+    assert_eq!(model.nx, 12);
+    let step = model.discretize(h).unwrap();
+    let w = Weights {
+        perceived_f: [1.0, 2.0, 3.0],
+        perceived_w: [4.0, 5.0, 6.0],
+        position: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
+        velocity: [0.01, 0.02, 0.03, 0.04, 0.05, 0.06],
+        effort: [1e-3; 6],
+        jerk: [0.0; 6],
+        terminal: [7.0; 6],
+        perceived_discount_s: 1e12,
+    };
+    let platform = Platform::default_ifv();
+    let j0 = platform.jacobian_pose(&Pose::NEUTRAL);
+    let mut qp = Qp::new(&model, vec![step], &w, &j0);
+    // Variables z = [u (0..6), q (6..12), q' (12..18)].
+    assert_eq!(qp.n, 18);
+    let p = dense(&qp.p);
+    let (u, q, qd) = (0, 6, 12);
+    // Perceived error (unit vestibular gain): e_fx = u_x - G pitch, e_fy = u_y + G roll,
+    // e_fz = u_z, e_w = q'_ang. Cost h e' W e, Clarabel's P = 2 x Hessian part.
+    let hand = |i: usize, j: usize| p[(i.min(j), i.max(j))];
+    assert!((hand(u, u) - 2.0 * h * (1.0 + 1e-3)).abs() < 1e-12);
+    assert!((hand(u + 1, u + 1) - 2.0 * h * (2.0 + 1e-3)).abs() < 1e-12);
+    assert!((hand(u + 2, u + 2) - 2.0 * h * (3.0 + 1e-3)).abs() < 1e-12);
+    assert!((hand(u, q + 4) - 2.0 * h * 1.0 * (-G)).abs() < 1e-12);
+    assert!((hand(u + 1, q + 3) - 2.0 * h * 2.0 * G).abs() < 1e-12);
+    assert!((hand(q + 4, q + 4) - (2.0 * h * (1.0 * G * G + 0.5) + 2.0 * 7.0)).abs() < 1e-9);
+    assert!((hand(q + 3, q + 3) - (2.0 * h * (2.0 * G * G + 0.4) + 2.0 * 7.0)).abs() < 1e-9);
+    assert!((hand(q, q) - (2.0 * h * 0.1 + 2.0 * 7.0)).abs() < 1e-12);
+    assert!((hand(qd + 3, qd + 3) - 2.0 * h * (4.0 + 0.04)).abs() < 1e-12);
+    assert!((hand(qd + 5, qd + 5) - 2.0 * h * (6.0 + 0.06)).abs() < 1e-12);
+    assert!((hand(qd, qd) - 2.0 * h * 0.01).abs() < 1e-12);
+    assert_eq!(hand(u, q), 0.0);
+    assert_eq!(hand(u + 3, u + 3), 2.0 * h * 1e-3); // angular accelerations: effort only
+                                                    // Linear cost from a reference y = (1, 0, 0, 0, 0, 0): q = -2 h Gᵀ W y.
+    let mut y = vec![nalgebra::DVector::zeros(6)];
+    y[0][0] = 1.0;
+    qp.set_linear_cost(&y, &[0.0; 6]);
+    assert!((qp.q[u] - (-2.0 * h * 1.0)).abs() < 1e-12);
+    assert!((qp.q[q + 4] - (-2.0 * h * 1.0 * -G)).abs() < 1e-12);
+    assert!(qp.q[u + 1].abs() < 1e-15);
+    // Dynamics: q1 = q0 + h q0' + h²/2 u, q1' = q0' + h u.
+    let a = dense(&qp.a);
+    for c in 0..6 {
+        assert!((a[(c, q + c)] - 1.0).abs() < 1e-12);
+        assert!((a[(c, u + c)] + h * h / 2.0).abs() < 1e-12);
+        assert!((a[(6 + c, qd + c)] - 1.0).abs() < 1e-12);
+        assert!((a[(6 + c, u + c)] + h).abs() < 1e-12);
+    }
+    let mut x0 = nalgebra::DVector::zeros(12);
+    x0[0] = 0.05;
+    x0[6] = 0.2;
+    qp.set_dynamics_rhs(&x0, &y);
+    assert!((qp.b[0] - (0.05 + h * 0.2)).abs() < 1e-12);
+    assert!((qp.b[6] - 0.2).abs() < 1e-12);
+    // Terminal rest rows, then leg rows with the Jacobian at neutral.
+    for c in 0..6 {
+        assert_eq!(a[(12 + c, qd + c)], 1.0);
+    }
+    let r = qp.node_row(1);
+    for leg in 0..6 {
+        for c in 0..6 {
+            assert!((a[(r + leg, q + c)] - j0[(leg, c)]).abs() < 1e-15);
+            assert!((a[(r + 6 + leg, q + c)] + j0[(leg, c)]).abs() < 1e-15);
+            assert!((a[(r + 12 + leg, qd + c)] - j0[(leg, c)]).abs() < 1e-15);
+        }
+    }
+}
+
+#[test]
+fn felt_matrices_match_small_angle_kinematics() {
+    // Head 1 m above the upper frame: pitch acceleration α_y moves the head forward by α_y r_z.
+    let (cf, df) = felt_matrices(&Vector3::new(0.0, 0.0, 1.0));
+    assert!((df[(0, 4)] - 1.0).abs() < 1e-15);
+    assert!((df[(1, 3)] + 1.0).abs() < 1e-15);
+    assert_eq!(cf[(0, 4)], -G);
+    assert_eq!(cf[(1, 3)], G);
+}
+
+/// The margin covers the linearisation error for plan-to-plan deviations up to 3 cm and 2 deg
+/// per coordinate anywhere in the workspace.
+#[test]
+fn linearised_leg_error_within_margin() {
+    let p = Platform::default_ifv();
+    let margin = MpcConfig::default().stroke_margin_m;
+    let mut seed: u64 = 0x1234_5678;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let lo = p.pose_limits.min.to_array();
+    let hi = p.pose_limits.max.to_array();
+    let mut worst: f64 = 0.0;
+    let mut n = 0;
+    while n < 5000 {
+        let q: [f64; 6] =
+            std::array::from_fn(|c| 0.5 * (lo[c] + hi[c]) + 0.5 * (hi[c] - lo[c]) * rnd());
+        let pose = Pose::from_array(q);
+        if !p.check_workspace(&pose).is_ok() {
+            continue;
+        }
+        n += 1;
+        let d: [f64; 6] =
+            std::array::from_fn(|c| if c < 3 { 0.03 } else { 2f64.to_radians() } * rnd());
+        let j = p.jacobian_pose(&pose);
+        let lin = p.displacements(&pose) + j * Vector6::from(d);
+        let truth = p.displacements(&Pose::from_vector(&(pose.to_vector() + Vector6::from(d))));
+        worst = worst.max((truth - lin).amax());
+    }
+    assert!(
+        worst < margin,
+        "worst linearisation error {worst} m >= margin {margin} m"
+    );
+    assert!(
+        worst > 1e-5,
+        "the test must probe a real nonlinearity, got {worst}"
+    );
+}
+
+fn false_rate(pose: &Pose, vel: &Vector6<f64>, w_vehicle: &Vector3<f64>) -> f64 {
+    let rates = Vector3::new(vel[3], vel[4], vel[5]);
+    let wb = pose.body_rate_matrix() * rates;
+    (0..3)
+        .map(|a| {
+            let (lo, hi) = (w_vehicle[a].min(0.0), w_vehicle[a].max(0.0));
+            (wb[a] - hi).max(lo - wb[a]).max(0.0)
+        })
+        .fold(0.0, f64::max)
+}
+
+fn check_run(name: &str, profile: impl Fn(f64) -> VehicleMotion, seconds: f64) -> (usize, f64) {
+    let p = Platform::default_ifv();
+    let cfg = MpcConfig {
+        budget_ms: 1e3,
+        ..MpcConfig::default()
+    };
+    let mut m = MpcWashout::new(&cfg, &p, DT).unwrap();
+    let thr = 3f64.to_radians();
+    let mut fallbacks = 0;
+    let mut max_pitch: f64 = 0.0;
+    let mut prev: Option<Pose> = None;
+    for k in 0..(seconds / DT) as usize {
+        let v = profile(k as f64 * DT);
+        let out = m
+            .step(&CueInput {
+                now: v,
+                dt: DT,
+                preview: &[],
+            })
+            .unwrap();
+        if out.status != CueStatus::Nominal {
+            fallbacks += 1;
+        }
+        let c = out.command;
+        assert!(c.is_finite(), "{name}: non-finite command at tick {k}");
+        let rep = p.check_workspace(&c.pose);
+        assert!(rep.is_ok(), "{name}: tick {k}: {rep}");
+        let speed = (p.jacobian_pose(&c.pose) * c.velocity).amax();
+        assert!(
+            speed <= p.max_speed + 1e-6,
+            "{name}: piston speed {speed} at tick {k}"
+        );
+        let fr = false_rate(&c.pose, &c.velocity, &v.angular_velocity);
+        assert!(
+            fr <= thr * 1.02 + 1e-4,
+            "{name}: false rotation rate {} deg/s at tick {k}",
+            fr.to_degrees()
+        );
+        if let Some(pp) = prev {
+            // Output velocity consistent with the pose sequence.
+            let fd = (c.pose.to_vector() - pp.to_vector()) / DT;
+            assert!(
+                (fd - c.velocity).amax() < 0.05,
+                "{name}: velocity inconsistent at {k}"
+            );
+        }
+        prev = Some(c.pose);
+        max_pitch = max_pitch.max(-c.pose.pitch);
+    }
+    (fallbacks, max_pitch)
+}
+
+#[test]
+fn closed_loop_acceleration_step_keeps_limits_and_tilts() {
+    let (fb, max_pitch) = check_run(
+        "step",
+        |t| {
+            VehicleMotion::from_acceleration(
+                Vector3::new(if t > 0.5 { 1.0 } else { 0.0 }, 0.0, 0.0),
+                Vector3::zeros(),
+            )
+        },
+        15.0,
+    );
+    assert_eq!(fb, 0);
+    // Sustained 1 m/s² forward: tilt coordination emerges, nose up towards asin(1/G) = 5.86 deg
+    // (the otolith's gain makes a little less enough).
+    assert!(
+        max_pitch.to_degrees() > 3.0,
+        "max nose-up pitch {} deg",
+        max_pitch.to_degrees()
+    );
+    assert!(max_pitch.to_degrees() < 8.0);
+}
+
+#[test]
+fn closed_loop_braking_keeps_limits() {
+    // 60 km/h to standstill at 7 m/s² with 0.3 s jerk-limited onset.
+    let v0 = 60.0 / 3.6;
+    let t_stop = 1.0 + v0 / 7.0;
+    check_run(
+        "braking",
+        move |t| {
+            let a = if t < 1.0 {
+                0.0
+            } else if t < 1.3 {
+                -7.0 * (t - 1.0) / 0.3
+            } else if t < t_stop + 0.15 {
+                -7.0
+            } else {
+                0.0
+            };
+            VehicleMotion::from_acceleration(
+                Vector3::new(a, 0.0, 0.0),
+                Vector3::new(0.0, if (1.0..1.5).contains(&t) { 0.05 } else { 0.0 }, 0.0),
+            )
+        },
+        10.0,
+    );
+}
+
+#[test]
+fn fallback_follows_plan_then_brakes_within_limits() {
+    let p = Platform::default_ifv();
+    let cfg = MpcConfig {
+        budget_ms: 1e3,
+        ..MpcConfig::default()
+    };
+    let mut m = MpcWashout::new(&cfg, &p, DT).unwrap();
+    let v =
+        VehicleMotion::from_acceleration(Vector3::new(1.5, -1.0, 0.0), Vector3::new(0.0, 0.0, 0.1));
+    for _ in 0..150 {
+        let out = m
+            .step(&CueInput {
+                now: v,
+                dt: DT,
+                preview: &[],
+            })
+            .unwrap();
+        assert_eq!(out.status, CueStatus::Nominal);
+    }
+    m.set_budget_ms(1e-9).unwrap();
+    let mut last = None;
+    for k in 0..1500 {
+        let out = m
+            .step(&CueInput {
+                now: v,
+                dt: DT,
+                preview: &[],
+            })
+            .unwrap();
+        assert_eq!(
+            out.status,
+            CueStatus::Fallback(FallbackReason::OverBudget),
+            "tick {k}"
+        );
+        let rep = p.check_workspace(&out.command.pose);
+        assert!(rep.is_ok(), "fallback tick {k}: {rep}");
+        let fr = false_rate(
+            &out.command.pose,
+            &out.command.velocity,
+            &v.angular_velocity,
+        );
+        assert!(
+            fr <= 3f64.to_radians() * 1.02,
+            "fallback false rotation rate {} deg/s at {k}",
+            fr.to_degrees()
+        );
+        last = Some(out.command);
+    }
+    let c = last.unwrap();
+    assert!(
+        c.pose.to_vector().amax() < 0.01,
+        "not braked to neutral: {:?}",
+        c.pose
+    );
+    assert!(c.velocity.amax() < 0.01);
+    assert_eq!(m.stats().fallbacks, 1500);
+}
+
+#[test]
+fn solver_failure_falls_back() {
+    let p = Platform::default_ifv();
+    let mut cfg = MpcConfig::default();
+    cfg.solver.max_iter = 1;
+    let mut m = MpcWashout::new(&cfg, &p, DT).unwrap();
+    let v = VehicleMotion::from_acceleration(Vector3::new(2.0, 0.0, 0.0), Vector3::zeros());
+    let out = m
+        .step(&CueInput {
+            now: v,
+            dt: DT,
+            preview: &[],
+        })
+        .unwrap();
+    assert_eq!(
+        out.status,
+        CueStatus::Fallback(FallbackReason::SolverStatus)
+    );
+    assert!(p.check_workspace(&out.command.pose).is_ok());
+}
+
+#[test]
+fn bad_input_and_config_rejected() {
+    let p = Platform::default_ifv();
+    let mut m = MpcWashout::new(&MpcConfig::default(), &p, DT).unwrap();
+    let mut v = VehicleMotion::at_rest();
+    v.specific_force.x = f64::NAN;
+    assert!(m
+        .step(&CueInput {
+            now: v,
+            dt: DT,
+            preview: &[]
+        })
+        .is_err());
+    let e = m
+        .step(&CueInput {
+            now: VehicleMotion::at_rest(),
+            dt: 0.02,
+            preview: &[],
+        })
+        .unwrap_err();
+    assert!(e.to_string().contains("0.02"), "{e}");
+    let cfg = MpcConfig {
+        horizon_s: -1.0,
+        ..MpcConfig::default()
+    };
+    let e = MpcWashout::new(&cfg, &p, DT).err().unwrap().to_string();
+    assert!(e.contains("mpc.horizon_s") && e.contains("-1"), "{e}");
+    let mut cfg = MpcConfig::default();
+    cfg.solver.linear_solver = "mumps".into();
+    let e = MpcWashout::new(&cfg, &p, DT).err().unwrap().to_string();
+    assert!(e.contains("linear_solver") && e.contains("mumps"), "{e}");
+}
