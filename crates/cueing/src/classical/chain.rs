@@ -218,3 +218,55 @@ impl RotationAxis {
         self.sys.x[1] = q[1];
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With a unit "high-pass" (`B = 1`) the chain is the paper's `1/(s - lambda)^2` alone; its
+    /// step response is `(1 - (1 - lambda t) e^(lambda t)) / lambda^2` (no overshoot).
+    #[test]
+    fn double_integrator_with_feedback_matches_closed_form() {
+        let dt = 0.01;
+        for &lambda in &[-std::f64::consts::PI, -1.0, -5.0] {
+            let mut ax =
+                TranslationAxis::new(&TransferFunction::gain(1.0), 1.0, lambda, dt).unwrap();
+            let mut prev = -1.0;
+            for k in 0..2000 {
+                let t = k as f64 * dt;
+                let o = ax.step(1.0);
+                let expect = (1.0 - (1.0 - lambda * t) * (lambda * t).exp()) / (lambda * lambda);
+                let vel = t * (lambda * t).exp(); // d/dt of the closed form
+                let acc = (1.0 + lambda * t) * (lambda * t).exp();
+                assert!(
+                    (o.pos - expect).abs() < 1e-12,
+                    "lambda {lambda} t {t}: {} vs {expect}",
+                    o.pos
+                );
+                assert!((o.vel - vel).abs() < 1e-12);
+                assert!((o.acc - acc).abs() < 1e-12);
+                assert!(o.pos >= prev, "monotone step response");
+                assert!(o.pos <= 1.0 / (lambda * lambda) + 1e-12, "no overshoot");
+                prev = o.pos;
+            }
+        }
+    }
+
+    /// The rotational channel `s/(s + 1)^2` from a unit rate step gives the angle `t e^-t`.
+    #[test]
+    fn rotation_channel_matches_closed_form_and_resets() {
+        let dt = 0.01;
+        let tf = TransferFunction::new(vec![1.0, 0.0], vec![1.0, 2.0, 1.0]).unwrap();
+        let mut r = RotationAxis::new(&tf, 0.5, dt).unwrap();
+        for k in 0..1000 {
+            let t = k as f64 * dt;
+            let o = r.step(1.0);
+            assert!((o.angle - 0.5 * t * (-t).exp()).abs() < 1e-12);
+            assert!((o.rate - 0.5 * (1.0 - t) * (-t).exp()).abs() < 1e-12);
+            assert!((o.acc - 0.5 * (t - 2.0) * (-t).exp()).abs() < 1e-12);
+        }
+        r.reset(0.2, -0.1, 0.3);
+        let o = r.step(0.3);
+        assert!((o.angle - 0.2).abs() < 1e-14 && (o.rate + 0.1).abs() < 1e-14);
+    }
+}
