@@ -1,0 +1,201 @@
+//! [`Recorder`]: an [`Actuator`] that writes every setpoint and feedback sample to CSV, either
+//! wrapping another backend or standing alone in front of an [`IdealRig`].
+//!
+//! # CSV format
+//!
+//! One header line, then one row per [`poll`](Actuator::poll):
+//!
+//! ```text
+//! t,state,sp_v1,...,sp_v6,sp_dv1,...,sp_dv6,fb_v1,...,fb_v6,faults
+//! ```
+//!
+//! * `t` — time of the sample, s: the sum of the `dt` passed to `poll` so far;
+//! * `state` — [`RigState::name`] of the feedback, or `error` when `poll` failed (then the
+//!   `fb_v*` columns are `NaN` and `faults` is 0);
+//! * `sp_v1..6` — the latest setpoint sent before this poll, piston displacements, m;
+//! * `sp_dv1..6` — its velocity feed-forward, m/s;
+//! * `fb_v1..6` — measured displacements, m;
+//! * `faults` — latched fault bits ([`Faults`]) as a decimal integer.
+//!
+//! Numbers are written with Rust's shortest round-trip formatting, so they read back exactly.
+//! Rows go through a [`BufWriter`] with `write!` (no per-tick allocation).
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector6;
+use washout_kinematics::{FkOptions, Platform, Pose, LEGS};
+
+use crate::{Actuator, Faults, Feedback, RigError, RigState, Setpoint};
+
+/// The CSV header written by [`Recorder`].
+pub const CSV_HEADER: &str = "t,state,sp_v1,sp_v2,sp_v3,sp_v4,sp_v5,sp_v6,sp_dv1,sp_dv2,sp_dv3,sp_dv4,sp_dv5,sp_dv6,fb_v1,fb_v2,fb_v3,fb_v4,fb_v5,fb_v6,faults";
+
+/// A perfect rig: engages and parks at once, its displacements equal the latest setpoint while
+/// engaged and neutral otherwise. For dry runs (`record:FILE`).
+#[derive(Debug, Clone)]
+pub struct IdealRig {
+    platform: Platform,
+    state: RigState,
+    displacement: Vector6<f64>,
+    guess: Pose,
+}
+
+impl IdealRig {
+    /// A parked ideal rig for `platform`.
+    pub fn new(platform: &Platform) -> IdealRig {
+        IdealRig { platform: platform.clone(), state: RigState::Parked, displacement: Vector6::zeros(), guess: Pose::NEUTRAL }
+    }
+}
+
+impl Actuator for IdealRig {
+    fn name(&self) -> &'static str {
+        "ideal"
+    }
+    fn engage(&mut self) -> Result<(), RigError> {
+        self.state = RigState::Engaged;
+        Ok(())
+    }
+    fn park(&mut self) -> Result<(), RigError> {
+        self.state = RigState::Parked;
+        self.displacement = Vector6::zeros();
+        Ok(())
+    }
+    fn reset(&mut self) -> Result<(), RigError> {
+        Err(RigError::InvalidTransition { request: "reset", state: self.state })
+    }
+    fn send(&mut self, setpoint: &Setpoint) -> Result<(), RigError> {
+        setpoint.check_finite()?;
+        setpoint.check_range(self.platform.stroke_min, self.platform.stroke_max)?;
+        if self.state == RigState::Engaged {
+            self.displacement = setpoint.displacement;
+        }
+        Ok(())
+    }
+    fn poll(&mut self, dt: f64) -> Result<Feedback, RigError> {
+        if !(dt.is_finite() && dt >= 0.0) {
+            return Err(RigError::BadTimeStep { dt, max: f64::INFINITY });
+        }
+        let opts = FkOptions { max_iterations: 30, tolerance: 1e-9 };
+        let pose = self.platform.forward_kinematics(&self.displacement, &self.guess, &opts).ok().map(|s| s.pose);
+        if let Some(p) = pose {
+            self.guess = p;
+        }
+        Ok(Feedback { state: self.state, displacement: self.displacement, pose, faults: Faults::NONE, fresh: true })
+    }
+    fn state(&self) -> RigState {
+        self.state
+    }
+}
+
+/// CSV-recording backend (see the module documentation for the format).
+pub struct Recorder {
+    inner: Box<dyn Actuator>,
+    out: BufWriter<File>,
+    path: PathBuf,
+    t: f64,
+    last: Setpoint,
+    rows: u64,
+}
+
+impl std::fmt::Debug for Recorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Recorder")
+            .field("inner", &self.inner.name())
+            .field("path", &self.path)
+            .field("t", &self.t)
+            .field("rows", &self.rows)
+            .finish()
+    }
+}
+
+impl Recorder {
+    /// Record everything passing to and from `inner` into a new CSV file at `path`
+    /// (created or truncated; the header is written at once).
+    pub fn new(inner: Box<dyn Actuator>, path: impl AsRef<Path>) -> Result<Recorder, RigError> {
+        let path = path.as_ref().to_path_buf();
+        let file = File::create(&path).map_err(|e| RigError::io(format!("create {}", path.display()), &e))?;
+        let mut out = BufWriter::with_capacity(1 << 16, file);
+        writeln!(out, "{CSV_HEADER}").map_err(|e| RigError::io(format!("write {}", path.display()), &e))?;
+        Ok(Recorder { inner, out, path, t: 0.0, last: Setpoint::NEUTRAL, rows: 0 })
+    }
+
+    /// Record in front of an [`IdealRig`] for `platform` (no hardware).
+    pub fn standalone(platform: &Platform, path: impl AsRef<Path>) -> Result<Recorder, RigError> {
+        Recorder::new(Box::new(IdealRig::new(platform)), path)
+    }
+
+    /// The file written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Rows written so far (not counting the header).
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Flush buffered rows to the file.
+    pub fn flush(&mut self) -> Result<(), RigError> {
+        self.out.flush().map_err(|e| RigError::io(format!("flush {}", self.path.display()), &e))
+    }
+
+    /// Flush and hand back the wrapped backend.
+    pub fn into_inner(mut self) -> Result<Box<dyn Actuator>, RigError> {
+        self.flush()?;
+        Ok(self.inner)
+    }
+
+    fn write_row(&mut self, state: &str, fb: &Vector6<f64>, faults: Faults) -> std::io::Result<()> {
+        let o = &mut self.out;
+        write!(o, "{},{}", self.t, state)?;
+        for i in 0..LEGS {
+            write!(o, ",{}", self.last.displacement[i])?;
+        }
+        for i in 0..LEGS {
+            write!(o, ",{}", self.last.velocity[i])?;
+        }
+        for v in fb.iter() {
+            write!(o, ",{v}")?;
+        }
+        writeln!(o, ",{}", faults.0)
+    }
+}
+
+impl Actuator for Recorder {
+    fn name(&self) -> &'static str {
+        "record"
+    }
+    fn engage(&mut self) -> Result<(), RigError> {
+        self.inner.engage()
+    }
+    fn park(&mut self) -> Result<(), RigError> {
+        self.inner.park()
+    }
+    fn reset(&mut self) -> Result<(), RigError> {
+        self.inner.reset()
+    }
+    fn send(&mut self, setpoint: &Setpoint) -> Result<(), RigError> {
+        self.last = *setpoint;
+        self.inner.send(setpoint)
+    }
+    fn poll(&mut self, dt: f64) -> Result<Feedback, RigError> {
+        let result = self.inner.poll(dt);
+        if dt.is_finite() && dt >= 0.0 {
+            self.t += dt;
+        }
+        let written = match &result {
+            Ok(fb) => self.write_row(fb.state.name(), &fb.displacement, fb.faults),
+            Err(_) => self.write_row("error", &Vector6::repeat(f64::NAN), Faults::NONE),
+        };
+        self.rows += 1;
+        if let Err(e) = written {
+            return Err(RigError::io(format!("write {}", self.path.display()), &e));
+        }
+        result
+    }
+    fn state(&self) -> RigState {
+        self.inner.state()
+    }
+}
