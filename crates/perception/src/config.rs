@@ -293,7 +293,11 @@ impl VestibularConfig {
                     tau_long_s: c.otolith_tau_long_s,
                     tau_short_s: c.otolith_tau_short_s,
                 };
-                oto.validate("custom.otolith")?;
+                // Errors name the TOML keys.
+                positive("custom", "otolith_gain", c.otolith_gain)?;
+                positive("custom", "otolith_tau_lead_s", c.otolith_tau_lead_s)?;
+                positive("custom", "otolith_tau_long_s", c.otolith_tau_long_s)?;
+                positive("custom", "otolith_tau_short_s", c.otolith_tau_short_s)?;
                 positive("custom", "canal_tau_adapt_s", c.canal_tau_adapt_s)?;
                 if let Some(ts) = c.canal_tau_neural_s {
                     positive("custom", "canal_tau_neural_s", ts)?;

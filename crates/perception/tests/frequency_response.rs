@@ -31,8 +31,10 @@ fn canal_formula(p: &CanalParams, w: f64) -> Complex<f64> {
 /// The transfer functions hold the published formulas.
 #[test]
 fn transfer_functions_are_the_published_formulas() {
-    let mut lag = VestibularConfig::default();
-    lag.canal_neural_lag = Some(true);
+    let lag = VestibularConfig {
+        canal_neural_lag: Some(true),
+        ..Default::default()
+    };
     let cases: [(VestibularConfig, OtolithParams, [CanalParams; 3]); 4] = [
         (
             VestibularConfig::default(),
@@ -60,7 +62,7 @@ fn transfer_functions_are_the_published_formulas() {
     ];
     for (cfg, oto, canal) in cases {
         let p = cfg.params().unwrap();
-        for axis in 0..3 {
+        for (axis, canal_axis) in canal.iter().enumerate() {
             for w in [0.01, 0.1, 0.5, 1.0, 3.0, 10.0, 50.0] {
                 let h = p.otolith_tf(axis).freq_response(w);
                 let e = otolith_formula(&oto, w);
@@ -70,7 +72,7 @@ fn transfer_functions_are_the_published_formulas() {
                     cfg.model
                 );
                 let h = p.canal_tf(axis).freq_response(w);
-                let e = canal_formula(&canal[axis], w);
+                let e = canal_formula(canal_axis, w);
                 assert!(
                     (h - e).norm() < 1e-12 * e.norm(),
                     "{:?} canal {axis} at {w}: {h} vs {e}",
@@ -161,8 +163,10 @@ fn measured_gain(
 #[test]
 fn sinusoid_fits_match_freq_response() {
     let dt = 0.001;
-    let mut lag = VestibularConfig::default();
-    lag.canal_neural_lag = Some(true);
+    let lag = VestibularConfig {
+        canal_neural_lag: Some(true),
+        ..Default::default()
+    };
     for cfg in [
         lag,
         VestibularConfig::with_model(VestibularModelKind::ReidNahon),
