@@ -4,7 +4,8 @@
 //!
 //! The app runs two [`VestibularModel`]s side by side: one on the vehicle's motion (what the
 //! driver would feel in the real vehicle) and one on the simulator's felt motion
-//! ([`cab::felt_in_cab`]); the difference of their outputs is the perception error. The MPC
+//! ([`cab::felt_in_cab`]); the difference of their outputs is the perception error
+//! ([`PerceptionTracker`] does both). The MPC
 //! builds its prediction model from the same continuous transfer functions
 //! ([`VestibularParams::otolith_tf`], [`VestibularParams::canal_tf`]).
 //!
@@ -41,12 +42,14 @@
 pub mod cab;
 mod config;
 mod model;
+mod tracker;
 
 pub use config::{
     CanalParams, CustomVestibular, OtolithParams, VestibularConfig, VestibularModelKind,
     VestibularParams,
 };
 pub use model::{Perceived, VestibularModel};
+pub use tracker::{PerceptionTracker, TrackedPerception};
 
 /// Errors when configuring or running the perception models.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -84,9 +87,9 @@ pub enum PerceptionError {
     #[error("sample time must be positive and finite, got {0} s")]
     BadSampleTime(f64),
     /// An input to the model is NaN or infinite.
-    #[error("non-finite vestibular input {input}[{axis}] = {value}")]
+    #[error("non-finite perception input {input}[{axis}] = {value}")]
     NonFiniteInput {
-        /// `"f"` (specific force) or `"w"` (angular velocity).
+        /// `"f"` (specific force), `"w"` (angular velocity) or `"head"` (head point).
         input: &'static str,
         /// Axis 0..3.
         axis: usize,
