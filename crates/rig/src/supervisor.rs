@@ -8,10 +8,9 @@
 //! * the speed limit `|v'| <= V = speed_fraction · max_speed`;
 //! * the acceleration limit `|v'_k - v'_{k-1}| <= A dt`, `A = accel_fraction · max_accel`;
 //! * braking-distance soft limits near the ends: moving towards an end at distance `d`, the speed
-//!   must allow a stop within `d` at deceleration `A`: `v' <= min(V, b(d), d/dt)` with the
-//!   discrete-time braking speed `b(d) = A dt (sqrt(1/4 + 2 d / (A dt²)) - 1/2)` (→ `sqrt(2 A d)`
-//!   as `dt → 0`; it is the largest `v' = k A dt` whose braking sequence `k, k-1, …, 1` times
-//!   `A dt²` covers at most `d`).
+//!   must allow a stop within `d` at deceleration `A`: `v' <= min(V, b(d))` with the exact
+//!   discrete-time braking speed `b(d)` of [`braking_speed`] (`b(d) <= d/dt`, → `sqrt(2 A d)` as
+//!   `dt → 0`): the reference's `v <= min(V, sqrt(2 A d), d/Ts)` made exact for a sampled loop.
 //!
 //! # Algorithm (per leg, output state `p`, `v'`)
 //!
@@ -20,7 +19,7 @@
 //!    stroke — is rejected as a whole (counted) and the target becomes neutral (`r = 0`); so does
 //!    [`Supervisor::stale`].
 //! 2. Target speed `r' = clamp((r - r_prev)/dt, ±V)` (0 when washing to neutral), remaining
-//!    error `e = r - p - r' dt`, wanted speed `w = r' + sign(e) min(|e|/dt, b(|e|))`: a feasible
+//!    error `e = r - p - r' dt`, wanted speed `w = r' + sign(e) b(|e|)`: a feasible
 //!    input (reachable within the limits) is passed through exactly, a jump is approached with a
 //!    braking profile instead of overshooting.
 //! 3. `w` is limited by acceleration (`accel`), then speed (`speed`), then the braking-distance
@@ -130,14 +129,21 @@ pub struct Supervisor {
     flags: ClampFlags,
 }
 
-/// Largest speed from which braking at `a` in steps of `dt` stops within `d`:
-/// `min(a dt (sqrt(1/4 + 2 d/(a dt²)) - 1/2), d/dt)`, 0 for `d <= 0`.
+/// Largest speed `v` (applied over the next tick) from which braking at deceleration `a` in
+/// ticks of `dt` stops within the distance `d` (this tick's travel included), 0 for `d <= 0`.
+///
+/// Braking from `v` the speeds are `v, v - a dt, …, v - m a dt` (`m = floor(v / (a dt))`), then 0,
+/// covering `S(v) = dt ((m+1) v - a dt m(m+1)/2)`; `S` is increasing and piecewise linear, and
+/// `braking_speed = S⁻¹(d) = (d/dt + a dt m(m+1)/2) / (m+1)` with
+/// `m = floor(sqrt(1/4 + 2 d / (a dt²)) - 1/2)`. It equals `d/dt` below one step
+/// (`d <= a dt²`) and tends to `sqrt(2 a d)` as `dt → 0`. The bound is consistent with the
+/// acceleration limit: after a tick at `v <= S⁻¹(d)` the bound is at least `v - a dt`.
 pub fn braking_speed(d: f64, a: f64, dt: f64) -> f64 {
     if d <= 0.0 {
         return 0.0;
     }
-    let k = (0.25 + 2.0 * d / (a * dt * dt)).sqrt() - 0.5;
-    (a * dt * k).min(d / dt)
+    let m = ((0.25 + 2.0 * d / (a * dt * dt)).sqrt() - 0.5).floor().max(0.0);
+    (d / dt + a * dt * m * (m + 1.0) / 2.0) / (m + 1.0)
 }
 
 impl Supervisor {
@@ -267,10 +273,7 @@ impl Supervisor {
             let (p, v, r) = (self.p[i], self.v[i], target[i]);
             let rd = if hold_target { 0.0 } else { ((r - self.r_prev[i]) / dt).clamp(-vm, vm) };
             let e = r - p - rd * dt;
-            let mut w = rd + e.signum() * (e.abs() / dt).min(braking_speed(e.abs(), am, dt));
-            if e == 0.0 {
-                w = rd;
-            }
+            let mut w = rd + e.signum() * braking_speed(e.abs(), am, dt);
             if (w - v).abs() > am * dt {
                 w = v + (w - v).signum() * am * dt;
                 flags.accel = true;
