@@ -244,8 +244,9 @@ fn resample(times: &[f64], values: &[[f64; 6]], dt: f64) -> VehicleTrace {
         let s = ((tk - ta) / (tb - ta)).clamp(0.0, 1.0);
         let (a, b) = (values[i], values[i + 1]);
         for c in 0..3 {
-            trace.accel[k][c] = a[c] + (b[c] - a[c]) * s;
-            trace.omega[k][c] = a[c + 3] + (b[c + 3] - a[c + 3]) * s;
+            // (1 - s) a + s b is exact at both ends (s = 0 gives a, s = 1 gives b).
+            trace.accel[k][c] = (1.0 - s) * a[c] + s * b[c];
+            trace.omega[k][c] = (1.0 - s) * a[c + 3] + s * b[c + 3];
         }
     }
     trace
