@@ -10,11 +10,12 @@ impl Platform {
     /// Row i is `[u_iᵀ, ((R a_i) × u_i)ᵀ]` with `u_i` the unit leg vector.
     pub fn jacobian_twist(&self, pose: &Pose) -> Matrix6<f64> {
         let r = pose.rotation();
-        let legs = self.leg_vectors(pose);
+        let p = pose.origin(self.z0);
         let mut j = Matrix6::zeros();
         for i in 0..LEGS {
-            let u: Vector3<f64> = legs[i] / legs[i].norm();
             let ra = r * self.top[i];
+            let l: Vector3<f64> = ra + p - self.base[i];
+            let u = l / l.norm();
             let m = ra.cross(&u);
             for k in 0..3 {
                 j[(i, k)] = u[k];

@@ -64,8 +64,9 @@ const H: f64 = 1e-5;
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 10_000,
-        // Samples outside the stroke are rejected (about a third of the limit box).
-        max_global_rejects: 100_000,
+        // Samples outside the stroke are rejected: only about 15 % of the per-axis limit box
+        // lies inside the stroke, so ~55 000 draws are rejected for 10 000 accepted cases.
+        max_global_rejects: 1_000_000,
         ..ProptestConfig::default()
     })]
 
@@ -92,7 +93,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2_000, max_global_rejects: 100_000, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 2_000, max_global_rejects: 1_000_000, ..ProptestConfig::default() })]
 
     /// `jacobian_pose` column k equals `(v(q + h e_k) - v(q - h e_k)) / 2h`.
     #[test]
