@@ -190,6 +190,11 @@ impl Emulator {
         EmulatorHandle(Arc::clone(&self.status))
     }
 
+    /// Accept datagrams only from `peer` (or from anyone with `None`); takes effect at once.
+    pub fn set_allowed_peer(&mut self, peer: Option<SocketAddr>) {
+        self.config.allowed_peer = peer;
+    }
+
     /// The counters so far.
     pub fn counters(&self) -> EmulatorCounters {
         self.counters
@@ -306,6 +311,8 @@ impl Emulator {
             state: MachineState::from_rig_state(self.rig.state()),
             values: lengths_from_displacements(self.rig.platform(), &self.rig.displacement()),
         };
+        // Publish first, so that a host that has the response also sees its effect in the status.
+        self.publish();
         match self.socket.send_to(&response.encode(), from) {
             Ok(_) => self.counters.responses_sent += 1,
             Err(_) => self.counters.send_errors += 1,
