@@ -124,6 +124,19 @@ fn the_templates_are_valid() {
 }
 
 #[test]
+fn integers_are_accepted_as_numbers() {
+    let t = edit(&with("z0 = 1.1", "z0 = 1"), "v0 = 1.36239254203\n", "");
+    let p = Platform::from_toml_str(&t, "t").expect("integer z0");
+    assert_eq!(p.z0, 1.0);
+    // v0 then follows from the geometry: sqrt(r_h² + 1²) with r_h² = 0.646113 m².
+    assert!(
+        (p.v0[0] - (0.646_113_438_6f64 + 1.0).sqrt()).abs() < 1e-9,
+        "{}",
+        p.v0[0]
+    );
+}
+
+#[test]
 fn the_default_file_loads_and_equals_the_embedded_copy() {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/platforms/ifv-hydraulic.toml");
