@@ -116,9 +116,9 @@ fn split_parts_add_up_to_the_input_for_random_inputs() {
             let a = [5.0 * rng.next(), 5.0 * rng.next(), 5.0 * rng.next()];
             tick(&mut cw, vehicle(a, [0.0; 3]));
             let d = cw.diagnostics();
-            for i in 0..3 {
-                assert!((d.a_lf[i] + d.a_hf[i] - a[i]).abs() < 1e-12);
-                assert!((d.accel[i] - a[i]).abs() < 1e-12);
+            for (i, ai) in a.iter().enumerate() {
+                assert!((d.a_lf[i] + d.a_hf[i] - ai).abs() < 1e-12);
+                assert!((d.accel[i] - ai).abs() < 1e-12);
             }
         }
     }
