@@ -2,7 +2,11 @@
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "washout", version, about = "Motion cueing for 6-DOF hydraulic Stewart platforms")]
+#[command(
+    name = "washout",
+    version,
+    about = "Motion cueing for 6-DOF hydraulic Stewart platforms"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

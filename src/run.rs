@@ -1,10 +1,200 @@
-//! `washout run` (placeholder).
+//! `washout run`: one scenario offline, outputs in a folder.
+use std::path::{Path, PathBuf};
+
+use washout_cueing::{CueingConfig, Mode};
+use washout_kinematics::Platform;
+use washout_scenario::{read_csv, Scenario, VehicleTrace};
+
+use crate::sim::{simulate, write_timeseries, SimOptions, SimResult};
+
+/// The default controller configuration (`problems/configs/default.toml`), embedded.
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../problems/configs/default.toml");
 
 /// Arguments of `washout run`.
-#[derive(Debug, clap::Args)]
-pub struct RunArgs {}
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML); default: the embedded ISO 3888-1 double lane change at 80 km/h.
+    #[arg(long, conflicts_with = "input")]
+    pub scenario: Option<PathBuf>,
+    /// A recorded drive in CSV (`t,ax,ay,az,wx,wy,wz`, SI units) instead of a scenario.
+    #[arg(long)]
+    pub input: Option<PathBuf>,
+    /// Control rate for `--input`, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub rate: f64,
+    /// Cueing algorithm.
+    #[arg(long, default_value = "classical")]
+    pub mode: Mode,
+    /// Platform file (TOML); default: the scenario's, else the embedded IFV base.
+    #[arg(long)]
+    pub platform: Option<PathBuf>,
+    /// Controller configuration (TOML); default: the scenario's, else the embedded default.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output folder; default `out/<scenario>-<mode>`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write sampled ticks' QPs (MPC) in Clarabel's JSON format into this folder.
+    #[arg(long)]
+    pub export_qp: Option<PathBuf>,
+    /// Tick interval between exported QPs.
+    #[arg(long, default_value_t = 100)]
+    pub export_every: usize,
+    /// Give the MPC a perfect preview of the scenario's future (an oracle, for research);
+    /// sets `mpc.preview = true`.
+    #[arg(long)]
+    pub preview: bool,
+    /// Skip the plots.
+    #[arg(long)]
+    pub no_plots: bool,
+}
 
-/// Run one scenario.
-pub fn main(_args: RunArgs) -> Result<(), Box<dyn std::error::Error>> {
-    Err("not built yet".into())
+/// Errors of the application, each naming the file and the cause.
+pub type AppError = Box<dyn std::error::Error + Send + Sync>;
+
+/// A scenario resolved to everything a run needs.
+pub struct Loaded {
+    /// Scenario name.
+    pub name: String,
+    /// The vehicle motion at the tick rate.
+    pub trace: VehicleTrace,
+    /// The platform.
+    pub platform: Platform,
+    /// The controller configuration.
+    pub config: CueingConfig,
+}
+
+/// Load the platform, config and motion for a scenario (or the embedded default), with the
+/// command line's `--platform` / `--config` taking precedence over the scenario's.
+pub fn load(
+    scenario: Option<&Path>,
+    input: Option<&Path>,
+    rate: f64,
+    platform: Option<&Path>,
+    config: Option<&Path>,
+) -> Result<Loaded, AppError> {
+    let (name, trace, sc_platform, sc_config) = if let Some(csv) = input {
+        let name = csv
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "input".into());
+        (name, read_csv(csv, rate)?, None, None)
+    } else {
+        let sc = match scenario {
+            Some(p) => Scenario::from_file(p)?,
+            None => Scenario::default_embedded(),
+        };
+        let trace = sc.sample()?;
+        (
+            sc.name.clone(),
+            trace,
+            sc.platform.clone(),
+            sc.config.clone(),
+        )
+    };
+    let platform = match platform.map(Path::to_path_buf).or(sc_platform) {
+        Some(p) => Platform::from_file(&p)?,
+        None => Platform::default_ifv(),
+    };
+    let config = match config.map(Path::to_path_buf).or(sc_config) {
+        Some(p) => CueingConfig::from_file(&p)?,
+        None => CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "<embedded default.toml>")?,
+    };
+    Ok(Loaded {
+        name,
+        trace,
+        platform,
+        config,
+    })
+}
+
+/// Run one scenario and write its outputs.
+pub fn main(args: RunArgs) -> Result<(), AppError> {
+    let mut l = load(
+        args.scenario.as_deref(),
+        args.input.as_deref(),
+        args.rate,
+        args.platform.as_deref(),
+        args.config.as_deref(),
+    )?;
+    if args.preview {
+        l.config.mpc.preview = true;
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", l.name, args.mode)));
+    std::fs::create_dir_all(&out)
+        .map_err(|e| format!("cannot create output folder {}: {e}", out.display()))?;
+    if let Some(dir) = &args.export_qp {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    let opts = SimOptions {
+        preview: args.preview,
+        export_qp: args.export_qp.clone(),
+        export_every: args.export_every,
+        keep_rows: true,
+    };
+    let res = simulate(&l.name, &l.trace, &l.platform, &l.config, args.mode, &opts)?;
+    write_outputs(&out, &res, &l.platform, !args.no_plots)?;
+    print_summary(&res);
+    println!("wrote {}", out.display());
+    if !res.exported.is_empty() {
+        println!(
+            "exported {} QPs to {}",
+            res.exported.len(),
+            args.export_qp.unwrap().display()
+        );
+    }
+    Ok(())
+}
+
+/// Write `timeseries.csv`, `summary.json` and the plots into `out`.
+pub fn write_outputs(
+    out: &Path,
+    res: &SimResult,
+    platform: &Platform,
+    plots: bool,
+) -> Result<(), AppError> {
+    let ts = out.join("timeseries.csv");
+    write_timeseries(&ts, &res.rows).map_err(|e| format!("cannot write {}: {e}", ts.display()))?;
+    let sj = out.join("summary.json");
+    let json = serde_json::to_string_pretty(&res.summary)?;
+    std::fs::write(&sj, json + "\n").map_err(|e| format!("cannot write {}: {e}", sj.display()))?;
+    if plots {
+        crate::plot::write_plots(out, &res.rows, platform)?;
+    }
+    Ok(())
+}
+
+fn print_summary(res: &SimResult) {
+    let s = &res.summary;
+    let corr = |c: Option<f64>| c.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
+    println!(
+        "scenario {} · mode {} · {:.1} s at {:.0} Hz",
+        s.scenario, s.mode, s.duration_s, s.rate_hz
+    );
+    println!(
+        "perceived f RMSE x {:.3} y {:.3} z {:.3} m/s²  corr x {} y {} z {}",
+        s.rmse_perceived_f[0],
+        s.rmse_perceived_f[1],
+        s.rmse_perceived_f[2],
+        corr(s.corr_perceived_f[0]),
+        corr(s.corr_perceived_f[1]),
+        corr(s.corr_perceived_f[2])
+    );
+    println!(
+        "perceived w RMSE {:.2} {:.2} {:.2} deg/s · stroke used {:.0} % · stroke violations {} · false rotation {:.2} deg/s",
+        s.rmse_perceived_w[0].to_degrees(),
+        s.rmse_perceived_w[1].to_degrees(),
+        s.rmse_perceived_w[2].to_degrees(),
+        100.0 * s.max_stroke_fraction,
+        s.stroke_violations,
+        s.max_false_rotation_rate_deg_s
+    );
+    println!(
+        "tick {:.0} / {:.0} / {:.0} µs (p50/p99/max) · fallbacks {}",
+        s.tick_us.p50, s.tick_us.p99, s.tick_us.max, s.fallbacks
+    );
 }

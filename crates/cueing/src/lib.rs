@@ -45,7 +45,10 @@ impl VehicleMotion {
 
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.specific_force.iter().chain(self.angular_velocity.iter()).all(|v| v.is_finite())
+        self.specific_force
+            .iter()
+            .chain(self.angular_velocity.iter())
+            .all(|v| v.is_finite())
     }
 }
 
@@ -172,10 +175,17 @@ pub trait CueingAlgorithm: Send {
     /// Restart from the platform's current motion (bumpless switch) with the vehicle's current
     /// motion as the steady input. Internal filter states are set so that the next command
     /// continues from `state` without a jump.
-    fn reset(&mut self, state: &PlatformMotion, vehicle: &VehicleMotion) -> Result<(), CueingError>;
+    fn reset(&mut self, state: &PlatformMotion, vehicle: &VehicleMotion)
+        -> Result<(), CueingError>;
 
     /// One control tick.
     fn step(&mut self, input: &CueInput<'_>) -> Result<CueOutput, CueingError>;
+
+    /// Write the optimisation problem of the last tick to `path` in the solver's own format,
+    /// if the algorithm solves one (returns `Ok(false)` otherwise).
+    fn export_problem(&self, _path: &std::path::Path) -> std::io::Result<bool> {
+        Ok(false)
+    }
 }
 
 /// Which algorithm.
@@ -203,7 +213,9 @@ impl std::str::FromStr for Mode {
         match s {
             "classical" => Ok(Mode::Classical),
             "mpc" => Ok(Mode::Mpc),
-            other => Err(format!("unknown mode `{other}`: expected `classical` or `mpc`")),
+            other => Err(format!(
+                "unknown mode `{other}`: expected `classical` or `mpc`"
+            )),
         }
     }
 }
@@ -217,6 +229,8 @@ pub struct CueingConfig {
     pub classical: classical::ClassicalConfig,
     /// MPC parameters.
     pub mpc: mpc::MpcConfig,
+    /// The vestibular model used to evaluate perceived motion (metrics of `washout run`).
+    pub perception: washout_perception::VestibularConfig,
 }
 
 impl CueingConfig {
@@ -246,7 +260,11 @@ pub fn build(
     dt: f64,
 ) -> Result<Box<dyn CueingAlgorithm>, CueingError> {
     match mode {
-        Mode::Classical => Ok(Box::new(classical::ClassicalWashout::new(&config.classical, platform, dt)?)),
+        Mode::Classical => Ok(Box::new(classical::ClassicalWashout::new(
+            &config.classical,
+            platform,
+            dt,
+        )?)),
         Mode::Mpc => Ok(Box::new(mpc::MpcWashout::new(&config.mpc, platform, dt)?)),
     }
 }

@@ -129,6 +129,8 @@ pub struct MpcConfig {
     pub budget_ms: f64,
     /// Use the preview of the vehicle's future motion when the input carries one (an oracle).
     pub preview: bool,
+    /// The vestibular model inside the prediction (default Telban & Cardullo).
+    pub vestibular: washout_perception::VestibularConfig,
     /// Cost weights.
     pub weights: MpcWeights,
     /// Solver settings.
@@ -146,8 +148,9 @@ impl Default for MpcConfig {
             tilt_accel_limit_deg_s2: 5.0,
             yaw_accel_limit_deg_s2: 60.0,
             linear_accel_limit: 4.0,
-            budget_ms: 5.0,
+            budget_ms: 4.0,
             preview: false,
+            vestibular: washout_perception::VestibularConfig::default(),
             weights: MpcWeights::default(),
             solver: SolverConfig::default(),
         }
@@ -330,7 +333,18 @@ impl MpcWashout {
                 reason: "tick must lie in (0, 1) s".into(),
             });
         }
-        let mut tfs = telban_cardullo_tfs();
+        let params = cfg.vestibular.params().map_err(|e| CueingError::Config {
+            field: "mpc.vestibular".into(),
+            value: format!("{:?}", cfg.vestibular.model),
+            reason: e.to_string(),
+        })?;
+        let mut tfs: [TransferFunction; 6] = std::array::from_fn(|i| {
+            if i < 3 {
+                params.otolith_tf(i)
+            } else {
+                params.canal_tf(i - 3)
+            }
+        });
         if cfg.reduced_vestibular {
             for tf in tfs.iter_mut() {
                 *tf = reduce_tf(tf, 20.0, 0.05);
@@ -621,7 +635,9 @@ fn solver_settings(cfg: &MpcConfig) -> Result<DefaultSettings<f64>, CueingError>
         .iterative_refinement_enable(s.iterative_refinement)
         .direct_solve_method(s.linear_solver.clone())
         .max_threads(s.threads)
-        .time_limit(2.0 * cfg.budget_ms * 1e-3)
+        // Clarabel counts setup time in its solve time (upstream issue 233): its limit is only a
+        // backstop; the budget is enforced with a wall clock around the solve.
+        .time_limit((10.0 * cfg.budget_ms * 1e-3).max(0.05))
         .build()
         .map_err(|e| CueingError::Setup(format!("Clarabel settings: {e}")))
 }
@@ -675,10 +691,10 @@ impl CueingAlgorithm for MpcWashout {
         if !input.now.is_finite() {
             return Err(CueingError::NonFiniteInput(input.now));
         }
-        // Vehicle angular acceleration, low-passed at about 5 Hz.
-        let a_raw = (input.now.angular_velocity - self.w_prev) / self.dt;
-        let k = 1.0 - (-2.0 * std::f64::consts::PI * 5.0 * self.dt).exp();
-        self.alpha_hat += (a_raw - self.alpha_hat) * k;
+        // The vehicle's angular acceleration over the last tick, unfiltered: allowing the
+        // platform this much beyond the tilt-acceleration limit on the first move is exactly what
+        // keeps it inside the false-rate band when the vehicle's own rate changes.
+        self.alpha_hat = (input.now.angular_velocity - self.w_prev) / self.dt;
         self.w_prev = input.now.angular_velocity;
 
         self.fill_references(input);
@@ -726,6 +742,7 @@ impl CueingAlgorithm for MpcWashout {
         let mut u0 = u0;
         if matches!(status, CueStatus::Fallback(_)) {
             self.stats.fallbacks += 1;
+            self.keep_rates_in_band(&mut u0, &input.now.angular_velocity);
             // Last guard: a fallback move that would leave the limits is replaced by the brake.
             self.x_check.copy_from(&self.x0);
             self.propagate(&u0);
@@ -753,6 +770,29 @@ impl CueingAlgorithm for MpcWashout {
 }
 
 impl MpcWashout {
+    /// Clamp the angular accelerations of a fallback move so that the next rates stay inside the
+    /// false-rate band around the vehicle's current rate where one tick can reach it, or move
+    /// towards it as fast as the acceleration limits allow.
+    fn keep_rates_in_band(&self, u: &mut [f64; 6], w_vehicle: &Vector3<f64>) {
+        let thr = self.cfg.false_rate_limit_deg_s.map(f64::to_radians);
+        let tilt = self.cfg.tilt_accel_limit_deg_s2.to_radians();
+        let yaw = self.cfg.yaw_accel_limit_deg_s2.to_radians();
+        for a in 0..3 {
+            let c = 3 + a;
+            let w0 = self.x0[6 + c];
+            let lo = w_vehicle[a].min(0.0) - 0.95 * thr[a];
+            let hi = w_vehicle[a].max(0.0) + 0.95 * thr[a];
+            let lim = if a < 2 {
+                tilt + self.alpha_hat[a].abs()
+            } else {
+                yaw
+            };
+            let (umin, umax) = ((lo - w0) / self.dt, (hi - w0) / self.dt);
+            let (umin, umax) = (umin.max(-lim).min(lim), umax.min(lim).max(-lim));
+            u[c] = u[c].clamp(umin.min(umax), umax.max(umin));
+        }
+    }
+
     /// The input of a fallback tick: the previous plan's input at its elapsed time, or, once the
     /// plan is used up (it ends at rest), a brake towards neutral.
     fn fallback_input(&mut self) -> [f64; 6] {

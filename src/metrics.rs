@@ -1,0 +1,175 @@
+//! Figures of merit of a run: perceived-motion errors and shape correlation, stroke usage, false
+//! cues and compute time.
+use serde::Serialize;
+
+/// Running sums for the root-mean-square error and Pearson correlation of two signals.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PairStats {
+    n: f64,
+    sx: f64,
+    sy: f64,
+    sxx: f64,
+    syy: f64,
+    sxy: f64,
+    see: f64,
+}
+
+impl PairStats {
+    /// Add one sample: `reference` (vehicle) and `sim` (simulator).
+    pub fn push(&mut self, reference: f64, sim: f64) {
+        self.n += 1.0;
+        self.sx += reference;
+        self.sy += sim;
+        self.sxx += reference * reference;
+        self.syy += sim * sim;
+        self.sxy += reference * sim;
+        self.see += (sim - reference) * (sim - reference);
+    }
+
+    /// Root-mean-square of `sim - reference`.
+    pub fn rmse(&self) -> f64 {
+        if self.n == 0.0 {
+            return 0.0;
+        }
+        (self.see / self.n).sqrt()
+    }
+
+    /// Pearson correlation of the two signals, `None` when either is constant.
+    pub fn correlation(&self) -> Option<f64> {
+        let n = self.n;
+        let vx = self.sxx - self.sx * self.sx / n;
+        let vy = self.syy - self.sy * self.sy / n;
+        let cov = self.sxy - self.sx * self.sy / n;
+        let scale = (self.sxx.abs() + self.syy.abs()).max(1e-300);
+        if n < 2.0 || vx <= 1e-12 * scale || vy <= 1e-12 * scale {
+            return None;
+        }
+        Some((cov / (vx * vy).sqrt()).clamp(-1.0, 1.0))
+    }
+}
+
+/// Percentiles of compute time, µs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct TickTimes {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl TickTimes {
+    /// From samples (sorted in place; nearest-rank percentiles).
+    pub fn from_samples(samples: &mut [f64]) -> TickTimes {
+        if samples.is_empty() {
+            return TickTimes::default();
+        }
+        samples.sort_by(f64::total_cmp);
+        let rank = |p: f64| {
+            let idx = ((p * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1;
+            samples[idx]
+        };
+        TickTimes {
+            p50: rank(0.5),
+            p99: rank(0.99),
+            max: samples[samples.len() - 1],
+        }
+    }
+}
+
+/// The platform rotation rate beyond the vehicle's own, per axis, the largest of the three:
+/// a platform rate `w_sim` is free of false cue while it lies between 0 and the vehicle's rate
+/// `w_veh` (same direction, not faster); anything outside that interval is false rotation.
+pub fn false_rotation_rate(w_sim: &[f64; 3], w_veh: &[f64; 3]) -> f64 {
+    (0..3)
+        .map(|a| {
+            let (lo, hi) = (w_veh[a].min(0.0), w_veh[a].max(0.0));
+            (w_sim[a] - hi).max(lo - w_sim[a]).max(0.0)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// `summary.json` of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// `classical` or `mpc`.
+    pub mode: String,
+    /// Length of the run, s.
+    pub duration_s: f64,
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// RMSE of perceived specific force, simulator against vehicle, x y z, m/s².
+    pub rmse_perceived_f: [f64; 3],
+    /// Pearson correlation of perceived specific force (null where a signal is constant).
+    pub corr_perceived_f: [Option<f64>; 3],
+    /// RMSE of perceived angular velocity, roll pitch yaw, rad/s.
+    pub rmse_perceived_w: [f64; 3],
+    /// Largest fraction of a piston's stroke used (1 = at a limit).
+    pub max_stroke_fraction: f64,
+    /// Ticks with any leg outside its stroke limits by the true inverse kinematics.
+    pub stroke_violations: usize,
+    /// Ticks with the pose outside a per-axis pose limit.
+    pub pose_limit_violations: usize,
+    /// Largest platform rotation rate beyond the vehicle's own, deg/s.
+    pub max_false_rotation_rate_deg_s: f64,
+    /// Largest piston speed, m/s.
+    pub max_piston_speed: f64,
+    /// Ticks whose controller output was not finite.
+    pub non_finite_outputs: usize,
+    /// Ticks on which the controller fell back (MPC).
+    pub fallbacks: usize,
+    /// Controller compute time per tick, µs.
+    pub tick_us: TickTimes,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rmse_and_correlation_hand_worked() {
+        let mut s = PairStats::default();
+        // sim = 2 ref + 1: correlation 1, error = ref + 1.
+        for r in [0.0, 1.0, 2.0, 3.0] {
+            s.push(r, 2.0 * r + 1.0);
+        }
+        // errors 1, 2, 3, 4: rms = sqrt(30/4)
+        assert!((s.rmse() - (30.0f64 / 4.0).sqrt()).abs() < 1e-12);
+        assert!((s.correlation().unwrap() - 1.0).abs() < 1e-12);
+        let mut c = PairStats::default();
+        for r in [1.0, 2.0, 3.0] {
+            c.push(r, 5.0);
+        }
+        assert_eq!(c.correlation(), None);
+        let mut a = PairStats::default();
+        for (r, y) in [(1.0, 3.0), (2.0, 2.0), (3.0, 1.0)] {
+            a.push(r, y);
+        }
+        assert!((a.correlation().unwrap() + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn percentiles_nearest_rank() {
+        let mut v: Vec<f64> = (1..=100).map(|x| x as f64).collect();
+        let t = TickTimes::from_samples(&mut v);
+        assert_eq!((t.p50, t.p99, t.max), (50.0, 99.0, 100.0));
+    }
+
+    #[test]
+    fn false_rotation_hand_worked() {
+        // Vehicle rolls at 5 deg/s: platform at 4 is fine, at 7 is 2 beyond, at -1 is 1 false.
+        assert_eq!(false_rotation_rate(&[4.0, 0.0, 0.0], &[5.0, 0.0, 0.0]), 0.0);
+        assert_eq!(false_rotation_rate(&[7.0, 0.0, 0.0], &[5.0, 0.0, 0.0]), 2.0);
+        assert_eq!(
+            false_rotation_rate(&[-1.0, 0.0, 0.0], &[5.0, 0.0, 0.0]),
+            1.0
+        );
+        assert_eq!(
+            false_rotation_rate(&[0.0, 0.0, -3.0], &[0.0, 0.0, -4.0]),
+            0.0
+        );
+    }
+}
