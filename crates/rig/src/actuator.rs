@@ -26,7 +26,10 @@ impl Setpoint {
 
     /// A setpoint at displacements `v` with zero velocity feed-forward.
     pub fn hold(v: Vector6<f64>) -> Setpoint {
-        Setpoint { displacement: v, velocity: Vector6::zeros() }
+        Setpoint {
+            displacement: v,
+            velocity: Vector6::zeros(),
+        }
     }
 
     /// Check every number is finite: `Err(NonFiniteSetpoint)` names the first bad leg.
@@ -47,7 +50,12 @@ impl Setpoint {
         for i in 0..LEGS {
             let value = self.displacement[i];
             if !(min..=max).contains(&value) {
-                return Err(RigError::CommandRange { leg: i + 1, value, min, max });
+                return Err(RigError::CommandRange {
+                    leg: i + 1,
+                    value,
+                    min,
+                    max,
+                });
             }
         }
         Ok(())

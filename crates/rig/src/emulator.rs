@@ -30,8 +30,8 @@ use nalgebra::Vector6;
 use washout_kinematics::Platform;
 
 use crate::protocol::{
-    displacements_from_lengths, lengths_from_displacements, CommandFrame, CommandWord, MachineState, ProtocolError,
-    ResponseFrame,
+    displacements_from_lengths, lengths_from_displacements, CommandFrame, CommandWord,
+    MachineState, ProtocolError, ResponseFrame,
 };
 use crate::{Actuator, Faults, RigError, RigState, Setpoint, SimRig};
 
@@ -138,14 +138,26 @@ pub struct Emulator {
 
 impl Emulator {
     /// Bind `addr` and emulate `platform` with the parameters of its `[hydraulics]` table.
-    pub fn bind(addr: impl ToSocketAddrs, platform: &Platform, config: EmulatorConfig) -> Result<Emulator, RigError> {
+    pub fn bind(
+        addr: impl ToSocketAddrs,
+        platform: &Platform,
+        config: EmulatorConfig,
+    ) -> Result<Emulator, RigError> {
         Emulator::with_rig(addr, SimRig::new(platform)?, config)
     }
 
     /// Bind `addr` and put `rig` behind it.
-    pub fn with_rig(addr: impl ToSocketAddrs, rig: SimRig, config: EmulatorConfig) -> Result<Emulator, RigError> {
+    pub fn with_rig(
+        addr: impl ToSocketAddrs,
+        rig: SimRig,
+        config: EmulatorConfig,
+    ) -> Result<Emulator, RigError> {
         if config.watchdog_timeout.is_zero() {
-            return Err(RigError::config("emulator.watchdog_timeout", "0 s", "must be positive"));
+            return Err(RigError::config(
+                "emulator.watchdog_timeout",
+                "0 s",
+                "must be positive",
+            ));
         }
         if config.poll_interval.is_zero() || config.poll_interval > Duration::from_millis(100) {
             return Err(RigError::config(
@@ -154,11 +166,14 @@ impl Emulator {
                 "must lie in (0, 100] ms",
             ));
         }
-        let socket = UdpSocket::bind(addr).map_err(|e| RigError::io("bind the emulator socket", &e))?;
+        let socket =
+            UdpSocket::bind(addr).map_err(|e| RigError::io("bind the emulator socket", &e))?;
         socket
             .set_read_timeout(Some(config.poll_interval))
             .map_err(|e| RigError::io("set the emulator read timeout", &e))?;
-        let local = socket.local_addr().map_err(|e| RigError::io("emulator local address", &e))?;
+        let local = socket
+            .local_addr()
+            .map_err(|e| RigError::io("emulator local address", &e))?;
         let status = EmulatorStatus {
             counters: EmulatorCounters::default(),
             state: rig.state(),
@@ -217,7 +232,11 @@ impl Emulator {
         self.run(None, stop)
     }
 
-    fn run(&mut self, deadline: Option<Instant>, stop: &AtomicBool) -> Result<EmulatorCounters, RigError> {
+    fn run(
+        &mut self,
+        deadline: Option<Instant>,
+        stop: &AtomicBool,
+    ) -> Result<EmulatorCounters, RigError> {
         let mut buf = [0u8; 2048];
         let mut last = Instant::now();
         loop {
@@ -227,9 +246,23 @@ impl Emulator {
             }
             let received = match self.socket.recv_from(&mut buf) {
                 Ok((n, from)) => Some((n, from)),
-                Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => None,
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
+                    ) =>
+                {
+                    None
+                }
                 // ICMP "port unreachable" for an earlier response: the host went away.
-                Err(e) if matches!(e.kind(), ErrorKind::ConnectionRefused | ErrorKind::ConnectionReset) => None,
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::ConnectionRefused | ErrorKind::ConnectionReset
+                    ) =>
+                {
+                    None
+                }
                 Err(e) => return Err(RigError::io("emulator receive", &e)),
             };
             let now = Instant::now();
@@ -246,12 +279,16 @@ impl Emulator {
     }
 
     fn advance(&mut self, dt: f64) -> Result<(), RigError> {
-        self.rig.poll(dt.min(crate::sim_rig::MAX_POLL_DT)).map(|_| ())
+        self.rig
+            .poll(dt.min(crate::sim_rig::MAX_POLL_DT))
+            .map(|_| ())
     }
 
     fn check_watchdog(&mut self, now: Instant) {
         if matches!(self.rig.state(), RigState::Engaging | RigState::Engaged) {
-            let silent = self.last_frame.map_or(Duration::MAX, |t| now.saturating_duration_since(t));
+            let silent = self
+                .last_frame
+                .map_or(Duration::MAX, |t| now.saturating_duration_since(t));
             if silent > self.config.watchdog_timeout {
                 self.rig.trip(Faults::WATCHDOG);
                 self.counters.watchdog_trips += 1;

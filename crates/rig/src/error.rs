@@ -82,12 +82,23 @@ pub enum RigError {
 
 impl RigError {
     /// Build a [`RigError::Config`].
-    pub(crate) fn config(key: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> RigError {
-        RigError::Config { key: key.to_string(), value: value.to_string(), reason: reason.into() }
+    pub(crate) fn config(
+        key: &str,
+        value: impl std::fmt::Display,
+        reason: impl Into<String>,
+    ) -> RigError {
+        RigError::Config {
+            key: key.to_string(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
     }
 
     /// Build a [`RigError::Io`].
     pub(crate) fn io(context: impl Into<String>, e: &std::io::Error) -> RigError {
-        RigError::Io { context: context.into(), message: e.to_string() }
+        RigError::Io {
+            context: context.into(),
+            message: e.to_string(),
+        }
     }
 }

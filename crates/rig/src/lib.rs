@@ -61,4 +61,6 @@ pub use moog_link::{LinkConfig, LinkCounters, MoogLink};
 pub use params::{HydraulicParams, RAMP_PEAK_ACCEL, RAMP_PEAK_SPEED};
 pub use recorder::Recorder;
 pub use sim_rig::SimRig;
-pub use supervisor::{braking_speed, ClampFlags, Supervised, Supervisor, SupervisorConfig, SupervisorCounters};
+pub use supervisor::{
+    braking_speed, ClampFlags, Supervised, Supervisor, SupervisorConfig, SupervisorCounters,
+};

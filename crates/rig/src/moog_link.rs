@@ -34,8 +34,8 @@ use nalgebra::Vector6;
 use washout_kinematics::{FkOptions, Platform, Pose};
 
 use crate::protocol::{
-    displacements_from_lengths, lengths_from_displacements, CommandFrame, CommandWord, MachineState, ProtocolError,
-    ResponseFrame,
+    displacements_from_lengths, lengths_from_displacements, CommandFrame, CommandWord,
+    MachineState, ProtocolError, ResponseFrame,
 };
 use crate::{Actuator, Faults, Feedback, RigError, RigState, Setpoint};
 
@@ -51,7 +51,10 @@ pub struct LinkConfig {
 
 impl Default for LinkConfig {
     fn default() -> Self {
-        LinkConfig { feedback_timeout: Duration::from_millis(200), local_addr: None }
+        LinkConfig {
+            feedback_timeout: Duration::from_millis(200),
+            local_addr: None,
+        }
     }
 }
 
@@ -108,12 +111,18 @@ pub struct MoogLink {
 impl MoogLink {
     /// Open a non-blocking UDP socket towards the base at `addr` (first resolved address).
     /// Nothing is sent until the first [`send`](Actuator::send).
-    pub fn connect(addr: impl ToSocketAddrs, platform: &Platform, config: LinkConfig) -> Result<MoogLink, RigError> {
+    pub fn connect(
+        addr: impl ToSocketAddrs,
+        platform: &Platform,
+        config: LinkConfig,
+    ) -> Result<MoogLink, RigError> {
         let peer = addr
             .to_socket_addrs()
             .map_err(|e| RigError::io("resolve the motion base address", &e))?
             .next()
-            .ok_or_else(|| RigError::config("link.address", "(none)", "resolves to no socket address"))?;
+            .ok_or_else(|| {
+                RigError::config("link.address", "(none)", "resolves to no socket address")
+            })?;
         if config.feedback_timeout.is_zero() || config.feedback_timeout > Duration::from_secs(60) {
             return Err(RigError::config(
                 "link.feedback_timeout",
@@ -126,8 +135,11 @@ impl MoogLink {
         } else {
             SocketAddr::from(([0u16; 8], 0))
         });
-        let socket = UdpSocket::bind(local).map_err(|e| RigError::io(format!("bind {local}"), &e))?;
-        socket.set_nonblocking(true).map_err(|e| RigError::io("set the link socket non-blocking", &e))?;
+        let socket =
+            UdpSocket::bind(local).map_err(|e| RigError::io(format!("bind {local}"), &e))?;
+        socket
+            .set_nonblocking(true)
+            .map_err(|e| RigError::io("set the link socket non-blocking", &e))?;
         Ok(MoogLink {
             socket,
             peer,
@@ -144,7 +156,10 @@ impl MoogLink {
             last_rx: None,
             first_tx: None,
             counters: LinkCounters::default(),
-            fk: FkOptions { max_iterations: 30, tolerance: 1e-9 },
+            fk: FkOptions {
+                max_iterations: 30,
+                tolerance: 1e-9,
+            },
         })
     }
 
@@ -155,7 +170,9 @@ impl MoogLink {
 
     /// The local socket address (useful to configure an emulator's `allowed_peer`).
     pub fn local_addr(&self) -> Result<SocketAddr, RigError> {
-        self.socket.local_addr().map_err(|e| RigError::io("link local address", &e))
+        self.socket
+            .local_addr()
+            .map_err(|e| RigError::io("link local address", &e))
     }
 
     /// Traffic counters.
@@ -178,7 +195,11 @@ impl MoogLink {
         // Drop requests that are complete (or can no longer complete).
         self.request = match self.request {
             Request::Engage if matches!(s, RigState::Engaged | RigState::Fault) => Request::None,
-            Request::Park if matches!(s, RigState::Parking | RigState::Parked | RigState::Fault) => Request::None,
+            Request::Park
+                if matches!(s, RigState::Parking | RigState::Parked | RigState::Fault) =>
+            {
+                Request::None
+            }
             Request::Reset if s != RigState::Fault && s != RigState::Offline => Request::None,
             r => r,
         };
@@ -203,7 +224,10 @@ impl MoogLink {
         self.state = r.state.rig_state();
         self.faults = r.faults;
         self.displacement = displacements_from_lengths(&self.platform, &r.values);
-        match self.platform.forward_kinematics(&self.displacement, &self.guess, &self.fk) {
+        match self
+            .platform
+            .forward_kinematics(&self.displacement, &self.guess, &self.fk)
+        {
             Ok(sol) => {
                 self.pose = Some(sol.pose);
                 self.guess = sol.pose;
@@ -220,9 +244,10 @@ impl Actuator for MoogLink {
 
     fn engage(&mut self) -> Result<(), RigError> {
         match self.state {
-            RigState::Fault | RigState::Parking => {
-                Err(RigError::InvalidTransition { request: "engage", state: self.state })
-            }
+            RigState::Fault | RigState::Parking => Err(RigError::InvalidTransition {
+                request: "engage",
+                state: self.state,
+            }),
             RigState::Engaged => Ok(()),
             _ => {
                 self.request = Request::Engage;
@@ -240,7 +265,10 @@ impl Actuator for MoogLink {
 
     fn reset(&mut self) -> Result<(), RigError> {
         if self.state != RigState::Fault {
-            return Err(RigError::InvalidTransition { request: "reset", state: self.state });
+            return Err(RigError::InvalidTransition {
+                request: "reset",
+                state: self.state,
+            });
         }
         self.request = Request::Reset;
         Ok(())
@@ -279,7 +307,12 @@ impl Actuator for MoogLink {
                     }
                 }
                 Err(e) if e.kind() == ErrorKind::WouldBlock => break,
-                Err(e) if matches!(e.kind(), ErrorKind::ConnectionRefused | ErrorKind::ConnectionReset) => {
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::ConnectionRefused | ErrorKind::ConnectionReset
+                    ) =>
+                {
                     self.counters.unreachable += 1;
                 }
                 Err(e) if e.kind() == ErrorKind::Interrupted => {}
@@ -297,7 +330,10 @@ impl Actuator for MoogLink {
             if elapsed > self.config.feedback_timeout {
                 self.counters.feedback_lost += 1;
                 self.state = RigState::Offline;
-                return Err(RigError::FeedbackLost { elapsed, timeout: self.config.feedback_timeout });
+                return Err(RigError::FeedbackLost {
+                    elapsed,
+                    timeout: self.config.feedback_timeout,
+                });
             }
         }
         Ok(Feedback {

@@ -68,7 +68,10 @@ impl HydraulicParams {
     }
 
     /// Read a `[hydraulics]` table for `platform` and validate.
-    pub fn from_table(table: Option<&toml::Table>, platform: &Platform) -> Result<HydraulicParams, RigError> {
+    pub fn from_table(
+        table: Option<&toml::Table>,
+        platform: &Platform,
+    ) -> Result<HydraulicParams, RigError> {
         let mut p = HydraulicParams::defaults(platform);
         if let Some(t) = table {
             for (key, value) in t {
@@ -107,11 +110,27 @@ impl HydraulicParams {
                 Ok(())
             } else {
                 let open = if lo_incl { '[' } else { '(' };
-                Err(RigError::config(&format!("hydraulics.{key}"), v, format!("must lie in {open}{lo}, {hi}]")))
+                Err(RigError::config(
+                    &format!("hydraulics.{key}"),
+                    v,
+                    format!("must lie in {open}{lo}, {hi}]"),
+                ))
             }
         }
-        within("valve_bandwidth_hz", self.valve_bandwidth_hz, 0.0, false, 1000.0)?;
-        within("position_gain_per_s", self.position_gain_per_s, 0.0, false, 1000.0)?;
+        within(
+            "valve_bandwidth_hz",
+            self.valve_bandwidth_hz,
+            0.0,
+            false,
+            1000.0,
+        )?;
+        within(
+            "position_gain_per_s",
+            self.position_gain_per_s,
+            0.0,
+            false,
+            1000.0,
+        )?;
         within("transport_delay_s", self.transport_delay_s, 0.0, true, 0.1)?;
         within("engage_time_s", self.engage_time_s, 0.0, false, 600.0)?;
         within("sim_step_s", self.sim_step_s, 1e-5, true, 0.01)?;
@@ -120,7 +139,10 @@ impl HydraulicParams {
             return Err(RigError::config(
                 "hydraulics.park_displacement",
                 pd,
-                format!("must lie in [{}, {}) m (actuators.stroke_min .. stroke_max)", platform.stroke_min, platform.stroke_max),
+                format!(
+                    "must lie in [{}, {}) m (actuators.stroke_min .. stroke_max)",
+                    platform.stroke_min, platform.stroke_max
+                ),
             ));
         }
         let d = pd.abs();

@@ -194,7 +194,9 @@ impl MachineState {
             MachineState::Engaged => R::Engaged,
             MachineState::Parking => R::Parking,
             MachineState::Fault1 | MachineState::Fault2 | MachineState::Fault3 => R::Fault,
-            MachineState::PowerUp | MachineState::Disabled | MachineState::Inhibited => R::Unavailable,
+            MachineState::PowerUp | MachineState::Disabled | MachineState::Inhibited => {
+                R::Unavailable
+            }
         }
     }
 
@@ -268,10 +270,16 @@ impl CommandFrame {
     /// Parse a datagram; exactly [`COMMAND_LEN`] bytes, a known command word, finite floats.
     pub fn decode(bytes: &[u8]) -> Result<CommandFrame, ProtocolError> {
         if bytes.len() != COMMAND_LEN {
-            return Err(ProtocolError::WrongLength { got: bytes.len(), expected: COMMAND_LEN });
+            return Err(ProtocolError::WrongLength {
+                got: bytes.len(),
+                expected: COMMAND_LEN,
+            });
         }
         let command = CommandWord::from_code(be_u32(bytes, 0))?;
-        Ok(CommandFrame { command, values: floats(bytes, 4)? })
+        Ok(CommandFrame {
+            command,
+            values: floats(bytes, 4)?,
+        })
     }
 }
 
@@ -291,7 +299,10 @@ impl ResponseFrame {
     /// Parse a datagram; exactly [`RESPONSE_LEN`] bytes, a known state, finite floats.
     pub fn decode(bytes: &[u8]) -> Result<ResponseFrame, ProtocolError> {
         if bytes.len() != RESPONSE_LEN {
-            return Err(ProtocolError::WrongLength { got: bytes.len(), expected: RESPONSE_LEN });
+            return Err(ProtocolError::WrongLength {
+                got: bytes.len(),
+                expected: RESPONSE_LEN,
+            });
         }
         Ok(ResponseFrame {
             faults: Faults(be_u32(bytes, 0)),
@@ -320,7 +331,10 @@ mod tests {
     fn command_bytes_by_hand() {
         // NEW_POSITION = 130 = 0x82; 1.0f32 = 0x3F800000, -2.5 = 0xC0200000, 0.5 = 0x3F000000,
         // 0 = 0, 1.5 = 0x3FC00000, -1.0 = 0xBF800000.
-        let f = CommandFrame { command: CommandWord::NewPosition, values: [1.0, -2.5, 0.5, 0.0, 1.5, -1.0] };
+        let f = CommandFrame {
+            command: CommandWord::NewPosition,
+            values: [1.0, -2.5, 0.5, 0.0, 1.5, -1.0],
+        };
         let expected: [u8; 32] = [
             0x00, 0x00, 0x00, 0x82, // command word
             0x3F, 0x80, 0x00, 0x00, // 1.0
@@ -341,9 +355,9 @@ mod tests {
         // nibbles (0xF0 -> ignored), lengths 1.25 = 0x3FA00000, 2.0 = 0x40000000, -0.75 = 0xBF400000,
         // 1.0, 0.25 = 0x3E800000, 3.0 = 0x40400000; spare 0xDEADBEEF (ignored).
         let bytes: [u8; 40] = [
-            0x00, 0x00, 0x80, 0x80, 0x00, 0x00, 0x01, 0x02, 0x00, 0x00, 0x00, 0xF9, 0x3F, 0xA0, 0x00, 0x00, 0x40, 0x00,
-            0x00, 0x00, 0xBF, 0x40, 0x00, 0x00, 0x3F, 0x80, 0x00, 0x00, 0x3E, 0x80, 0x00, 0x00, 0x40, 0x40, 0x00, 0x00,
-            0xDE, 0xAD, 0xBE, 0xEF,
+            0x00, 0x00, 0x80, 0x80, 0x00, 0x00, 0x01, 0x02, 0x00, 0x00, 0x00, 0xF9, 0x3F, 0xA0,
+            0x00, 0x00, 0x40, 0x00, 0x00, 0x00, 0xBF, 0x40, 0x00, 0x00, 0x3F, 0x80, 0x00, 0x00,
+            0x3E, 0x80, 0x00, 0x00, 0x40, 0x40, 0x00, 0x00, 0xDE, 0xAD, 0xBE, 0xEF,
         ];
         let r = ResponseFrame::decode(&bytes).unwrap();
         assert_eq!(r.faults, Faults::ESTOP.with(Faults::WATCHDOG));
@@ -368,10 +382,16 @@ mod tests {
             assert_eq!(MachineState::from_word(s).unwrap().code(), s);
         }
         for s in [4, 5, 6, 13, 14, 15] {
-            assert_eq!(MachineState::from_word(s), Err(ProtocolError::UnknownState(s)));
+            assert_eq!(
+                MachineState::from_word(s),
+                Err(ProtocolError::UnknownState(s))
+            );
         }
         for w in [0, 1, 129, 131, 221, u32::MAX] {
-            assert_eq!(CommandWord::from_code(w), Err(ProtocolError::UnknownCommand(w)));
+            assert_eq!(
+                CommandWord::from_code(w),
+                Err(ProtocolError::UnknownCommand(w))
+            );
         }
     }
 
@@ -385,8 +405,12 @@ mod tests {
             seed
         };
         for k in 0..200 {
-            let values: [f32; 6] = std::array::from_fn(|_| (next() as f32 / u32::MAX as f32 - 0.5) * 4.0);
-            let cmd = CommandFrame { command: CommandWord::from_code([130, 180, 210, 160][k % 4]).unwrap(), values };
+            let values: [f32; 6] =
+                std::array::from_fn(|_| (next() as f32 / u32::MAX as f32 - 0.5) * 4.0);
+            let cmd = CommandFrame {
+                command: CommandWord::from_code([130, 180, 210, 160][k % 4]).unwrap(),
+                values,
+            };
             assert_eq!(CommandFrame::decode(&cmd.encode()).unwrap(), cmd);
             let resp = ResponseFrame {
                 faults: Faults(next()),
@@ -400,23 +424,63 @@ mod tests {
 
     #[test]
     fn bad_frames_are_typed_errors() {
-        let good = CommandFrame { command: CommandWord::Park, values: [1.0; 6] }.encode();
-        assert_eq!(CommandFrame::decode(&good[..31]), Err(ProtocolError::WrongLength { got: 31, expected: 32 }));
-        assert_eq!(CommandFrame::decode(&[]), Err(ProtocolError::WrongLength { got: 0, expected: 32 }));
+        let good = CommandFrame {
+            command: CommandWord::Park,
+            values: [1.0; 6],
+        }
+        .encode();
+        assert_eq!(
+            CommandFrame::decode(&good[..31]),
+            Err(ProtocolError::WrongLength {
+                got: 31,
+                expected: 32
+            })
+        );
+        assert_eq!(
+            CommandFrame::decode(&[]),
+            Err(ProtocolError::WrongLength {
+                got: 0,
+                expected: 32
+            })
+        );
         let mut long = [0u8; 33];
         long[..32].copy_from_slice(&good);
-        assert_eq!(CommandFrame::decode(&long), Err(ProtocolError::WrongLength { got: 33, expected: 32 }));
+        assert_eq!(
+            CommandFrame::decode(&long),
+            Err(ProtocolError::WrongLength {
+                got: 33,
+                expected: 32
+            })
+        );
         // A response is not a command and vice versa.
-        let resp = ResponseFrame { faults: Faults::NONE, discrete_io: 0, state: MachineState::Idle, values: [1.0; 6] }.encode();
-        assert!(matches!(CommandFrame::decode(&resp), Err(ProtocolError::WrongLength { .. })));
-        assert!(matches!(ResponseFrame::decode(&good), Err(ProtocolError::WrongLength { .. })));
+        let resp = ResponseFrame {
+            faults: Faults::NONE,
+            discrete_io: 0,
+            state: MachineState::Idle,
+            values: [1.0; 6],
+        }
+        .encode();
+        assert!(matches!(
+            CommandFrame::decode(&resp),
+            Err(ProtocolError::WrongLength { .. })
+        ));
+        assert!(matches!(
+            ResponseFrame::decode(&good),
+            Err(ProtocolError::WrongLength { .. })
+        ));
         // NaN and infinity in float 2 (bytes 12..16 of a command, 20..24 of a response).
         let mut nan = good;
         nan[12..16].copy_from_slice(&f32::NAN.to_bits().to_be_bytes());
-        assert_eq!(CommandFrame::decode(&nan), Err(ProtocolError::NonFinite { index: 2 }));
+        assert_eq!(
+            CommandFrame::decode(&nan),
+            Err(ProtocolError::NonFinite { index: 2 })
+        );
         let mut inf = resp;
         inf[20..24].copy_from_slice(&f32::INFINITY.to_bits().to_be_bytes());
-        assert_eq!(ResponseFrame::decode(&inf), Err(ProtocolError::NonFinite { index: 2 }));
+        assert_eq!(
+            ResponseFrame::decode(&inf),
+            Err(ProtocolError::NonFinite { index: 2 })
+        );
         // Garbage: every byte pattern of the right size either decodes or is a typed error.
         let mut seed = 99u32;
         for _ in 0..2000 {
@@ -427,7 +491,10 @@ mod tests {
             }
             let _ = ResponseFrame::decode(&b);
             let _ = CommandFrame::decode(&b[..32]);
-            assert!(CommandFrame::decode(&b[..32]).is_err(), "random command word should be unknown");
+            assert!(
+                CommandFrame::decode(&b[..32]).is_err(),
+                "random command word should be unknown"
+            );
         }
     }
 

@@ -45,7 +45,12 @@ pub struct IdealRig {
 impl IdealRig {
     /// A parked ideal rig for `platform`.
     pub fn new(platform: &Platform) -> IdealRig {
-        IdealRig { platform: platform.clone(), state: RigState::Parked, displacement: Vector6::zeros(), guess: Pose::NEUTRAL }
+        IdealRig {
+            platform: platform.clone(),
+            state: RigState::Parked,
+            displacement: Vector6::zeros(),
+            guess: Pose::NEUTRAL,
+        }
     }
 }
 
@@ -63,7 +68,10 @@ impl Actuator for IdealRig {
         Ok(())
     }
     fn reset(&mut self) -> Result<(), RigError> {
-        Err(RigError::InvalidTransition { request: "reset", state: self.state })
+        Err(RigError::InvalidTransition {
+            request: "reset",
+            state: self.state,
+        })
     }
     fn send(&mut self, setpoint: &Setpoint) -> Result<(), RigError> {
         setpoint.check_finite()?;
@@ -75,14 +83,30 @@ impl Actuator for IdealRig {
     }
     fn poll(&mut self, dt: f64) -> Result<Feedback, RigError> {
         if !(dt.is_finite() && dt >= 0.0) {
-            return Err(RigError::BadTimeStep { dt, max: f64::INFINITY });
+            return Err(RigError::BadTimeStep {
+                dt,
+                max: f64::INFINITY,
+            });
         }
-        let opts = FkOptions { max_iterations: 30, tolerance: 1e-9 };
-        let pose = self.platform.forward_kinematics(&self.displacement, &self.guess, &opts).ok().map(|s| s.pose);
+        let opts = FkOptions {
+            max_iterations: 30,
+            tolerance: 1e-9,
+        };
+        let pose = self
+            .platform
+            .forward_kinematics(&self.displacement, &self.guess, &opts)
+            .ok()
+            .map(|s| s.pose);
         if let Some(p) = pose {
             self.guess = p;
         }
-        Ok(Feedback { state: self.state, displacement: self.displacement, pose, faults: Faults::NONE, fresh: true })
+        Ok(Feedback {
+            state: self.state,
+            displacement: self.displacement,
+            pose,
+            faults: Faults::NONE,
+            fresh: true,
+        })
     }
     fn state(&self) -> RigState {
         self.state
@@ -115,10 +139,19 @@ impl Recorder {
     /// (created or truncated; the header is written at once).
     pub fn new(inner: Box<dyn Actuator>, path: impl AsRef<Path>) -> Result<Recorder, RigError> {
         let path = path.as_ref().to_path_buf();
-        let file = File::create(&path).map_err(|e| RigError::io(format!("create {}", path.display()), &e))?;
+        let file = File::create(&path)
+            .map_err(|e| RigError::io(format!("create {}", path.display()), &e))?;
         let mut out = BufWriter::with_capacity(1 << 16, file);
-        writeln!(out, "{CSV_HEADER}").map_err(|e| RigError::io(format!("write {}", path.display()), &e))?;
-        Ok(Recorder { inner, out, path, t: 0.0, last: Setpoint::NEUTRAL, rows: 0 })
+        writeln!(out, "{CSV_HEADER}")
+            .map_err(|e| RigError::io(format!("write {}", path.display()), &e))?;
+        Ok(Recorder {
+            inner,
+            out,
+            path,
+            t: 0.0,
+            last: Setpoint::NEUTRAL,
+            rows: 0,
+        })
     }
 
     /// Record in front of an [`IdealRig`] for `platform` (no hardware).
@@ -138,7 +171,9 @@ impl Recorder {
 
     /// Flush buffered rows to the file.
     pub fn flush(&mut self) -> Result<(), RigError> {
-        self.out.flush().map_err(|e| RigError::io(format!("flush {}", self.path.display()), &e))
+        self.out
+            .flush()
+            .map_err(|e| RigError::io(format!("flush {}", self.path.display()), &e))
     }
 
     /// Flush and hand back the wrapped backend.

@@ -74,7 +74,12 @@ struct Ramp {
 
 impl Ramp {
     fn hold(at: Vector6<f64>) -> Ramp {
-        Ramp { from: at, to: at, t: 0.0, duration: 0.0 }
+        Ramp {
+            from: at,
+            to: at,
+            t: 0.0,
+            duration: 0.0,
+        }
     }
 
     fn done(&self) -> bool {
@@ -144,7 +149,11 @@ impl SimRig {
         let ad = e.fixed_view::<2, 2>(0, 0).into_owned();
         let bd = e.fixed_view::<2, 2>(0, 2).into_owned();
         if !ad.iter().chain(bd.iter()).all(|v| v.is_finite()) {
-            return Err(RigError::config("hydraulics", "valve_bandwidth_hz, position_gain_per_s", "discretisation is not finite"));
+            return Err(RigError::config(
+                "hydraulics",
+                "valve_bandwidth_hz, position_gain_per_s",
+                "discretisation is not finite",
+            ));
         }
         let park = Vector6::repeat(params.park_displacement);
         let n = params.delay_steps();
@@ -168,7 +177,10 @@ impl SimRig {
             time: 0.0,
             pose: None,
             guess: Pose::NEUTRAL,
-            fk: FkOptions { max_iterations: 30, tolerance: 1e-10 },
+            fk: FkOptions {
+                max_iterations: 30,
+                tolerance: 1e-10,
+            },
         };
         rig.update_pose();
         Ok(rig)
@@ -259,7 +271,12 @@ impl SimRig {
             .engage_time_s
             .max(RAMP_PEAK_SPEED * d / self.platform.max_speed)
             .max((RAMP_PEAK_ACCEL * d / self.platform.max_accel).sqrt());
-        self.ramp = Ramp { from, to, t: 0.0, duration };
+        self.ramp = Ramp {
+            from,
+            to,
+            t: 0.0,
+            duration,
+        };
     }
 
     fn substep(&mut self) {
@@ -272,7 +289,10 @@ impl SimRig {
                 (r, f)
             }
         };
-        self.command = Setpoint { displacement: r, velocity: f };
+        self.command = Setpoint {
+            displacement: r,
+            velocity: f,
+        };
         // 2. Transport delay.
         let (rd, fd) = if self.delay.is_empty() {
             (r, f)
@@ -296,7 +316,11 @@ impl SimRig {
             };
             let (lo, hi) = (self.platform.stroke_min, self.platform.stroke_max);
             self.x[i] = nx.clamp(lo, hi);
-            self.q[i] = if (nx >= hi && nq > 0.0) || (nx <= lo && nq < 0.0) { 0.0 } else { nq };
+            self.q[i] = if (nx >= hi && nq > 0.0) || (nx <= lo && nq < 0.0) {
+                0.0
+            } else {
+                nq
+            };
         }
         self.time += self.h;
         // 4. Lifecycle.
@@ -314,7 +338,10 @@ impl SimRig {
     }
 
     fn update_pose(&mut self) {
-        match self.platform.forward_kinematics(&self.x, &self.guess, &self.fk) {
+        match self
+            .platform
+            .forward_kinematics(&self.x, &self.guess, &self.fk)
+        {
             Ok(sol) => {
                 self.pose = Some(sol.pose);
                 self.guess = sol.pose;
@@ -339,7 +366,10 @@ impl Actuator for SimRig {
                 self.state = RigState::Engaging;
                 Ok(())
             }
-            state => Err(RigError::InvalidTransition { request: "engage", state }),
+            state => Err(RigError::InvalidTransition {
+                request: "engage",
+                state,
+            }),
         }
     }
 
@@ -353,10 +383,14 @@ impl Actuator for SimRig {
 
     fn reset(&mut self) -> Result<(), RigError> {
         if self.state != RigState::Fault {
-            return Err(RigError::InvalidTransition { request: "reset", state: self.state });
+            return Err(RigError::InvalidTransition {
+                request: "reset",
+                state: self.state,
+            });
         }
         self.faults = Faults::NONE;
-        self.state = if self.ramp.done() && (self.x - self.park_vector()).amax() < ARRIVAL_TOLERANCE {
+        self.state = if self.ramp.done() && (self.x - self.park_vector()).amax() < ARRIVAL_TOLERANCE
+        {
             RigState::Parked
         } else {
             RigState::Parking
@@ -380,7 +414,10 @@ impl Actuator for SimRig {
 
     fn poll(&mut self, dt: f64) -> Result<Feedback, RigError> {
         if !(dt.is_finite() && (0.0..=MAX_POLL_DT).contains(&dt)) {
-            return Err(RigError::BadTimeStep { dt, max: MAX_POLL_DT });
+            return Err(RigError::BadTimeStep {
+                dt,
+                max: MAX_POLL_DT,
+            });
         }
         let total = self.carry + dt;
         // The small epsilon keeps dt = k h from losing a substep to rounding.

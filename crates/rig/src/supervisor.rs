@@ -52,7 +52,12 @@ pub struct SupervisorConfig {
 
 impl Default for SupervisorConfig {
     fn default() -> Self {
-        SupervisorConfig { stroke_margin_m: 0.005, speed_fraction: 0.95, accel_fraction: 0.95, reject_beyond_m: 0.1 }
+        SupervisorConfig {
+            stroke_margin_m: 0.005,
+            speed_fraction: 0.95,
+            accel_fraction: 0.95,
+            reject_beyond_m: 0.1,
+        }
     }
 }
 
@@ -142,15 +147,25 @@ pub fn braking_speed(d: f64, a: f64, dt: f64) -> f64 {
     if d <= 0.0 {
         return 0.0;
     }
-    let m = ((0.25 + 2.0 * d / (a * dt * dt)).sqrt() - 0.5).floor().max(0.0);
+    let m = ((0.25 + 2.0 * d / (a * dt * dt)).sqrt() - 0.5)
+        .floor()
+        .max(0.0);
     (d / dt + a * dt * m * (m + 1.0) / 2.0) / (m + 1.0)
 }
 
 impl Supervisor {
     /// A supervisor for `platform` at tick `dt` (s), output at neutral and at rest.
-    pub fn new(platform: &Platform, dt: f64, config: SupervisorConfig) -> Result<Supervisor, RigError> {
+    pub fn new(
+        platform: &Platform,
+        dt: f64,
+        config: SupervisorConfig,
+    ) -> Result<Supervisor, RigError> {
         if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
-            return Err(RigError::config("supervisor.dt", dt, "must lie in (0, 1] s"));
+            return Err(RigError::config(
+                "supervisor.dt",
+                dt,
+                "must lie in (0, 1] s",
+            ));
         }
         let c = config;
         let m = c.stroke_margin_m;
@@ -162,13 +177,20 @@ impl Supervisor {
                 format!("must lie in [0, {half}) m (the shorter side of the stroke)"),
             ));
         }
-        for (key, f) in [("supervisor.speed_fraction", c.speed_fraction), ("supervisor.accel_fraction", c.accel_fraction)] {
+        for (key, f) in [
+            ("supervisor.speed_fraction", c.speed_fraction),
+            ("supervisor.accel_fraction", c.accel_fraction),
+        ] {
             if !(f.is_finite() && f > 0.0 && f <= 1.0) {
                 return Err(RigError::config(key, f, "must lie in (0, 1]"));
             }
         }
         if !(c.reject_beyond_m.is_finite() && c.reject_beyond_m >= 0.0) {
-            return Err(RigError::config("supervisor.reject_beyond_m", c.reject_beyond_m, "must be finite and >= 0 m"));
+            return Err(RigError::config(
+                "supervisor.reject_beyond_m",
+                c.reject_beyond_m,
+                "must be finite and >= 0 m",
+            ));
         }
         Ok(Supervisor {
             platform: platform.clone(),
@@ -199,7 +221,10 @@ impl Supervisor {
 
     /// The latest output.
     pub fn output(&self) -> Setpoint {
-        Setpoint { displacement: self.p, velocity: self.v }
+        Setpoint {
+            displacement: self.p,
+            velocity: self.v,
+        }
     }
 
     /// Counters since construction.
@@ -216,7 +241,11 @@ impl Supervisor {
     /// e.g. neutral after an engage or the measured displacements after a resume.
     pub fn reset(&mut self, at: &Vector6<f64>) {
         for i in 0..LEGS {
-            let x = if at[i].is_finite() { at[i].clamp(self.lo, self.hi) } else { 0.0 };
+            let x = if at[i].is_finite() {
+                at[i].clamp(self.lo, self.hi)
+            } else {
+                0.0
+            };
             self.p[i] = x;
             self.r_prev[i] = x;
         }
@@ -229,7 +258,10 @@ impl Supervisor {
         if desired.iter().any(|x| !x.is_finite()) {
             self.counters.rejected_non_finite += 1;
             flags.rejected = true;
-        } else if desired.iter().any(|x| *x < self.reject_lo || *x > self.reject_hi) {
+        } else if desired
+            .iter()
+            .any(|x| *x < self.reject_lo || *x > self.reject_hi)
+        {
             self.counters.rejected_out_of_range += 1;
             flags.rejected = true;
         }
@@ -251,7 +283,10 @@ impl Supervisor {
     pub fn update_pose(&mut self, pose: &Pose) -> Supervised {
         if !pose.is_finite() {
             self.counters.rejected_non_finite += 1;
-            return self.wash(ClampFlags { rejected: true, ..ClampFlags::default() });
+            return self.wash(ClampFlags {
+                rejected: true,
+                ..ClampFlags::default()
+            });
         }
         let d = self.platform.displacements(pose);
         self.update(&d)
@@ -260,18 +295,30 @@ impl Supervisor {
     /// One tick without valid input (no vehicle data for too long): wash to neutral.
     pub fn stale(&mut self) -> Supervised {
         self.counters.stale_ticks += 1;
-        self.wash(ClampFlags { stale: true, ..ClampFlags::default() })
+        self.wash(ClampFlags {
+            stale: true,
+            ..ClampFlags::default()
+        })
     }
 
     fn wash(&mut self, flags: ClampFlags) -> Supervised {
         self.track(&Vector6::zeros(), true, flags)
     }
 
-    fn track(&mut self, target: &Vector6<f64>, hold_target: bool, mut flags: ClampFlags) -> Supervised {
+    fn track(
+        &mut self,
+        target: &Vector6<f64>,
+        hold_target: bool,
+        mut flags: ClampFlags,
+    ) -> Supervised {
         let (dt, vm, am) = (self.dt, self.v_max, self.a_max);
         for i in 0..LEGS {
             let (p, v, r) = (self.p[i], self.v[i], target[i]);
-            let rd = if hold_target { 0.0 } else { ((r - self.r_prev[i]) / dt).clamp(-vm, vm) };
+            let rd = if hold_target {
+                0.0
+            } else {
+                ((r - self.r_prev[i]) / dt).clamp(-vm, vm)
+            };
             let e = r - p - rd * dt;
             let mut w = rd + e.signum() * braking_speed(e.abs(), am, dt);
             if (w - v).abs() > am * dt {
@@ -304,6 +351,9 @@ impl Supervisor {
         c.accel_clamped += flags.accel as u64;
         c.braking_clamped += flags.braking as u64;
         self.flags = flags;
-        Supervised { setpoint: self.output(), flags }
+        Supervised {
+            setpoint: self.output(),
+            flags,
+        }
     }
 }

@@ -11,8 +11,8 @@ use nalgebra::Vector6;
 use washout_kinematics::Platform;
 use washout_rig::protocol::{CommandFrame, CommandWord, MachineState, ResponseFrame};
 use washout_rig::{
-    Actuator, Emulator, EmulatorConfig, EmulatorCounters, EmulatorHandle, Faults, LinkConfig, MoogLink, RigError,
-    RigState, Setpoint,
+    Actuator, Emulator, EmulatorConfig, EmulatorCounters, EmulatorHandle, Faults, LinkConfig,
+    MoogLink, RigError, RigState, Setpoint,
 };
 
 const TICK: Duration = Duration::from_millis(5);
@@ -56,11 +56,19 @@ fn spawn(platform: &Platform, config: EmulatorConfig, allowed: Option<SocketAddr
     let s = Arc::clone(&stop);
     // The emulator is dropped (socket closed) when the thread ends.
     let thread = thread::spawn(move || emu.run_until(&s));
-    Running { addr, handle, stop, thread: Some(thread) }
+    Running {
+        addr,
+        handle,
+        stop,
+        thread: Some(thread),
+    }
 }
 
 fn link_to(addr: SocketAddr, platform: &Platform) -> MoogLink {
-    let cfg = LinkConfig { local_addr: Some("127.0.0.1:0".parse().unwrap()), ..LinkConfig::default() };
+    let cfg = LinkConfig {
+        local_addr: Some("127.0.0.1:0".parse().unwrap()),
+        ..LinkConfig::default()
+    };
     MoogLink::connect(addr, platform, cfg).unwrap()
 }
 
@@ -85,7 +93,10 @@ fn engage_follow_a_sine_and_park() {
     let mut emu = spawn(&p, EmulatorConfig::default(), None);
     let mut link = link_to(emu.addr, &p);
     let t_engage = engage(&mut link);
-    assert!(t_engage >= Duration::from_millis(150), "the engage ramp takes 0.2 s, took {t_engage:?}");
+    assert!(
+        t_engage >= Duration::from_millis(150),
+        "the engage ramp takes 0.2 s, took {t_engage:?}"
+    );
     let snap = emu.handle.snapshot();
     assert_eq!(snap.state, RigState::Engaged);
     assert!(snap.displacement.amax() < 1e-3);
@@ -116,8 +127,14 @@ fn engage_follow_a_sine_and_park() {
         thread::sleep(TICK);
     }
     assert!(ticks > 30, "only {ticks} ticks");
-    assert!(worst_emu < 0.01, "emulator follows within 10 mm, worst {worst_emu}");
-    assert!(worst_fb < 0.012, "feedback follows within 12 mm, worst {worst_fb}");
+    assert!(
+        worst_emu < 0.01,
+        "emulator follows within 10 mm, worst {worst_emu}"
+    );
+    assert!(
+        worst_fb < 0.012,
+        "feedback follows within 12 mm, worst {worst_fb}"
+    );
     // The emulator actually moved with the sine (not stuck at neutral).
     assert!(emu.handle.snapshot().displacement.amax() > 0.005);
 
@@ -133,9 +150,15 @@ fn engage_follow_a_sine_and_park() {
     assert_eq!(link.state(), RigState::Parked);
     assert!((emu.handle.snapshot().displacement - Vector6::repeat(-0.05)).amax() < 1e-3);
     let c = emu.stop();
-    assert!(c.frames_ok > 50 && c.responses_sent == c.frames_ok && c.ignored() == 0, "{c:?}");
+    assert!(
+        c.frames_ok > 50 && c.responses_sent == c.frames_ok && c.ignored() == 0,
+        "{c:?}"
+    );
     let lc = link.counters();
-    assert!(lc.responses_ok > 50 && lc.wrong_size + lc.wrong_peer + lc.bad_content == 0, "{lc:?}");
+    assert!(
+        lc.responses_ok > 50 && lc.wrong_size + lc.wrong_peer + lc.bad_content == 0,
+        "{lc:?}"
+    );
 }
 
 #[test]
@@ -145,44 +168,86 @@ fn bad_packets_are_counted_and_ignored() {
     let mut link = link_to(emu.addr, &p);
     engage(&mut link);
     let rogue = UdpSocket::bind("127.0.0.1:0").unwrap();
-    rogue.set_read_timeout(Some(Duration::from_millis(30))).unwrap();
-    let good = CommandFrame { command: CommandWord::NewPosition, values: [1.0; 6] }.encode();
+    rogue
+        .set_read_timeout(Some(Duration::from_millis(30)))
+        .unwrap();
+    let good = CommandFrame {
+        command: CommandWord::NewPosition,
+        values: [1.0; 6],
+    }
+    .encode();
     let mut nan = good;
     nan[8..12].copy_from_slice(&f32::NAN.to_bits().to_be_bytes());
     let mut unknown = good;
     unknown[3] = 131;
     let mut oversized = [0u8; 33];
     oversized[..32].copy_from_slice(&good);
-    for bad in [&good[..31], &oversized[..], &nan[..], &unknown[..], &[][..], &[0xFFu8; 1500][..]] {
+    for bad in [
+        &good[..31],
+        &oversized[..],
+        &nan[..],
+        &unknown[..],
+        &[][..],
+        &[0xFFu8; 1500][..],
+    ] {
         rogue.send_to(bad, emu.addr).unwrap();
     }
     // A forged response to the link, from the wrong peer.
-    let forged = ResponseFrame { faults: Faults::ESTOP, discrete_io: 0, state: MachineState::Fault1, values: [1.0; 6] };
-    rogue.send_to(&forged.encode(), link.local_addr().unwrap()).unwrap();
+    let forged = ResponseFrame {
+        faults: Faults::ESTOP,
+        discrete_io: 0,
+        state: MachineState::Fault1,
+        values: [1.0; 6],
+    };
+    rogue
+        .send_to(&forged.encode(), link.local_addr().unwrap())
+        .unwrap();
     let mut buf = [0u8; 64];
-    assert!(rogue.recv_from(&mut buf).is_err(), "no answer to bad packets");
+    assert!(
+        rogue.recv_from(&mut buf).is_err(),
+        "no answer to bad packets"
+    );
     // The link keeps running meanwhile.
     for _ in 0..10 {
         link.send(&Setpoint::NEUTRAL).unwrap();
         let fb = link.poll(0.005).unwrap();
-        assert_eq!(fb.state, RigState::Engaged, "the forged fault must be ignored");
+        assert_eq!(
+            fb.state,
+            RigState::Engaged,
+            "the forged fault must be ignored"
+        );
         assert!(fb.faults.is_empty());
         thread::sleep(TICK);
     }
     let c = emu.handle.snapshot().counters;
-    assert_eq!((c.wrong_size, c.non_finite, c.unknown_command, c.wrong_peer), (4, 1, 1, 0), "{c:?}");
+    assert_eq!(
+        (c.wrong_size, c.non_finite, c.unknown_command, c.wrong_peer),
+        (4, 1, 1, 0),
+        "{c:?}"
+    );
     assert_eq!(link.counters().wrong_peer, 1);
 
     // The emulator still answers a valid frame from anyone (no allowed_peer here) ...
-    let start = CommandFrame { command: CommandWord::Start, values: [1.0; 6] }.encode();
+    let start = CommandFrame {
+        command: CommandWord::Start,
+        values: [1.0; 6],
+    }
+    .encode();
     rogue.send_to(&start, emu.addr).unwrap();
     let (n, from) = rogue.recv_from(&mut buf).unwrap();
     assert_eq!(from, emu.addr);
-    assert_eq!(ResponseFrame::decode(&buf[..n]).unwrap().state, MachineState::Engaged);
+    assert_eq!(
+        ResponseFrame::decode(&buf[..n]).unwrap().state,
+        MachineState::Engaged
+    );
     // ... and latches CMD_RANGE_ERR for a length beyond the stroke (v0 + 0.5 m).
     let mut lengths = washout_rig::protocol::lengths_from_displacements(&p, &Vector6::zeros());
     lengths[3] += 0.5;
-    let out = CommandFrame { command: CommandWord::NewPosition, values: lengths }.encode();
+    let out = CommandFrame {
+        command: CommandWord::NewPosition,
+        values: lengths,
+    }
+    .encode();
     rogue.send_to(&out, emu.addr).unwrap();
     let (n, _) = rogue.recv_from(&mut buf).unwrap();
     let r = ResponseFrame::decode(&buf[..n]).unwrap();
@@ -198,13 +263,26 @@ fn bad_packets_are_counted_and_ignored() {
     while t0.elapsed() < Duration::from_secs(1) {
         link.send(&Setpoint::NEUTRAL).unwrap();
         let fb = link.poll(0.005).unwrap();
-        if fb.state == RigState::Fault && emu.handle.snapshot().displacement.iter().all(|v| (v + 0.05).abs() < 1e-3) {
+        if fb.state == RigState::Fault
+            && emu
+                .handle
+                .snapshot()
+                .displacement
+                .iter()
+                .all(|v| (v + 0.05).abs() < 1e-3)
+        {
             break;
         }
         thread::sleep(TICK);
     }
     assert_eq!(link.state(), RigState::Fault);
-    assert!(matches!(link.engage(), Err(RigError::InvalidTransition { request: "engage", .. })));
+    assert!(matches!(
+        link.engage(),
+        Err(RigError::InvalidTransition {
+            request: "engage",
+            ..
+        })
+    ));
     link.reset().unwrap();
     let t0 = Instant::now();
     while link.state() != RigState::Parked && t0.elapsed() < Duration::from_millis(500) {
@@ -225,14 +303,26 @@ fn allowed_peer_filters_other_senders() {
     drop(probe);
     // The link binds the address the emulator allows.
     let mut emu = spawn(&p, EmulatorConfig::default(), Some(placeholder));
-    let cfg = LinkConfig { local_addr: Some(placeholder), ..LinkConfig::default() };
+    let cfg = LinkConfig {
+        local_addr: Some(placeholder),
+        ..LinkConfig::default()
+    };
     let mut link = MoogLink::connect(emu.addr, &p, cfg).unwrap();
     let rogue = UdpSocket::bind("127.0.0.1:0").unwrap();
-    rogue.set_read_timeout(Some(Duration::from_millis(30))).unwrap();
-    let park = CommandFrame { command: CommandWord::Park, values: [1.0; 6] }.encode();
+    rogue
+        .set_read_timeout(Some(Duration::from_millis(30)))
+        .unwrap();
+    let park = CommandFrame {
+        command: CommandWord::Park,
+        values: [1.0; 6],
+    }
+    .encode();
     rogue.send_to(&park, emu.addr).unwrap();
     let mut buf = [0u8; 64];
-    assert!(rogue.recv_from(&mut buf).is_err(), "no answer to a foreign peer");
+    assert!(
+        rogue.recv_from(&mut buf).is_err(),
+        "no answer to a foreign peer"
+    );
     engage(&mut link);
     for _ in 0..5 {
         rogue.send_to(&park, emu.addr).unwrap();
@@ -240,7 +330,11 @@ fn allowed_peer_filters_other_senders() {
         link.poll(0.005).unwrap();
         thread::sleep(TICK);
     }
-    assert_eq!(link.state(), RigState::Engaged, "foreign PARK frames are ignored");
+    assert_eq!(
+        link.state(),
+        RigState::Engaged,
+        "foreign PARK frames are ignored"
+    );
     let c = emu.stop();
     assert_eq!(c.wrong_peer, 6);
 }
@@ -248,7 +342,10 @@ fn allowed_peer_filters_other_senders() {
 #[test]
 fn emulator_watchdog_latches_when_the_host_stops() {
     let p = fast_platform();
-    let cfg = EmulatorConfig { watchdog_timeout: Duration::from_millis(100), ..EmulatorConfig::default() };
+    let cfg = EmulatorConfig {
+        watchdog_timeout: Duration::from_millis(100),
+        ..EmulatorConfig::default()
+    };
     let mut emu = spawn(&p, cfg, None);
     let mut link = link_to(emu.addr, &p);
     engage(&mut link);
@@ -277,11 +374,17 @@ fn stopped_emulator_is_detected_within_the_timeout() {
     emu.stop();
     let t_stop = Instant::now();
     let detected = loop {
-        assert!(t_stop.elapsed() < Duration::from_secs(1), "feedback loss not reported");
+        assert!(
+            t_stop.elapsed() < Duration::from_secs(1),
+            "feedback loss not reported"
+        );
         link.send(&Setpoint::NEUTRAL).unwrap();
         match link.poll(0.005) {
             Ok(_) => {}
-            Err(RigError::FeedbackLost { elapsed, timeout: t }) => {
+            Err(RigError::FeedbackLost {
+                elapsed,
+                timeout: t,
+            }) => {
                 assert!(elapsed > t);
                 break t_stop.elapsed();
             }
@@ -289,8 +392,14 @@ fn stopped_emulator_is_detected_within_the_timeout() {
         }
         thread::sleep(TICK);
     };
-    assert!(detected <= timeout + Duration::from_millis(60), "detected after {detected:?}");
-    assert!(detected >= timeout - Duration::from_millis(30), "too early: {detected:?}");
+    assert!(
+        detected <= timeout + Duration::from_millis(60),
+        "detected after {detected:?}"
+    );
+    assert!(
+        detected >= timeout - Duration::from_millis(30),
+        "too early: {detected:?}"
+    );
     assert_eq!(link.state(), RigState::Offline);
 }
 
@@ -300,7 +409,10 @@ fn no_base_at_all_is_feedback_lost() {
     let nobody = UdpSocket::bind("127.0.0.1:0").unwrap();
     let addr = nobody.local_addr().unwrap();
     drop(nobody);
-    let cfg = LinkConfig { feedback_timeout: Duration::from_millis(50), local_addr: Some("127.0.0.1:0".parse().unwrap()) };
+    let cfg = LinkConfig {
+        feedback_timeout: Duration::from_millis(50),
+        local_addr: Some("127.0.0.1:0".parse().unwrap()),
+    };
     let mut link = MoogLink::connect(addr, &p, cfg).unwrap();
     // Before anything was sent there is no watchdog.
     assert_eq!(link.poll(0.005).unwrap().state, RigState::Offline);
@@ -318,6 +430,9 @@ fn no_base_at_all_is_feedback_lost() {
     // Setpoints the base must not receive are refused before sending.
     let before = link.counters().frames_sent;
     let bad = Setpoint::hold(Vector6::repeat(1.0));
-    assert!(matches!(link.send(&bad), Err(RigError::CommandRange { leg: 1, .. })));
+    assert!(matches!(
+        link.send(&bad),
+        Err(RigError::CommandRange { leg: 1, .. })
+    ));
     assert_eq!(link.counters().frames_sent, before);
 }

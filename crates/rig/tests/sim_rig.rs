@@ -2,7 +2,10 @@
 
 use nalgebra::{Complex, Vector6};
 use washout_kinematics::Platform;
-use washout_rig::{Actuator, Faults, HydraulicParams, RigError, RigState, Setpoint, SimRig, RAMP_PEAK_ACCEL, RAMP_PEAK_SPEED};
+use washout_rig::{
+    Actuator, Faults, HydraulicParams, RigError, RigState, Setpoint, SimRig, RAMP_PEAK_ACCEL,
+    RAMP_PEAK_SPEED,
+};
 
 fn platform_with(hydraulics: &str) -> Platform {
     let mut p = Platform::default_ifv();
@@ -36,7 +39,12 @@ fn step_case(hydraulics: &str) -> f64 {
     for k in 1..=100 {
         let fb = rig.poll(dt).unwrap();
         let t = k as f64 * dt;
-        let y = analytic_step(prm.omega_v(), prm.position_gain_per_s, prm.transport_delay_s, t);
+        let y = analytic_step(
+            prm.omega_v(),
+            prm.position_gain_per_s,
+            prm.transport_delay_s,
+            t,
+        );
         for i in 0..6 {
             worst = worst.max((fb.displacement[i] - step[i] * y).abs());
         }
@@ -48,14 +56,20 @@ fn step_case(hydraulics: &str) -> f64 {
 fn small_step_matches_closed_form_overdamped() {
     // ω_v = 2π 40, Kp = 40: ζ = ½ sqrt(251.3/40) = 1.25; delay 4 ms = 8 substeps of 0.5 ms.
     let worst = step_case("valve_bandwidth_hz = 40.0\nposition_gain_per_s = 40.0\ntransport_delay_s = 0.004\nsim_step_s = 0.0005");
-    assert!(worst < 1e-11, "largest deviation from the closed form {worst:e} m");
+    assert!(
+        worst < 1e-11,
+        "largest deviation from the closed form {worst:e} m"
+    );
 }
 
 #[test]
 fn small_step_matches_closed_form_underdamped() {
     // ω_v = 2π 5, Kp = 40: ζ = 0.44 (overshoot); delay 10 ms = 10 substeps of 1 ms.
     let worst = step_case("valve_bandwidth_hz = 5\nposition_gain_per_s = 40\ntransport_delay_s = 0.01\nsim_step_s = 0.001");
-    assert!(worst < 1e-11, "largest deviation from the closed form {worst:e} m");
+    assert!(
+        worst < 1e-11,
+        "largest deviation from the closed form {worst:e} m"
+    );
 }
 
 #[test]
@@ -108,7 +122,11 @@ fn step_response_figures_default_params() {
         find(0.98)
     );
     for (sim, level) in [(t10, 0.1), (t90, 0.9), (t98, 0.98)] {
-        assert!((sim - find(level)).abs() <= h + 1e-9, "{level}: sim {sim} vs closed form {}", find(level));
+        assert!(
+            (sim - find(level)).abs() <= h + 1e-9,
+            "{level}: sim {sim} vs closed form {}",
+            find(level)
+        );
     }
     assert!(peak <= 1.0 + 1e-9, "overdamped: no overshoot, got {peak}");
 }
@@ -153,12 +171,23 @@ fn large_step_is_speed_limited() {
     for _ in 0..1500 {
         let x = rig.poll(dt).unwrap().displacement;
         let speed = ((x - prev) / dt).amax();
-        assert!(speed <= p.max_speed * (1.0 + 1e-9), "speed {speed} > {}", p.max_speed);
+        assert!(
+            speed <= p.max_speed * (1.0 + 1e-9),
+            "speed {speed} > {}",
+            p.max_speed
+        );
         fastest = fastest.max(speed);
         prev = x;
     }
-    assert!(fastest > 0.999 * p.max_speed, "the large step should saturate, fastest {fastest}");
-    assert!((rig.displacement() - target).amax() < 1e-4, "arrives: {:?}", rig.displacement());
+    assert!(
+        fastest > 0.999 * p.max_speed,
+        "the large step should saturate, fastest {fastest}"
+    );
+    assert!(
+        (rig.displacement() - target).amax() < 1e-4,
+        "arrives: {:?}",
+        rig.displacement()
+    );
 }
 
 #[test]
@@ -187,7 +216,10 @@ fn engage_ramp_is_smooth_and_reaches_neutral() {
     let (mut vmax, mut amax) = (0.0f64, 0.0f64);
     for k in 1..xs.len() {
         let v = (xs[k] - xs[k - 1]) / dt;
-        assert!(v >= -1e-3, "monotonic rise up to the servo's settling: {v} m/s at step {k}");
+        assert!(
+            v >= -1e-3,
+            "monotonic rise up to the servo's settling: {v} m/s at step {k}"
+        );
         vmax = vmax.max(v);
         if k >= 2 {
             amax = amax.max(((xs[k] - 2.0 * xs[k - 1] + xs[k - 2]) / (dt * dt)).abs());
@@ -199,8 +231,14 @@ fn engage_ramp_is_smooth_and_reaches_neutral() {
     assert!(overshoot < 2e-4, "overshoot of neutral {overshoot} m");
     let v_ramp = RAMP_PEAK_SPEED * d / 1.5;
     let a_ramp = RAMP_PEAK_ACCEL * d / (1.5 * 1.5);
-    assert!(vmax <= v_ramp * 1.01 && vmax >= v_ramp * 0.97, "peak speed {vmax} vs ramp {v_ramp}");
-    assert!(amax <= a_ramp * 1.3, "peak acceleration {amax} vs ramp {a_ramp}");
+    assert!(
+        vmax <= v_ramp * 1.01 && vmax >= v_ramp * 0.97,
+        "peak speed {vmax} vs ramp {v_ramp}"
+    );
+    assert!(
+        amax <= a_ramp * 1.3,
+        "peak acceleration {amax} vs ramp {a_ramp}"
+    );
 }
 
 #[test]
@@ -213,7 +251,9 @@ fn park_fault_and_reset_cycle() {
     // Out-of-range command: typed error, CMD_RANGE_ERR latched, ramp to park.
     let bad = Setpoint::hold(Vector6::new(0.0, 0.5, 0.0, 0.0, 0.0, 0.0));
     match rig.send(&bad) {
-        Err(RigError::CommandRange { leg: 2, value, max, .. }) => {
+        Err(RigError::CommandRange {
+            leg: 2, value, max, ..
+        }) => {
             assert_eq!(value, 0.5);
             assert_eq!(max, p.stroke_max);
         }
@@ -238,10 +278,16 @@ fn park_fault_and_reset_cycle() {
     assert!(rig.reset().is_err());
     // NaN setpoint: typed error, no fault.
     let nan = Setpoint::hold(Vector6::repeat(f64::NAN));
-    assert!(matches!(rig.send(&nan), Err(RigError::NonFiniteSetpoint { leg: 1, .. })));
+    assert!(matches!(
+        rig.send(&nan),
+        Err(RigError::NonFiniteSetpoint { leg: 1, .. })
+    ));
     assert_eq!(rig.state(), RigState::Parked);
     assert!(matches!(rig.poll(-1.0), Err(RigError::BadTimeStep { .. })));
-    assert!(matches!(rig.poll(f64::NAN), Err(RigError::BadTimeStep { .. })));
+    assert!(matches!(
+        rig.poll(f64::NAN),
+        Err(RigError::BadTimeStep { .. })
+    ));
 }
 
 #[test]
@@ -249,11 +295,21 @@ fn pose_from_forward_kinematics() {
     let p = Platform::default_ifv();
     let mut rig = SimRig::new(&p).unwrap();
     rig.force_engaged();
-    let pose = washout_kinematics::Pose { x: 0.05, y: -0.03, z: 0.04, roll: 0.05, pitch: -0.04, yaw: 0.02 };
+    let pose = washout_kinematics::Pose {
+        x: 0.05,
+        y: -0.03,
+        z: 0.04,
+        roll: 0.05,
+        pitch: -0.04,
+        yaw: 0.02,
+    };
     rig.send(&Setpoint::hold(p.displacements(&pose))).unwrap();
     let fb = rig.poll(2.0).unwrap();
     let got = fb.pose.expect("fk converged");
-    assert!((got.to_vector() - pose.to_vector()).amax() < 1e-6, "{got:?}");
+    assert!(
+        (got.to_vector() - pose.to_vector()).amax() < 1e-6,
+        "{got:?}"
+    );
     // Parked: the pose is the heave-down pose with every leg at stroke_min.
     let parked = SimRig::new(&p).unwrap().feedback().pose.unwrap();
     assert!((p.displacements(&parked) - Vector6::repeat(p.stroke_min)).amax() < 1e-9);
@@ -267,21 +323,42 @@ fn hydraulics_table_is_validated() {
     assert_eq!(d.park_displacement, p.stroke_min);
     let err = |s: &str| SimRig::new(&platform_with(s)).unwrap_err().to_string();
     let e = err("valve_bandwith_hz = 30");
-    assert!(e.contains("hydraulics.valve_bandwith_hz") && e.contains("unknown key"), "{e}");
+    assert!(
+        e.contains("hydraulics.valve_bandwith_hz") && e.contains("unknown key"),
+        "{e}"
+    );
     let e = err("valve_bandwidth_hz = -3");
-    assert!(e.contains("hydraulics.valve_bandwidth_hz") && e.contains("-3") && e.contains("(0, 1000]"), "{e}");
+    assert!(
+        e.contains("hydraulics.valve_bandwidth_hz") && e.contains("-3") && e.contains("(0, 1000]"),
+        "{e}"
+    );
     let e = err("position_gain_per_s = \"fast\"");
-    assert!(e.contains("position_gain_per_s") && e.contains("must be a number"), "{e}");
+    assert!(
+        e.contains("position_gain_per_s") && e.contains("must be a number"),
+        "{e}"
+    );
     let e = err("transport_delay_s = 0.5");
-    assert!(e.contains("transport_delay_s") && e.contains("0.5") && e.contains("0.1"), "{e}");
+    assert!(
+        e.contains("transport_delay_s") && e.contains("0.5") && e.contains("0.1"),
+        "{e}"
+    );
     let e = err("park_displacement = 0.4");
-    assert!(e.contains("park_displacement") && e.contains("0.4") && e.contains("0.33"), "{e}");
+    assert!(
+        e.contains("park_displacement") && e.contains("0.4") && e.contains("0.33"),
+        "{e}"
+    );
     // 0.33 m in 0.5 s peaks at 1.2375 m/s > 0.6 m/s.
     let e = err("engage_time_s = 0.5");
-    assert!(e.contains("engage_time_s") && e.contains("1.238") && e.contains("max_speed"), "{e}");
+    assert!(
+        e.contains("engage_time_s") && e.contains("1.238") && e.contains("max_speed"),
+        "{e}"
+    );
     assert!(err("sim_step_s = 0").contains("sim_step_s"));
     // Integers are numbers.
-    let ok = HydraulicParams::from_platform(&platform_with("valve_bandwidth_hz = 25\nengage_time_s = 3")).unwrap();
+    let ok = HydraulicParams::from_platform(&platform_with(
+        "valve_bandwidth_hz = 25\nengage_time_s = 3",
+    ))
+    .unwrap();
     assert_eq!(ok.valve_bandwidth_hz, 25.0);
     assert_eq!(ok.engage_time_s, 3.0);
 }

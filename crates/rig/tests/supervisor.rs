@@ -16,9 +16,16 @@ fn check_limits(sup: &Supervisor, prev: &Setpoint, out: &Setpoint) {
         assert!((lo..=hi).contains(&p), "leg {i}: {p} outside [{lo}, {hi}]");
         assert!(v.abs() <= vm * (1.0 + 1e-12), "leg {i}: speed {v} > {vm}");
         let dv = v - prev.velocity[i];
-        assert!(dv.abs() <= am * DT * (1.0 + 1e-9), "leg {i}: accel {} > {am}", dv / DT);
+        assert!(
+            dv.abs() <= am * DT * (1.0 + 1e-9),
+            "leg {i}: accel {} > {am}",
+            dv / DT
+        );
         let fd = (p - prev.displacement[i]) / DT;
-        assert!((fd - v).abs() < 1e-9, "leg {i}: velocity {v} is not the difference {fd}");
+        assert!(
+            (fd - v).abs() < 1e-9,
+            "leg {i}: velocity {v} is not the difference {fd}"
+        );
     }
 }
 
@@ -50,7 +57,11 @@ fn step_beyond_the_stroke_stays_within_all_limits() {
     }
     // Arrived and at rest, clamped to the margined stroke where the desired value lies beyond.
     let expect = Vector6::new(hi, lo, 0.3, -0.3, hi, 0.0);
-    assert!((prev.displacement - expect).amax() < 1e-12, "{:?}", prev.displacement);
+    assert!(
+        (prev.displacement - expect).amax() < 1e-12,
+        "{:?}",
+        prev.displacement
+    );
     assert!(prev.velocity.amax() < 1e-12);
     let c = sup.counters();
     assert_eq!(c.ticks, 300);
@@ -83,7 +94,12 @@ fn feasible_motion_passes_through_exactly() {
 fn nan_input_washes_to_neutral_smoothly() {
     let p = Platform::default_ifv();
     let mut sup = Supervisor::new(&p, DT, SupervisorConfig::default()).unwrap();
-    let pose = Pose { x: 0.1, z: 0.1, pitch: 0.1, ..Pose::NEUTRAL };
+    let pose = Pose {
+        x: 0.1,
+        z: 0.1,
+        pitch: 0.1,
+        ..Pose::NEUTRAL
+    };
     for _ in 0..200 {
         let _ = sup.update_pose(&pose);
     }
@@ -98,14 +114,20 @@ fn nan_input_washes_to_neutral_smoothly() {
         // Monotone towards neutral: never crosses it, never moves away from it.
         for i in 0..6 {
             let (a, b) = (prev.displacement[i], out.setpoint.displacement[i]);
-            assert!(b.abs() <= a.abs() + 1e-15 && b * a.signum() >= -1e-15, "tick {k} leg {i}: {a} -> {b}");
+            assert!(
+                b.abs() <= a.abs() + 1e-15 && b * a.signum() >= -1e-15,
+                "tick {k} leg {i}: {a} -> {b}"
+            );
         }
         prev = out.setpoint;
     }
     assert!(prev.displacement.amax() < 1e-12 && prev.velocity.amax() < 1e-12);
     assert_eq!(sup.counters().rejected_non_finite, 300);
     // Non-finite pose, far-out-of-range input and stale ticks are rejected the same way.
-    let _ = sup.update_pose(&Pose { yaw: f64::INFINITY, ..Pose::NEUTRAL });
+    let _ = sup.update_pose(&Pose {
+        yaw: f64::INFINITY,
+        ..Pose::NEUTRAL
+    });
     assert_eq!(sup.counters().rejected_non_finite, 301);
     let far = sup.update(&Vector6::repeat(5.0));
     assert!(far.flags.rejected && far.setpoint.displacement.amax() < 1e-12);
@@ -149,14 +171,20 @@ fn approaching_the_end_at_full_speed_stops_within_the_stroke() {
         check_limits(&sup, &prev, &out.setpoint);
         if out.flags.braking && braking_started.is_none() {
             braking_started = Some(hi - prev.displacement[0]);
-            assert!((prev.velocity[0] - vm).abs() < 1e-9, "at full speed when braking starts");
+            assert!(
+                (prev.velocity[0] - vm).abs() < 1e-9,
+                "at full speed when braking starts"
+            );
         }
         prev = out.setpoint;
     }
     // Stopping distance from V at A: V²/(2A) (0.0171 m here), to within one tick of travel.
     let d = braking_started.expect("the braking limit acted");
     let expect = vm * vm / (2.0 * am);
-    assert!((d - expect).abs() <= vm * DT, "braking began {d} m before the end, expected {expect}");
+    assert!(
+        (d - expect).abs() <= vm * DT,
+        "braking began {d} m before the end, expected {expect}"
+    );
     assert!((prev.displacement[0] - hi).abs() < 1e-12 && prev.velocity[0].abs() < 1e-12);
     assert!(sup.counters().braking_clamped > 0);
 }
@@ -168,10 +196,43 @@ fn config_is_validated() {
     let d = SupervisorConfig::default();
     assert!(matches!(e(d, 0.0), RigError::Config { ref key, .. } if key == "supervisor.dt"));
     assert!(matches!(e(d, f64::NAN), RigError::Config { .. }));
-    let m = e(SupervisorConfig { stroke_margin_m: 0.4, ..d }, DT).to_string();
-    assert!(m.contains("stroke_margin_m") && m.contains("0.4") && m.contains("0.33"), "{m}");
-    let m = e(SupervisorConfig { speed_fraction: 1.5, ..d }, DT).to_string();
+    let m = e(
+        SupervisorConfig {
+            stroke_margin_m: 0.4,
+            ..d
+        },
+        DT,
+    )
+    .to_string();
+    assert!(
+        m.contains("stroke_margin_m") && m.contains("0.4") && m.contains("0.33"),
+        "{m}"
+    );
+    let m = e(
+        SupervisorConfig {
+            speed_fraction: 1.5,
+            ..d
+        },
+        DT,
+    )
+    .to_string();
     assert!(m.contains("speed_fraction") && m.contains("1.5"), "{m}");
-    assert!(e(SupervisorConfig { accel_fraction: 0.0, ..d }, DT).to_string().contains("accel_fraction"));
-    assert!(e(SupervisorConfig { reject_beyond_m: -1.0, ..d }, DT).to_string().contains("reject_beyond_m"));
+    assert!(e(
+        SupervisorConfig {
+            accel_fraction: 0.0,
+            ..d
+        },
+        DT
+    )
+    .to_string()
+    .contains("accel_fraction"));
+    assert!(e(
+        SupervisorConfig {
+            reject_beyond_m: -1.0,
+            ..d
+        },
+        DT
+    )
+    .to_string()
+    .contains("reject_beyond_m"));
 }
