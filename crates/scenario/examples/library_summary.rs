@@ -8,9 +8,15 @@ use std::path::PathBuf;
 use washout_scenario::{library, Scenario, ScenarioError, CHANNELS};
 
 fn main() -> Result<(), ScenarioError> {
-    let dir = std::env::args().nth(1).map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/scenarios"))
-    });
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../problems/scenarios"
+            ))
+        });
     for path in library(&dir)? {
         let scenario = Scenario::from_file(&path)?;
         let trace = scenario.sample()?;

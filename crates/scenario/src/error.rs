@@ -188,7 +188,11 @@ pub(crate) struct ParamError {
 }
 
 impl ParamError {
-    pub(crate) fn new(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
+    pub(crate) fn new(
+        field: impl Into<String>,
+        value: impl ToString,
+        reason: impl Into<String>,
+    ) -> Self {
         ParamError {
             field: field.into(),
             value: value.to_string(),

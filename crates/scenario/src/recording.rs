@@ -51,10 +51,7 @@ pub(crate) fn check_rate(rate_hz: f64) -> Result<(), ParamError> {
         return Err(ParamError::new(
             "rate_hz",
             rate_hz,
-            format!(
-                "must be in [{}, {}] Hz",
-                RATE_RANGE_HZ.0, RATE_RANGE_HZ.1
-            ),
+            format!("must be in [{}, {}] Hz", RATE_RANGE_HZ.0, RATE_RANGE_HZ.1),
         ));
     }
     Ok(())
@@ -310,4 +307,3 @@ pub fn write_csv_with(
         source,
     })
 }
-

@@ -99,7 +99,10 @@ impl Scenario {
     /// # Panics
     /// Never: the embedded text is checked by the crate's tests.
     pub fn default_embedded() -> Self {
-        let base = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/scenarios"));
+        let base = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../problems/scenarios"
+        ));
         Self::parse(DEFAULT_SCENARIO_TOML, base, Path::new("<embedded>"))
             .expect("the embedded default scenario parses (tested)")
     }
@@ -186,8 +189,12 @@ impl Scenario {
         let trace = match &self.motion {
             Motion::Profile(components) => {
                 let d = self.duration_s.ok_or_else(|| {
-                    ParamError::new("duration_s", "(missing)", "required for a synthetic profile")
-                        .at(&self.source)
+                    ParamError::new(
+                        "duration_s",
+                        "(missing)",
+                        "required for a synthetic profile",
+                    )
+                    .at(&self.source)
                 })?;
                 synthesize(components, dt, ticks(d)).map_err(|e| e.at(&self.source))?
             }

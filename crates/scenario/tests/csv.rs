@@ -18,7 +18,11 @@ fn awkward_trace() -> VehicleTrace {
     for k in 0..tr.len() {
         let t = tr.t[k];
         tr.accel[k] = [(3.1 * t).sin() / 3.0, -(t * t) / 7.0, 1e-7 * t + 0.1];
-        tr.omega[k] = [(0.7 * t).cos() * 0.013, -1.0 / (k as f64 + 3.0), 2.0f64.sqrt() * 0.1];
+        tr.omega[k] = [
+            (0.7 * t).cos() * 0.013,
+            -1.0 / (k as f64 + 3.0),
+            2.0f64.sqrt() * 0.1,
+        ];
     }
     tr
 }
@@ -71,8 +75,16 @@ fn non_uniform_recording_is_resampled_linearly() {
     assert_eq!(tr.len(), 10);
     for k in 0..10 {
         assert!((tr.t[k] - 0.01 * k as f64).abs() < 1e-12);
-        assert!((tr.accel[k][0] - ax[k]).abs() < 1e-9, "ax[{k}] = {}", tr.accel[k][0]);
-        assert!((tr.omega[k][2] - wz[k]).abs() < 1e-9, "wz[{k}] = {}", tr.omega[k][2]);
+        assert!(
+            (tr.accel[k][0] - ax[k]).abs() < 1e-9,
+            "ax[{k}] = {}",
+            tr.accel[k][0]
+        );
+        assert!(
+            (tr.omega[k][2] - wz[k]).abs() < 1e-9,
+            "wz[{k}] = {}",
+            tr.omega[k][2]
+        );
     }
     // At 50 Hz: ticks 0, 0.02, 0.04, 0.06, 0.08 (the last 0.01 s is less than a tick).
     let tr = parse_csv(text, Path::new("nu.csv"), 50.0).unwrap();
@@ -113,41 +125,116 @@ const OK1: &str = "0.01,0,0,0,0,0,0";
 #[test]
 fn wrong_header_names_line_and_column() {
     let (e, m) = err("t,ax,ay,az,wx,wz,wy\n0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0\n");
-    assert!(matches!(e, ScenarioError::CsvHeader { line: 1, column: 6, .. }), "{e:?}");
-    assert!(m.contains("bad.csv:1: column 6: header field `wz`, expected `wy`"), "{m}");
+    assert!(
+        matches!(
+            e,
+            ScenarioError::CsvHeader {
+                line: 1,
+                column: 6,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        m.contains("bad.csv:1: column 6: header field `wz`, expected `wy`"),
+        "{m}"
+    );
 
     let (e, m) = err("t,ax,ay,az,wx,wy\n");
-    assert!(matches!(e, ScenarioError::CsvHeader { line: 1, column: 7, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            ScenarioError::CsvHeader {
+                line: 1,
+                column: 7,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(m.contains("header field ``, expected `wz`"), "{m}");
 
     let (e, m) = err("# c1\n# c2\nt,ax,ay,az,wx,wy,wz,extra\n");
-    assert!(matches!(e, ScenarioError::CsvHeader { line: 3, column: 8, .. }), "{e:?}");
-    assert!(m.contains("bad.csv:3: column 8: header field `extra`, expected `(none)`"), "{m}");
+    assert!(
+        matches!(
+            e,
+            ScenarioError::CsvHeader {
+                line: 3,
+                column: 8,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        m.contains("bad.csv:3: column 8: header field `extra`, expected `(none)`"),
+        "{m}"
+    );
 
     let (e, m) = err("time,ax,ay,az,wx,wy,wz\n");
-    assert!(m.contains("bad.csv:1: column 1: header field `time`, expected `t`"), "{m}: {e:?}");
+    assert!(
+        m.contains("bad.csv:1: column 1: header field `time`, expected `t`"),
+        "{m}: {e:?}"
+    );
 
     let (e, m) = err("");
-    assert!(matches!(e, ScenarioError::CsvHeader { line: 1, .. }), "{e:?}");
+    assert!(
+        matches!(e, ScenarioError::CsvHeader { line: 1, .. }),
+        "{e:?}"
+    );
     assert!(m.contains("expected `t`"), "{m}");
 }
 
 #[test]
 fn missing_and_extra_fields_name_line_and_column() {
     let (e, m) = err(&rows(&[OK0, "0.01,0,0,0,0,0"]));
-    assert!(matches!(e, ScenarioError::CsvFieldCount { line: 3, found: 6, expected: 7, .. }), "{e:?}");
-    assert!(m.contains("bad.csv:3: 6 fields, expected 7: missing column 7 (`wz`)"), "{m}");
+    assert!(
+        matches!(
+            e,
+            ScenarioError::CsvFieldCount {
+                line: 3,
+                found: 6,
+                expected: 7,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        m.contains("bad.csv:3: 6 fields, expected 7: missing column 7 (`wz`)"),
+        "{m}"
+    );
 
     let (_, m) = err(&rows(&[OK0, "0.01,0,0"]));
-    assert!(m.contains("bad.csv:3: 3 fields, expected 7: missing column 4 (`az`)"), "{m}");
+    assert!(
+        m.contains("bad.csv:3: 3 fields, expected 7: missing column 4 (`az`)"),
+        "{m}"
+    );
 
     let (e, m) = err(&rows(&[OK0, OK1, "0.02,0,0,0,0,0,0,9"]));
-    assert!(matches!(e, ScenarioError::CsvFieldCount { line: 4, found: 8, .. }), "{e:?}");
-    assert!(m.contains("bad.csv:4: 8 fields, expected 7: extra column 8 (`9`) after `wz`"), "{m}");
+    assert!(
+        matches!(
+            e,
+            ScenarioError::CsvFieldCount {
+                line: 4,
+                found: 8,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        m.contains("bad.csv:4: 8 fields, expected 7: extra column 8 (`9`) after `wz`"),
+        "{m}"
+    );
 
     // A blank line inside the data is not skipped.
     let (_, m) = err(&rows(&[OK0, "", OK1]));
-    assert!(m.contains("bad.csv:3: 1 fields, expected 7: missing column 2 (`ax`)"), "{m}");
+    assert!(
+        m.contains("bad.csv:3: 1 fields, expected 7: missing column 2 (`ax`)"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -157,32 +244,63 @@ fn non_numeric_fields_name_line_and_column() {
         matches!(&e, ScenarioError::CsvNotNumber { line: 3, column: 3, name, value, .. } if name == "ay" && value == "abc"),
         "{e:?}"
     );
-    assert!(m.contains("bad.csv:3: column 3 (`ay`): `abc` is not a number"), "{m}");
+    assert!(
+        m.contains("bad.csv:3: column 3 (`ay`): `abc` is not a number"),
+        "{m}"
+    );
 
     let (_, m) = err(&rows(&[OK0, OK1, "0.02,0,0,0,,0,0"]));
-    assert!(m.contains("bad.csv:4: column 5 (`wx`): `` is not a number"), "{m}");
+    assert!(
+        m.contains("bad.csv:4: column 5 (`wx`): `` is not a number"),
+        "{m}"
+    );
 
     let (_, m) = err(&rows(&["0.0s,0,0,0,0,0,0", OK1]));
-    assert!(m.contains("bad.csv:2: column 1 (`t`): `0.0s` is not a number"), "{m}");
+    assert!(
+        m.contains("bad.csv:2: column 1 (`t`): `0.0s` is not a number"),
+        "{m}"
+    );
 
     // A comment after the header is data: rejected, not skipped.
     let (_, m) = err(&rows(&[OK0, "# late comment", OK1]));
     assert!(m.contains("bad.csv:3: 1 fields, expected 7"), "{m}");
     let (_, m) = err(&rows(&[OK0, "# late,0,0,0,0,0,0", OK1]));
-    assert!(m.contains("bad.csv:3: column 1 (`t`): `# late` is not a number"), "{m}");
+    assert!(
+        m.contains("bad.csv:3: column 1 (`t`): `# late` is not a number"),
+        "{m}"
+    );
 }
 
 #[test]
 fn nan_and_infinity_are_rejected() {
     let (e, m) = err(&rows(&[OK0, "0.01,0,0,0,NaN,0,0"]));
-    assert!(matches!(e, ScenarioError::CsvNotFinite { line: 3, column: 5, .. }), "{e:?}");
-    assert!(m.contains("bad.csv:3: column 5 (`wx`): `NaN` is not finite"), "{m}");
+    assert!(
+        matches!(
+            e,
+            ScenarioError::CsvNotFinite {
+                line: 3,
+                column: 5,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        m.contains("bad.csv:3: column 5 (`wx`): `NaN` is not finite"),
+        "{m}"
+    );
 
     let (_, m) = err(&rows(&["inf,0,0,0,0,0,0", OK1]));
-    assert!(m.contains("bad.csv:2: column 1 (`t`): `inf` is not finite"), "{m}");
+    assert!(
+        m.contains("bad.csv:2: column 1 (`t`): `inf` is not finite"),
+        "{m}"
+    );
 
     let (_, m) = err(&rows(&[OK0, "0.01,0,0,-infinity,0,0,0"]));
-    assert!(m.contains("bad.csv:3: column 4 (`az`): `-infinity` is not finite"), "{m}");
+    assert!(
+        m.contains("bad.csv:3: column 4 (`az`): `-infinity` is not finite"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -192,10 +310,16 @@ fn absurd_values_are_rejected_with_the_limit() {
         matches!(e, ScenarioError::CsvOutOfRange { line: 3, column: 2, value, limit, .. } if value == 60.0 && limit == 50.0),
         "{e:?}"
     );
-    assert!(m.contains("bad.csv:3: column 2 (`ax`): |60| exceeds the limit 50 m/s^2"), "{m}");
+    assert!(
+        m.contains("bad.csv:3: column 2 (`ax`): |60| exceeds the limit 50 m/s^2"),
+        "{m}"
+    );
 
     let (_, m) = err(&rows(&[OK0, "0.01,0,0,0,0,0,-12.5"]));
-    assert!(m.contains("bad.csv:3: column 7 (`wz`): |-12.5| exceeds the limit 10 rad/s"), "{m}");
+    assert!(
+        m.contains("bad.csv:3: column 7 (`wz`): |-12.5| exceeds the limit 10 rad/s"),
+        "{m}"
+    );
 
     // The limits themselves are accepted.
     let ok = rows(&["0,50,-50,50,10,-10,10", "0.01,0,0,0,0,0,0"]);
@@ -206,13 +330,24 @@ fn absurd_values_are_rejected_with_the_limit() {
 fn unsorted_duplicate_and_gapped_times_are_rejected() {
     let (e, m) = err(&rows(&[OK0, OK1, "0.01,1,0,0,0,0,0"]));
     assert!(matches!(e, ScenarioError::CsvTime { line: 4, .. }), "{e:?}");
-    assert!(m.contains("bad.csv:4: column 1 (`t`): t = 0.01 after t = 0.01: duplicate time"), "{m}");
+    assert!(
+        m.contains("bad.csv:4: column 1 (`t`): t = 0.01 after t = 0.01: duplicate time"),
+        "{m}"
+    );
 
     let (_, m) = err(&rows(&[OK0, "0.02,0,0,0,0,0,0", OK1]));
-    assert!(m.contains("bad.csv:4: column 1 (`t`): t = 0.01 after t = 0.02: not increasing"), "{m}");
+    assert!(
+        m.contains("bad.csv:4: column 1 (`t`): t = 0.01 after t = 0.02: not increasing"),
+        "{m}"
+    );
 
     let (_, m) = err(&rows(&[OK0, "1.5,0,0,0,0,0,0"]));
-    assert!(m.contains("bad.csv:3: column 1 (`t`): t = 1.5 after t = 0: gap of 1.5 s exceeds the limit 1 s"), "{m}");
+    assert!(
+        m.contains(
+            "bad.csv:3: column 1 (`t`): t = 1.5 after t = 0: gap of 1.5 s exceeds the limit 1 s"
+        ),
+        "{m}"
+    );
 
     // A gap of exactly 1 s is allowed.
     assert!(parse_csv(&rows(&[OK0, "1.0,0,0,0,0,0,0"]), Path::new("ok.csv"), 100.0).is_ok());
@@ -221,7 +356,17 @@ fn unsorted_duplicate_and_gapped_times_are_rejected() {
 #[test]
 fn fewer_than_two_rows_are_rejected() {
     let (e, m) = err(&rows(&[OK0]));
-    assert!(matches!(e, ScenarioError::CsvTooShort { rows: 1, limit: 2, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            ScenarioError::CsvTooShort {
+                rows: 1,
+                limit: 2,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(m.contains("bad.csv: 1 data rows, at least 2 needed"), "{m}");
     let (_, m) = err(HEADER);
     assert!(m.contains("bad.csv: 0 data rows"), "{m}");

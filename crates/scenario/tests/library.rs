@@ -39,7 +39,10 @@ fn every_scenario_loads_and_samples_plausibly() {
     let mut csv_seen = false;
     for path in library(&scenarios_dir()).unwrap() {
         let sc = Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
-        assert!(!sc.name.is_empty() && !sc.description.is_empty(), "{path:?}");
+        assert!(
+            !sc.name.is_empty() && !sc.description.is_empty(),
+            "{path:?}"
+        );
         assert_eq!(sc.rate_hz, 100.0, "{path:?}");
         if let Motion::Csv(csv) = &sc.motion {
             csv_seen = true;
@@ -61,7 +64,10 @@ fn every_scenario_loads_and_samples_plausibly() {
         assert!(peak[0] <= 9.81 && peak[1] <= 9.81, "{path:?}: {peak:?}");
         assert!(peak[2] <= 15.0, "{path:?}: {peak:?}");
         assert!(peak[3..].iter().all(|&w| w <= 1.05), "{path:?}: {peak:?}");
-        assert!(peak.iter().any(|&p| p > 0.5), "{path:?}: nothing happens: {peak:?}");
+        assert!(
+            peak.iter().any(|&p| p > 0.5),
+            "{path:?}: nothing happens: {peak:?}"
+        );
     }
     assert!(csv_seen, "no scenario exercises the CSV path");
 }
@@ -69,7 +75,10 @@ fn every_scenario_loads_and_samples_plausibly() {
 #[test]
 fn embedded_default_is_the_lane_change_file() {
     let file = scenarios_dir().join("double-lane-change-80.toml");
-    assert_eq!(std::fs::read_to_string(&file).unwrap(), DEFAULT_SCENARIO_TOML);
+    assert_eq!(
+        std::fs::read_to_string(&file).unwrap(),
+        DEFAULT_SCENARIO_TOML
+    );
     let a = Scenario::default_embedded();
     let b = Scenario::from_file(&file).unwrap();
     assert_eq!(a.motion, b.motion);
@@ -83,10 +92,17 @@ fn mixed_drive_csv_matches_its_generator() {
     assert_eq!(source.rate_hz, 50.0);
     let want = source.sample().unwrap();
     let got = read_csv(&drives_dir().join("mixed-drive.csv"), 50.0).unwrap();
-    assert_eq!(got.len(), want.len(), "regenerate with the generate_mixed_drive example");
+    assert_eq!(
+        got.len(),
+        want.len(),
+        "regenerate with the generate_mixed_drive example"
+    );
     for k in 0..got.len() {
         for (a, b) in got.channels(k).iter().zip(want.channels(k)) {
-            assert!((a - b).abs() <= 0.5e-4 + 1e-9, "sample {k}: csv {a} vs source {b}");
+            assert!(
+                (a - b).abs() <= 0.5e-4 + 1e-9,
+                "sample {k}: csv {a} vs source {b}"
+            );
         }
     }
     // Played through the scenario at 100 Hz: twice the samples, the recording's length.

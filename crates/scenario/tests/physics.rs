@@ -1,6 +1,8 @@
 //! Physical consistency of the synthetic manoeuvres, checked by integrating the traces
 //! independently of how they were generated.
 
+#![allow(clippy::needless_range_loop)] // index loops mirror the formulas
+
 mod common;
 
 use std::path::Path;
@@ -48,7 +50,11 @@ fn double_lane_change_reconstructs_the_iso_3888_1_course() {
             assert!(y[k].abs() < 0.28, "entry lane at {s} m: y = {}", y[k]);
         }
         if (45.0..=70.0).contains(&s) {
-            assert!((y[k] - 3.5).abs() < 0.5, "offset lane at {s} m: y = {}", y[k]);
+            assert!(
+                (y[k] - 3.5).abs() < 0.5,
+                "offset lane at {s} m: y = {}",
+                y[k]
+            );
         }
         if (95.0..=110.0).contains(&s) {
             assert!(y[k].abs() < 0.6, "exit lane at {s} m: y = {}", y[k]);
@@ -56,7 +62,10 @@ fn double_lane_change_reconstructs_the_iso_3888_1_course() {
     }
     assert!((y_max - 3.5).abs() < 0.03, "lateral offset {y_max}");
     let (y_mid, psi_mid) = at(57.5);
-    assert!((y_mid - 3.5).abs() < 0.03 && psi_mid.abs() < 1e-3, "{y_mid} {psi_mid}");
+    assert!(
+        (y_mid - 3.5).abs() < 0.03 && psi_mid.abs() < 1e-3,
+        "{y_mid} {psi_mid}"
+    );
     let (y_end, psi_end) = (y[tr.len() - 1], psi[tr.len() - 1]);
     assert!(y_end.abs() < 0.03, "back on the entry line: {y_end}");
     assert!(psi_end.abs() < 1e-3, "heading back to 0: {psi_end}");
@@ -70,8 +79,15 @@ fn double_lane_change_reconstructs_the_iso_3888_1_course() {
     let dot: f64 = roll.iter().zip(&target).map(|(a, b)| a * b).sum();
     let na: f64 = roll.iter().map(|a| a * a).sum::<f64>().sqrt();
     let nb: f64 = target.iter().map(|a| a * a).sum::<f64>().sqrt();
-    assert!(dot / (na * nb) > 0.8, "roll follows a_y: correlation {}", dot / (na * nb));
-    assert!(roll[tr.len() - 1].abs() < 0.1f64.to_radians(), "roll settles");
+    assert!(
+        dot / (na * nb) > 0.8,
+        "roll follows a_y: correlation {}",
+        dot / (na * nb)
+    );
+    assert!(
+        roll[tr.len() - 1].abs() < 0.1f64.to_radians(),
+        "roll settles"
+    );
 }
 
 #[test]
@@ -84,7 +100,10 @@ fn braking_from_60_stops_and_stays_stopped() {
     let k_stop = v.iter().position(|&s| s < 1e-3).expect("stops");
     // The deceleration ends at standstill (within two ticks) and nothing follows.
     let k_release = ax.iter().rposition(|&a| a != 0.0).unwrap();
-    assert!(k_release.abs_diff(k_stop) <= 2, "release {k_release} vs stop {k_stop}");
+    assert!(
+        k_release.abs_diff(k_stop) <= 2,
+        "release {k_release} vs stop {k_stop}"
+    );
     assert!(ax[k_stop + 2..].iter().all(|&a| a == 0.0));
     assert!(v[tr.len() - 1].abs() < 1e-3);
     let peak = ax.iter().cloned().fold(0.0, f64::min);
@@ -100,7 +119,11 @@ fn braking_from_60_stops_and_stays_stopped() {
     // Dive: 0.3 deg per m/s^2 nose down while braking, back to level at rest.
     let pitch = cumtrapz(&channel(&tr, 4), tr.dt, 0.0);
     let k = (3.8 / tr.dt) as usize;
-    assert!((pitch[k].to_degrees() - 2.25).abs() < 0.1, "dive {}", pitch[k].to_degrees());
+    assert!(
+        (pitch[k].to_degrees() - 2.25).abs() < 0.1,
+        "dive {}",
+        pitch[k].to_degrees()
+    );
     assert!(pitch[tr.len() - 1].to_degrees().abs() < 0.05);
 }
 
@@ -109,10 +132,20 @@ fn accel_0_50_reaches_50_kmh_with_a_decaying_acceleration() {
     let tr = load("accel-0-50.toml");
     let ax = channel(&tr, 0);
     let v = cumtrapz(&ax, tr.dt, 0.0);
-    assert!((v[tr.len() - 1] - 50.0 / 3.6).abs() < 2e-3, "{}", v[tr.len() - 1]);
-    let k_peak = ax.iter().enumerate().fold(0, |b, (k, &a)| if a > ax[b] { k } else { b });
+    assert!(
+        (v[tr.len() - 1] - 50.0 / 3.6).abs() < 2e-3,
+        "{}",
+        v[tr.len() - 1]
+    );
+    let k_peak = ax
+        .iter()
+        .enumerate()
+        .fold(0, |b, (k, &a)| if a > ax[b] { k } else { b });
     assert!((ax[k_peak] - 2.0).abs() < 1e-9);
-    assert!(ax[k_peak..].windows(2).all(|w| w[1] <= w[0] + 1e-12), "decays");
+    assert!(
+        ax[k_peak..].windows(2).all(|w| w[1] <= w[0] + 1e-12),
+        "decays"
+    );
     let k50 = v.iter().position(|&s| s >= 50.0 / 3.6 - 0.01).unwrap();
     let t50 = tr.t[k50] - 1.0;
     assert!(t50 > 12.0 && t50 < 18.0, "0-50 km/h in {t50} s");
@@ -150,8 +183,16 @@ fn slalom_passes_beside_every_cone_alternately() {
         let xc = x0 + 18.0 * (cone as f64 + 1.0);
         let k = x.iter().position(|&xx| xx >= xc).unwrap();
         let side = if cone % 2 == 0 { 1.0 } else { -1.0 };
-        assert!((y[k] - 1.8 * side).abs() < 0.05, "cone {cone}: y = {}", y[k]);
-        assert!(psi[k].abs() < 0.01, "parallel beside cone {cone}: {}", psi[k]);
+        assert!(
+            (y[k] - 1.8 * side).abs() < 0.05,
+            "cone {cone}: y = {}",
+            y[k]
+        );
+        assert!(
+            psi[k].abs() < 0.01,
+            "parallel beside cone {cone}: {}",
+            psi[k]
+        );
     }
     assert!(y[tr.len() - 1].abs() < 0.02 && psi[tr.len() - 1].abs() < 1e-3);
 }
@@ -172,7 +213,11 @@ sections = [ { type = "straight", length = 10.0 },
 "#,
     );
     let psi = cumtrapz(&channel(&tr, 5), tr.dt, 0.0);
-    assert!((psi[tr.len() - 1].to_degrees() - 90.0).abs() < 0.05, "{}", psi[tr.len() - 1].to_degrees());
+    assert!(
+        (psi[tr.len() - 1].to_degrees() - 90.0).abs() < 0.05,
+        "{}",
+        psi[tr.len() - 1].to_degrees()
+    );
     let ay = channel(&tr, 1);
     let peak = ay.iter().cloned().fold(0.0, f64::max);
     assert!((peak - 100.0 / 40.0).abs() < 1e-9, "v^2/R: {peak}");
@@ -180,7 +225,11 @@ sections = [ { type = "straight", length = 10.0 },
     // 0.5 deg per m/s^2 x 2.5 m/s^2, positive (the right side lowered in a left turn).
     let roll = cumtrapz(&channel(&tr, 3), tr.dt, 0.0);
     let k = (6.0 / tr.dt) as usize;
-    assert!((roll[k].to_degrees() - 1.25).abs() < 0.01, "{}", roll[k].to_degrees());
+    assert!(
+        (roll[k].to_degrees() - 1.25).abs() < 0.01,
+        "{}",
+        roll[k].to_degrees()
+    );
 }
 
 #[test]
@@ -258,7 +307,10 @@ speed = 5.0
     let (lo, hi) = th
         .iter()
         .fold((0.0f64, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
-    assert!((lo + 0.08 / 3.8).abs() < 5e-4 && (hi - 0.08 / 3.8).abs() < 5e-4, "{lo} {hi}");
+    assert!(
+        (lo + 0.08 / 3.8).abs() < 5e-4 && (hi - 0.08 / 3.8).abs() < 5e-4,
+        "{lo} {hi}"
+    );
     let k_lo = th.iter().position(|&t| t == lo).unwrap();
     let k_hi = th.iter().position(|&t| t == hi).unwrap();
     assert!(k_lo < k_hi);
@@ -277,9 +329,17 @@ fn mixed_drive_is_consistent() {
     let vmax = v.iter().cloned().fold(0.0, f64::max);
     assert!((vmax - 60.0 / 3.6).abs() < 0.01, "{vmax}");
     for k in 0..tr.len() {
-        assert!((ay[k] - v[k] * wz[k]).abs() < 5e-3, "a_y = v w_z at t = {}", tr.t[k]);
+        assert!(
+            (ay[k] - v[k] * wz[k]).abs() < 5e-3,
+            "a_y = v w_z at t = {}",
+            tr.t[k]
+        );
     }
     // Total heading change of the path: -90 + 60 - 90 + 45 = -75 deg.
     let psi = cumtrapz(&wz, tr.dt, 0.0);
-    assert!((psi[tr.len() - 1].to_degrees() + 75.0).abs() < 0.5, "{}", psi[tr.len() - 1].to_degrees());
+    assert!(
+        (psi[tr.len() - 1].to_degrees() + 75.0).abs() < 0.5,
+        "{}",
+        psi[tr.len() - 1].to_degrees()
+    );
 }

@@ -224,7 +224,7 @@ impl RoughGround {
         let window = Window::new(
             field,
             self.start_s,
-            self.end_s.unwrap_or(t_end.max(self.start_s + 2.0 * self.fade_s)),
+            self.end_s.unwrap_or(t_end),
             self.fade_s,
         )?;
         let axle = delay(field, self.wheelbase, self.speed, self.speed_kmh)?;
@@ -342,5 +342,63 @@ impl Bump {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn diff(f: impl Fn(f64) -> f64, x: f64) -> f64 {
+        let h = 1e-6;
+        (f(x + h) - f(x - h)) / (2.0 * h)
+    }
+
+    #[test]
+    fn tone_set_and_bump_derivatives_are_consistent() {
+        let mut rng = SplitMix64::new(5);
+        let tones = ToneSet::draw(&mut rng, 16, 1.0, 5.0, 0.7);
+        let w = Window::new("w", 0.5, 4.0, 1.0).unwrap();
+        for i in 0..50 {
+            let t = 0.3 + i as f64 * 0.08;
+            let z = windowed(&w, &tones, t);
+            assert!(
+                (z[1] - diff(|x| windowed(&w, &tones, x)[0], t)).abs() < 1e-6,
+                "{t}"
+            );
+            assert!(
+                (z[2] - diff(|x| windowed(&w, &tones, x)[1], t)).abs() < 1e-5,
+                "{t}"
+            );
+        }
+        let bump = Bump {
+            at_s: 0.0,
+            height: 0.1,
+            duration_s: 0.5,
+            wheelbase: None,
+            speed: None,
+            speed_kmh: None,
+        };
+        for i in 1..50 {
+            let t = i as f64 * 0.01;
+            let z = bump.shape(t);
+            assert!((z[1] - diff(|x| bump.shape(x)[0], t)).abs() < 1e-6);
+            assert!((z[2] - diff(|x| bump.shape(x)[1], t)).abs() < 1e-4);
+        }
+        assert!((bump.shape(0.25)[0] - 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn splitmix_is_deterministic_and_uniform_enough() {
+        let mut a = SplitMix64::new(42);
+        let mut b = SplitMix64::new(42);
+        let xs: Vec<f64> = (0..10_000).map(|_| a.next_f64()).collect();
+        let ys: Vec<f64> = (0..10_000).map(|_| b.next_f64()).collect();
+        assert_eq!(xs, ys);
+        assert!(xs.iter().all(|x| (0.0..1.0).contains(x)));
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        assert!((mean - 0.5).abs() < 0.01, "{mean}");
+        // First output for seed 0 from the published reference implementation.
+        assert_eq!(SplitMix64::new(0).next_u64(), 0xE220_A839_7B1D_CDAF);
     }
 }

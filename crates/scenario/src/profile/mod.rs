@@ -76,8 +76,8 @@ pub enum Component {
     Ramp(signal::Ramp),
     /// Single sine, see [`signal::Sine`].
     Sine(signal::Sine),
-    /// Sum of sines on several axes, see [`signal::Multisine`].
-    Multisine(signal::Multisine),
+    /// Sum of sines on several axes, see [`signal::Multisine`] (boxed: it is large).
+    Multisine(Box<signal::Multisine>),
     /// Longitudinal speed schedule, see [`speed::SpeedProfile`].
     SpeedProfile(speed::SpeedProfile),
     /// Driving a path, see [`path::PathDrive`].
@@ -180,10 +180,7 @@ impl Window {
             return Err(ParamError::new(
                 format!("{field}.fade_s"),
                 fade,
-                format!(
-                    "two fades must fit in the window of {} s",
-                    end - start
-                ),
+                format!("two fades must fit in the window of {} s", end - start),
             ));
         }
         Ok(Window { start, end, fade })
@@ -195,7 +192,11 @@ impl Window {
             return [0.0; 3];
         }
         if self.fade == 0.0 {
-            return if x < self.end { [1.0, 0.0, 0.0] } else { [0.0; 3] };
+            return if x < self.end {
+                [1.0, 0.0, 0.0]
+            } else {
+                [0.0; 3]
+            };
         }
         let f = self.fade;
         if x < self.start + f {
@@ -261,7 +262,11 @@ pub(crate) fn in_range(field: &str, v: f64, lo: f64, hi: f64) -> Result<(), Para
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(ParamError::new(field, v, format!("must be in [{lo}, {hi}]")))
+        Err(ParamError::new(
+            field,
+            v,
+            format!("must be in [{lo}, {hi}]"),
+        ))
     }
 }
 
@@ -288,4 +293,52 @@ pub(crate) fn amplitude(field: &str, axis: Axis, v: f64) -> Result<(), ParamErro
 
 pub(crate) fn default_zero() -> f64 {
     0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Central difference of `f` at `x`.
+    fn diff(f: impl Fn(f64) -> f64, x: f64) -> f64 {
+        let h = 1e-6;
+        (f(x + h) - f(x - h)) / (2.0 * h)
+    }
+
+    #[test]
+    fn smoothstep_derivatives_match_finite_differences() {
+        for i in 1..20 {
+            let u = i as f64 / 20.0;
+            let [_, d1, d2] = smoothstep(u);
+            assert!((d1 - diff(|x| smoothstep(x)[0], u)).abs() < 1e-6);
+            assert!((d2 - diff(|x| smoothstep(x)[1], u)).abs() < 1e-6);
+        }
+        assert_eq!(smoothstep(0.0), [0.0; 3]);
+        assert_eq!(smoothstep(1.0), [1.0, 0.0, 0.0]);
+        assert!((smoothstep(0.5)[0] - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn window_derivatives_match_finite_differences() {
+        let w = Window::new("w", 1.0, 5.0, 1.5).unwrap();
+        for i in 1..80 {
+            let x = 1.0 + i as f64 * 0.05;
+            let [_, e1, e2] = w.eval(x);
+            assert!((e1 - diff(|t| w.eval(t)[0], x)).abs() < 1e-5, "{x}");
+            assert!((e2 - diff(|t| w.eval(t)[1], x)).abs() < 1e-4, "{x}");
+        }
+        assert_eq!(w.eval(3.0), [1.0, 0.0, 0.0]);
+        assert_eq!(w.eval(0.5), [0.0; 3]);
+        assert!(Window::new("w", 1.0, 2.0, 0.6).is_err());
+    }
+
+    #[test]
+    fn speeds_in_kmh_convert_and_conflicts_are_rejected() {
+        assert_eq!(resolve_speed("v", None, Some(36.0)).unwrap(), Some(10.0));
+        assert_eq!(resolve_speed("v", Some(3.0), None).unwrap(), Some(3.0));
+        assert_eq!(resolve_speed("v", None, None).unwrap(), None);
+        assert!(resolve_speed("v", Some(3.0), Some(10.8)).is_err());
+        assert!(resolve_speed("v", Some(-1.0), None).is_err());
+        assert!(resolve_speed("v", Some(f64::NAN), None).is_err());
+    }
 }

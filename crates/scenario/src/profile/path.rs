@@ -208,11 +208,8 @@ impl CurvatureTable {
                     let k = PI / spacing;
                     s = table.push_lateral(s, length, |x| {
                         let [e, e1, e2] = w.eval(x);
-                        let (c, c1, c2) = (
-                            -(k * x).cos(),
-                            k * (k * x).sin(),
-                            k * k * (k * x).cos(),
-                        );
+                        let (c, c1, c2) =
+                            (-(k * x).cos(), k * (k * x).sin(), k * k * (k * x).cos());
                         (
                             amplitude * (e1 * c + e * c1),
                             amplitude * (e2 * c + 2.0 * e1 * c1 + e * c2),
@@ -280,7 +277,7 @@ impl PathDrive {
         let mut ay = vec![0.0; trace.len()];
         let mut s = 0.0;
         let mut prev: Option<(f64, f64)> = None;
-        for k in 0..trace.len() {
+        for (k, ay_k) in ay.iter_mut().enumerate() {
             let t = trace.t[k];
             if t < self.start_s {
                 continue;
@@ -293,8 +290,8 @@ impl PathDrive {
             prev = Some((t, v));
             let kappa = table.at(s);
             trace.add(Axis::Wz, k, v * kappa);
-            ay[k] = v * v * kappa;
-            trace.add(Axis::Ay, k, ay[k]);
+            *ay_k = v * v * kappa;
+            trace.add(Axis::Ay, k, *ay_k);
         }
         if let Some(gain) = self.roll_gain_deg_per_ms2 {
             in_range(&format!("{field}.roll_gain_deg_per_ms2"), gain, 0.0, 5.0)?;

@@ -158,7 +158,7 @@ impl Sine {
         let w = Window::new(
             field,
             self.start_s,
-            self.end_s.unwrap_or(t_end.max(self.start_s + 2.0 * self.fade_s)),
+            self.end_s.unwrap_or(t_end),
             self.fade_s,
         )?;
         let phase = self.phase_deg.to_radians();
@@ -234,7 +234,7 @@ impl Multisine {
         let w = Window::new(
             field,
             self.start_s,
-            self.end_s.unwrap_or(t_end.max(self.start_s + 2.0 * self.fade_s)),
+            self.end_s.unwrap_or(t_end),
             self.fade_s,
         )?;
         let axes = [
@@ -272,10 +272,15 @@ impl Multisine {
                     format!("needs one phase per frequency ({n})"),
                 ));
             }
-            for i in 0..n {
-                positive_up_to(&format!("{f}.frequencies_hz[{i}]"), tones.frequencies_hz[i], 50.0)?;
-                finite(&format!("{f}.amplitudes[{i}]"), tones.amplitudes[i])?;
-                finite(&format!("{f}.phases_deg[{i}]"), phases[i])?;
+            let each = tones
+                .frequencies_hz
+                .iter()
+                .zip(&tones.amplitudes)
+                .zip(phases);
+            for (i, ((&fr, &am), &ph)) in each.enumerate() {
+                positive_up_to(&format!("{f}.frequencies_hz[{i}]"), fr, 50.0)?;
+                finite(&format!("{f}.amplitudes[{i}]"), am)?;
+                finite(&format!("{f}.phases_deg[{i}]"), ph)?;
             }
             let total: f64 = tones.amplitudes.iter().map(|a| a.abs()).sum();
             amplitude(&format!("{f}.amplitudes (sum)"), axis, total)?;

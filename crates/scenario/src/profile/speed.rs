@@ -231,3 +231,67 @@ impl SpeedProfile {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schedule_speed_is_the_integral_of_its_acceleration() {
+        let p = SpeedProfile {
+            initial_speed: Some(5.0),
+            initial_speed_kmh: None,
+            segments: vec![
+                Segment {
+                    at_s: 0.3,
+                    to_speed: Some(12.0),
+                    to_speed_kmh: None,
+                    accel: 2.0,
+                    jerk: 3.0,
+                    release_jerk: None,
+                    taper: Taper::Linear,
+                },
+                Segment {
+                    at_s: 9.0,
+                    to_speed: Some(0.0),
+                    to_speed_kmh: None,
+                    accel: 6.0,
+                    jerk: 10.0,
+                    release_jerk: Some(80.0),
+                    taper: Taper::Hold,
+                },
+                Segment {
+                    at_s: 13.0,
+                    to_speed: Some(0.5),
+                    to_speed_kmh: None,
+                    accel: 3.0,
+                    jerk: 4.0,
+                    release_jerk: None,
+                    taper: Taper::Hold,
+                },
+            ],
+            pitch_gain_deg_per_ms2: None,
+            pitch_natural_hz: 1.5,
+            pitch_damping: 0.5,
+        };
+        let s = p.schedule("p").unwrap();
+        // Fine midpoint-rule integration of accel() against speed().
+        let h = 1e-4;
+        let mut v = 5.0;
+        for i in 0..200_000 {
+            let t = i as f64 * h;
+            v += s.accel(t + 0.5 * h) * h;
+            if i % 10_000 == 9_999 {
+                assert!((v - s.speed(t + h)).abs() < 1e-6, "t = {}", t + h);
+            }
+        }
+        assert!((s.speed(8.9) - 12.0).abs() < 1e-12);
+        assert!(s.speed(12.9).abs() < 1e-12);
+        // A short change (0.5 m/s) lowers the peak to sqrt(dv / c) with c = 1/4.
+        let peak = (0..1000)
+            .map(|i| s.accel(13.0 + i as f64 * 1e-3))
+            .fold(0.0, f64::max);
+        assert!((peak - (0.5f64 / 0.25).sqrt()).abs() < 5e-3, "{peak}");
+        assert!((s.speed(20.0) - 0.5).abs() < 1e-12);
+    }
+}

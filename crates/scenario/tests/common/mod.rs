@@ -7,12 +7,18 @@ use washout_scenario::VehicleTrace;
 
 /// `problems/scenarios`.
 pub fn scenarios_dir() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/scenarios"))
+    PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../problems/scenarios"
+    ))
 }
 
 /// `problems/drives`.
 pub fn drives_dir() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/drives"))
+    PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../problems/drives"
+    ))
 }
 
 /// Cumulative trapezoidal integral of `x` sampled every `dt`, starting at `x0`.
