@@ -292,6 +292,7 @@ impl Emulator {
             if silent > self.config.watchdog_timeout {
                 self.rig.trip(Faults::WATCHDOG);
                 self.counters.watchdog_trips += 1;
+                tracing::warn!(timeout = ?self.config.watchdog_timeout, "emulator: host stream stopped, WATCHDOG fault latched");
             }
         }
     }
@@ -370,6 +371,7 @@ impl Emulator {
         }
         if let Err(RigError::CommandRange { .. }) = self.rig.send(&Setpoint::hold(v)) {
             self.counters.range_faults += 1;
+            tracing::warn!("emulator: command out of range, CMD_RANGE_ERR fault latched");
         }
     }
 

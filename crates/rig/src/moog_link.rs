@@ -329,6 +329,9 @@ impl Actuator for MoogLink {
             let elapsed = now.saturating_duration_since(since);
             if elapsed > self.config.feedback_timeout {
                 self.counters.feedback_lost += 1;
+                if self.state != RigState::Offline {
+                    tracing::warn!(?elapsed, timeout = ?self.config.feedback_timeout, "moog link: feedback lost");
+                }
                 self.state = RigState::Offline;
                 return Err(RigError::FeedbackLost {
                     elapsed,

@@ -126,6 +126,7 @@ fn engage_follow_a_sine_and_park() {
         ticks += 1;
         thread::sleep(TICK);
     }
+    println!("sine over loopback: {ticks} ticks, worst emulator error {worst_emu:.4} m, worst feedback error {worst_fb:.4} m");
     assert!(ticks > 30, "only {ticks} ticks");
     assert!(
         worst_emu < 0.01,
@@ -392,6 +393,7 @@ fn stopped_emulator_is_detected_within_the_timeout() {
         }
         thread::sleep(TICK);
     };
+    println!("feedback loss detected {detected:?} after the emulator stopped");
     assert!(
         detected <= timeout + Duration::from_millis(60),
         "detected after {detected:?}"

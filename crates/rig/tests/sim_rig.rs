@@ -56,6 +56,7 @@ fn step_case(hydraulics: &str) -> f64 {
 fn small_step_matches_closed_form_overdamped() {
     // ω_v = 2π 40, Kp = 40: ζ = ½ sqrt(251.3/40) = 1.25; delay 4 ms = 8 substeps of 0.5 ms.
     let worst = step_case("valve_bandwidth_hz = 40.0\nposition_gain_per_s = 40.0\ntransport_delay_s = 0.004\nsim_step_s = 0.0005");
+    println!("largest deviation from the closed form {worst:e} m");
     assert!(
         worst < 1e-11,
         "largest deviation from the closed form {worst:e} m"
@@ -66,6 +67,7 @@ fn small_step_matches_closed_form_overdamped() {
 fn small_step_matches_closed_form_underdamped() {
     // ω_v = 2π 5, Kp = 40: ζ = 0.44 (overshoot); delay 10 ms = 10 substeps of 1 ms.
     let worst = step_case("valve_bandwidth_hz = 5\nposition_gain_per_s = 40\ntransport_delay_s = 0.01\nsim_step_s = 0.001");
+    println!("largest deviation from the closed form {worst:e} m");
     assert!(
         worst < 1e-11,
         "largest deviation from the closed form {worst:e} m"
