@@ -651,6 +651,10 @@ impl CueingAlgorithm for MpcWashout {
         self.dt
     }
 
+    fn export_problem(&self, path: &std::path::Path) -> std::io::Result<bool> {
+        self.export_qp(path).map(|()| true)
+    }
+
     fn reset(
         &mut self,
         state: &PlatformMotion,
