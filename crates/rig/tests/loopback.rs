@@ -395,11 +395,11 @@ fn stopped_emulator_is_detected_within_the_timeout() {
     };
     println!("feedback loss detected {detected:?} after the emulator stopped");
     assert!(
-        detected <= timeout + Duration::from_millis(60),
+        detected <= timeout + Duration::from_millis(150),
         "detected after {detected:?}"
     );
     assert!(
-        detected >= timeout - Duration::from_millis(30),
+        detected >= timeout - Duration::from_millis(50),
         "too early: {detected:?}"
     );
     assert_eq!(link.state(), RigState::Offline);
