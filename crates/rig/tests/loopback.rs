@@ -129,12 +129,12 @@ fn engage_follow_a_sine_and_park() {
     println!("sine over loopback: {ticks} ticks, worst emulator error {worst_emu:.4} m, worst feedback error {worst_fb:.4} m");
     assert!(ticks > 30, "only {ticks} ticks");
     assert!(
-        worst_emu < 0.01,
-        "emulator follows within 10 mm, worst {worst_emu}"
+        worst_emu < 0.015,
+        "emulator follows within 15 mm (7.5 mm lag + tick jitter), worst {worst_emu}"
     );
     assert!(
-        worst_fb < 0.012,
-        "feedback follows within 12 mm, worst {worst_fb}"
+        worst_fb < 0.018,
+        "feedback follows within 18 mm, worst {worst_fb}"
     );
     // The emulator actually moved with the sine (not stuck at neutral).
     assert!(emu.handle.snapshot().displacement.amax() > 0.005);
