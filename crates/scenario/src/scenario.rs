@@ -184,6 +184,18 @@ impl Scenario {
     /// the CSV errors of [`read_csv`], [`ScenarioError::TraceOutOfRange`] when the summed profile
     /// exceeds the plausibility limits.
     pub fn sample(&self) -> Result<VehicleTrace, ScenarioError> {
+        // The fields are public: re-check what parsing checked.
+        check_rate(self.rate_hz).map_err(|e| e.at(&self.source))?;
+        if let Some(d) = self.duration_s {
+            if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
+                return Err(ParamError::new(
+                    "duration_s",
+                    d,
+                    format!("must be in (0, {MAX_DURATION_S}] s"),
+                )
+                .at(&self.source));
+            }
+        }
         let dt = self.dt();
         let ticks = |d: f64| (d / dt + 1e-9).floor() as usize + 1;
         let trace = match &self.motion {

@@ -58,6 +58,9 @@ impl VehicleTrace {
     }
 
     /// Sample `k` as the six channels `[ax, ay, az, wx, wy, wz]`.
+    ///
+    /// # Panics
+    /// When `k >= self.len()` (indexing).
     pub fn channels(&self, k: usize) -> [f64; 6] {
         let a = self.accel[k];
         let w = self.omega[k];

@@ -62,6 +62,14 @@ fn malformed_files_are_toml_errors() {
             "height",
         ),
         ("description = \"d\"\ncsv = \"x.csv\"\n".to_string(), "name"),
+        (
+            format!("{HEAD}duration_s = 1.0\n[[profile]]\nkind = \"path\"\nspeed = 1.0\nsections = [{{ type = \"straight\", length = 1.0, width = 3.0 }}]\n"),
+            "width",
+        ),
+        (
+            format!("{HEAD}duration_s = 1.0\n[[profile]]\nkind = \"path\"\nspeed = 1.0\nsections = [{{ type = \"spiral\", length = 1.0 }}]\n"),
+            "spiral",
+        ),
     ] {
         let e = parse(&text).unwrap_err();
         assert!(matches!(e, ScenarioError::Toml { .. }), "{e:?}");
