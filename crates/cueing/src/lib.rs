@@ -6,6 +6,8 @@
 //! * [`classical`]: the filter-and-feedback washout of Thöndel's paper (Fig. 4);
 //! * [`mpc`]: a model-predictive washout solving one Clarabel QP per tick.
 #![deny(missing_docs)]
+// Index loops mirror the formulas (rows, legs, axes) in the numerical code.
+#![allow(clippy::needless_range_loop)]
 
 use nalgebra::{Vector3, Vector6};
 use serde::{Deserialize, Serialize};

@@ -193,7 +193,7 @@ impl MpcConfig {
         pos("yaw_accel_limit_deg_s2", self.yaw_accel_limit_deg_s2)?;
         pos("linear_accel_limit", self.linear_accel_limit)?;
         pos("budget_ms", self.budget_ms)?;
-        if !(self.weights.perceived_discount_s > 0.0) {
+        if self.weights.perceived_discount_s.is_nan() || self.weights.perceived_discount_s <= 0.0 {
             return Err(cfg_err(
                 "weights.perceived_discount_s",
                 self.weights.perceived_discount_s,
@@ -725,10 +725,8 @@ impl CueingAlgorithm for MpcWashout {
                     for kk in 0..self.qp.n_steps {
                         let xc = self.qp.x_col(kk + 1);
                         let uc = self.qp.u_col(kk);
-                        for c in 0..6 {
-                            self.plan_q[kk + 1][c] = x[xc + c];
-                            self.plan_u[kk][c] = x[uc + c];
-                        }
+                        self.plan_q[kk + 1].copy_from_slice(&x[xc..xc + 6]);
+                        self.plan_u[kk].copy_from_slice(&x[uc..uc + 6]);
                     }
                     self.plan_valid = true;
                     self.plan_age = 0;
