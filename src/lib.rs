@@ -1,4 +1,5 @@
 //! The washout application: the offline run, metrics, plots and the command-line entry points.
+pub mod compare;
 pub mod metrics;
 pub mod plot;
 pub mod run;

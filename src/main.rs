@@ -16,12 +16,15 @@ struct Cli {
 enum Command {
     /// Run one scenario offline and write time series, summary and plots.
     Run(washout::run::RunArgs),
+    /// Run the cueing modes over the scenario library and print one comparison table.
+    Compare(washout::compare::CompareArgs),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => washout::run::main(args),
+        Command::Compare(args) => washout::compare::main(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
