@@ -1,0 +1,696 @@
+//! `washout drive`: live motion cueing at a fixed rate onto a motion base.
+//!
+//! The loop (default 100 Hz) runs on absolute deadlines ([`timing`]); each tick
+//! 1. handles signals and at most a few control commands ([`control`]),
+//! 2. takes the vehicle motion ([`input`]: a scenario replayed in real time or a live UDP
+//!    stream; stale input → the vehicle at rest),
+//! 3. runs the [`pipeline`] (cueing → inverse kinematics → supervisor → feed-forward),
+//! 4. sends the setpoint and polls the rig ([`rig_url`] selects the backend).
+//!
+//! Lifecycle: engage at start, holding neutral until the base reports Engaged (timeout
+//! `--engage-timeout-s`); drive; at the end (duration, end of the scenario, `quit`, Ctrl-C or
+//! SIGTERM) wash the setpoint to neutral through the supervisor, then park and wait for Parked.
+//! A lost feedback ([`RigError::FeedbackLost`]) or a fault reported by the base ends the drive at
+//! once: one error line saying why, a park request, and a non-zero exit. A second Ctrl-C parks
+//! at once and exits.
+//!
+//! Tracing: a `tick` span per tick at debug level, state changes at info, faults at warn/error,
+//! and a status line every `--status-every-s` (default 1 s) at info.
+pub mod control;
+pub mod input;
+pub mod pipeline;
+pub mod rig_url;
+pub mod timing;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use washout_cueing::{CueStatus, Mode, VehicleMotion};
+use washout_kinematics::Platform;
+use washout_rig::{Actuator, RigError, RigState, SupervisorConfig};
+
+use crate::run::{load, AppError};
+use control::{Command, ControlServer};
+use input::{Input, InputCounters, InputSample, Replay, UdpInput};
+use pipeline::Pipeline;
+use rig_url::RigUrl;
+use timing::{Histogram, Pacer, LATE_FRACTION};
+
+/// Arguments of `washout drive`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DriveArgs {
+    /// Scenario file (TOML) replayed in real time; default: the embedded ISO 3888-1 double lane
+    /// change.
+    #[arg(long, conflicts_with = "udp_input")]
+    pub scenario: Option<PathBuf>,
+    /// Repeat the scenario from its start when it ends (otherwise the drive ends with it).
+    #[arg(long = "loop", conflicts_with = "udp_input")]
+    pub repeat: bool,
+    /// Live vehicle motion: listen for 64-byte UDP packets on this address (README, "Live
+    /// driving").
+    #[arg(long)]
+    pub udp_input: Option<SocketAddr>,
+    /// Input older than this is stale: the vehicle at rest is cued instead, ms.
+    #[arg(long, default_value_t = 100)]
+    pub input_timeout_ms: u64,
+    /// Control rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub rate: f64,
+    /// Cueing algorithm at start (switch while running with `mode ...` on the control port).
+    #[arg(long, default_value = "classical")]
+    pub mode: Mode,
+    /// Platform file (TOML); default: the scenario's, else the embedded IFV base.
+    #[arg(long)]
+    pub platform: Option<PathBuf>,
+    /// Controller configuration (TOML); default: the scenario's, else the embedded default.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Motion base: `sim`, `moog://HOST:PORT`, `record:FILE` or `record:FILE,<sim|moog://...>`.
+    #[arg(long, default_value = "sim")]
+    pub rig: RigUrl,
+    /// Control interface: a line protocol on this TCP address (e.g. 127.0.0.1:7000); off by
+    /// default.
+    #[arg(long)]
+    pub control: Option<SocketAddr>,
+    /// Stop after this much driving time (from Engaged), s.
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+    /// Give up when the base has not engaged after this long, s.
+    #[arg(long, default_value_t = 30.0)]
+    pub engage_timeout_s: f64,
+    /// Interval of the status line, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub status_every_s: f64,
+}
+
+/// Everything a drive needs, opened.
+pub struct Drive {
+    platform: Platform,
+    pipeline: Pipeline,
+    rig: Box<dyn Actuator>,
+    rig_url: RigUrl,
+    input: Input,
+    control: Option<ControlServer>,
+    period: Duration,
+    duration_s: Option<f64>,
+    engage_timeout: Duration,
+    status_every: Duration,
+    signals: Arc<AtomicUsize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum After {
+    Hold,
+    Exit,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    Engaging { since: Instant },
+    Driving,
+    Washing { since: Instant, then: After },
+    Parking { since: Instant, then: After },
+    Parked,
+}
+
+impl Phase {
+    fn name(&self) -> &'static str {
+        match self {
+            Phase::Engaging { .. } => "engaging",
+            Phase::Driving => "driving",
+            Phase::Washing { .. } => "washing-out",
+            Phase::Parking { .. } => "parking",
+            Phase::Parked => "parked",
+        }
+    }
+}
+
+/// Longest wash to neutral before parking anyway.
+const WASH_TIMEOUT: Duration = Duration::from_secs(5);
+/// Longest wait for Parked after a park request.
+const PARK_TIMEOUT: Duration = Duration::from_secs(30);
+/// Wash-out counts as done within this distance (m) and speed (m/s) of neutral.
+const NEUTRAL_TOL: f64 = 1e-4;
+
+/// Figures of a drive, printed at the end.
+#[derive(Debug, Clone)]
+pub struct DriveStats {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks while driving (cueing active).
+    pub drive_ticks: u64,
+    /// Ticks whose lateness exceeded `LATE_FRACTION` of the period.
+    pub late: u64,
+    /// Deadlines skipped (ticks more than a period late).
+    pub skipped: u64,
+    /// Lateness of every tick.
+    pub lateness: Histogram,
+    /// Cueing step time of every driving tick.
+    pub solve: Histogram,
+    /// Cueing fallbacks.
+    pub fallbacks: u64,
+    /// Cueing steps that failed.
+    pub cue_errors: u64,
+    /// Largest stroke fraction of any setpoint.
+    pub max_stroke: f64,
+    /// Vehicle input counters.
+    pub input: InputCounters,
+    window_lateness: Histogram,
+    window_solve: Histogram,
+    window_ticks: u64,
+    window_start: Instant,
+    window_stroke: f64,
+    window_clamped: u64,
+    window_fallbacks: u64,
+}
+
+impl DriveStats {
+    fn new(now: Instant) -> DriveStats {
+        let range = Duration::from_millis(100);
+        DriveStats {
+            ticks: 0,
+            drive_ticks: 0,
+            late: 0,
+            skipped: 0,
+            lateness: Histogram::new(range),
+            solve: Histogram::new(range),
+            fallbacks: 0,
+            cue_errors: 0,
+            max_stroke: 0.0,
+            input: InputCounters::default(),
+            window_lateness: Histogram::new(range),
+            window_solve: Histogram::new(range),
+            window_ticks: 0,
+            window_start: now,
+            window_stroke: 0.0,
+            window_clamped: 0,
+            window_fallbacks: 0,
+        }
+    }
+}
+
+impl Drive {
+    /// Load the scenario/platform/config, build both algorithms and open the rig, the input and
+    /// the control port (everything that allocates happens here).
+    pub fn open(args: &DriveArgs) -> Result<Drive, AppError> {
+        if !(args.rate.is_finite() && (1.0..=2000.0).contains(&args.rate)) {
+            return Err(format!("--rate {} Hz: must lie in [1, 2000] Hz", args.rate).into());
+        }
+        if let Some(d) = args.duration_s {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(
+                    format!("--duration-s {d}: must be a positive number of seconds").into(),
+                );
+            }
+        }
+        if !(args.engage_timeout_s.is_finite() && args.engage_timeout_s > 0.0) {
+            return Err(format!(
+                "--engage-timeout-s {}: must be positive",
+                args.engage_timeout_s
+            )
+            .into());
+        }
+        if !(args.status_every_s.is_finite() && args.status_every_s > 0.0) {
+            return Err(
+                format!("--status-every-s {}: must be positive", args.status_every_s).into(),
+            );
+        }
+        if args.input_timeout_ms == 0 {
+            return Err("--input-timeout-ms must be positive".into());
+        }
+        let dt = 1.0 / args.rate;
+        let l = load(
+            args.scenario.as_deref(),
+            None,
+            args.rate,
+            args.platform.as_deref(),
+            args.config.as_deref(),
+        )?;
+        let input = match args.udp_input {
+            Some(addr) => Input::Udp(UdpInput::bind(
+                addr,
+                Duration::from_millis(args.input_timeout_ms),
+            )?),
+            None => Input::Replay(Replay::new(l.trace, args.repeat)?),
+        };
+        let pipeline = Pipeline::new(
+            &l.platform,
+            &l.config,
+            args.mode,
+            dt,
+            SupervisorConfig::default(),
+        )?;
+        let rig = args.rig.open(&l.platform)?;
+        let control = args.control.map(ControlServer::bind).transpose()?;
+        Ok(Drive {
+            platform: l.platform,
+            pipeline,
+            rig,
+            rig_url: args.rig.clone(),
+            input,
+            control,
+            period: Duration::from_secs_f64(dt),
+            duration_s: args.duration_s,
+            engage_timeout: Duration::from_secs_f64(args.engage_timeout_s),
+            status_every: Duration::from_secs_f64(args.status_every_s),
+            signals: Arc::new(AtomicUsize::new(0)),
+        })
+    }
+
+    /// A counter the caller's signal handler increments (first: wash out, park and end;
+    /// second: park at once and end).
+    pub fn signal_counter(&self) -> Arc<AtomicUsize> {
+        Arc::clone(&self.signals)
+    }
+
+    /// The control port's address, when enabled.
+    pub fn control_addr(&self) -> Option<SocketAddr> {
+        self.control.as_ref().and_then(ControlServer::local_addr)
+    }
+
+    /// Run the loop to its end. Returns the figures, and an error when it ended abnormally
+    /// (feedback lost, fault, engage/park timeout, double interrupt).
+    pub fn run(&mut self) -> (DriveStats, Result<(), AppError>) {
+        let start = Instant::now();
+        let mut stats = DriveStats::new(start);
+        let result = self.run_loop(start, &mut stats);
+        stats.input = self.input.counters();
+        (stats, result)
+    }
+
+    fn run_loop(&mut self, start: Instant, stats: &mut DriveStats) -> Result<(), AppError> {
+        let dt = self.period.as_secs_f64();
+        let late_limit = self.period.mul_f64(LATE_FRACTION);
+        let mut pacer = Pacer::new(start, self.period);
+        self.rig.engage()?;
+        tracing::info!(rig = %self.rig_url, mode = %self.pipeline.mode(), rate_hz = 1.0 / dt, "engaging the motion base");
+        let mut phase = Phase::Engaging { since: start };
+        let mut rig_state = self.rig.state();
+        let mut signals_seen = 0usize;
+        let mut sample = InputSample {
+            motion: VehicleMotion::at_rest(),
+            stale: false,
+            finished: false,
+        };
+        let mut quit_now = false;
+        let mut next_status = start + self.status_every;
+        loop {
+            let lateness = pacer.wait();
+            let now = Instant::now();
+            let _span = tracing::debug_span!("tick", k = stats.ticks).entered();
+            stats.ticks += 1;
+            stats.lateness.record(lateness);
+            stats.window_lateness.record(lateness);
+            stats.window_ticks += 1;
+            if lateness > late_limit {
+                stats.late += 1;
+            }
+            stats.skipped = pacer.skipped();
+
+            // Signals.
+            let signals = self.signals.load(Ordering::Relaxed);
+            if signals != signals_seen {
+                signals_seen = signals;
+                if signals >= 2 {
+                    tracing::error!("interrupted twice: parking at once and stopping");
+                    self.emergency_park();
+                    return Err("interrupted twice: parked at once without washing out".into());
+                }
+                tracing::warn!("interrupted: washing out, parking and stopping");
+                phase = self.request_end(phase, now, After::Exit, &mut quit_now);
+            }
+
+            // Control commands (a few per tick at most).
+            for _ in 0..4 {
+                let Some(cmd) = self.control.as_mut().and_then(ControlServer::poll) else {
+                    break;
+                };
+                phase = self.command(cmd, phase, now, stats, &mut quit_now);
+            }
+            if quit_now {
+                return Ok(());
+            }
+
+            // This tick's setpoint.
+            let drive_t = stats.drive_ticks as f64 * dt;
+            let setpoint = match phase {
+                Phase::Driving => {
+                    sample = self.input.sample(drive_t, now);
+                    let done =
+                        sample.finished || self.duration_s.is_some_and(|d| drive_t >= d - 0.5 * dt);
+                    if done {
+                        tracing::info!(
+                            driving_s = drive_t,
+                            "drive finished: washing out to neutral"
+                        );
+                        phase = Phase::Washing {
+                            since: now,
+                            then: After::Exit,
+                        };
+                        self.pipeline.hold_neutral()
+                    } else {
+                        let out = self.pipeline.step(&sample.motion);
+                        stats.drive_ticks += 1;
+                        stats.solve.record(out.solve);
+                        stats.window_solve.record(out.solve);
+                        if let CueStatus::Fallback(reason) = out.status {
+                            stats.fallbacks += 1;
+                            stats.window_fallbacks += 1;
+                            tracing::debug!(?reason, "cueing fallback");
+                        }
+                        if let Some(e) = &out.error {
+                            stats.cue_errors += 1;
+                            tracing::warn!(error = %e, "cueing step failed: washing to neutral this tick, restarting the algorithm");
+                        }
+                        let f = out.flags;
+                        if f.stroke || f.speed || f.accel || f.braking || f.rejected || f.stale {
+                            stats.window_clamped += 1;
+                        }
+                        out.setpoint
+                    }
+                }
+                Phase::Washing { since, then } => {
+                    let sp = self.pipeline.hold_neutral();
+                    if self.pipeline.at_neutral(NEUTRAL_TOL) || now - since > WASH_TIMEOUT {
+                        tracing::info!("at neutral: parking");
+                        self.rig.park()?;
+                        phase = Phase::Parking { since: now, then };
+                    }
+                    sp
+                }
+                Phase::Engaging { .. } | Phase::Parking { .. } | Phase::Parked => {
+                    // Keep the input drained and its staleness current.
+                    sample = self.input.sample(0.0, now);
+                    self.pipeline.hold_neutral()
+                }
+            };
+            for i in 0..washout_kinematics::LEGS {
+                let f = self.platform.stroke_fraction(setpoint.displacement[i]);
+                stats.window_stroke = stats.window_stroke.max(f);
+                stats.max_stroke = stats.max_stroke.max(f);
+            }
+
+            // Out to the rig, feedback back.
+            let fb = match self.rig.send(&setpoint).and_then(|_| self.rig.poll(dt)) {
+                Ok(fb) => fb,
+                Err(e @ RigError::FeedbackLost { .. }) => {
+                    tracing::error!(error = %e, "motion base feedback lost: requesting park and stopping");
+                    self.emergency_park();
+                    return Err(format!("motion base feedback lost: {e}").into());
+                }
+                Err(e) => {
+                    tracing::error!(error = %e, "motion base error: requesting park and stopping");
+                    self.emergency_park();
+                    return Err(format!("motion base error: {e}").into());
+                }
+            };
+            if fb.state != rig_state {
+                tracing::info!(from = %rig_state, to = %fb.state, "rig state");
+                rig_state = fb.state;
+            }
+            if fb.state == RigState::Fault || !fb.faults.is_empty() {
+                tracing::error!(faults = %fb.faults, state = %fb.state, "motion base fault: the base parks itself; stopping");
+                self.emergency_park();
+                return Err(format!(
+                    "motion base fault {} (state {}): stopped",
+                    fb.faults, fb.state
+                )
+                .into());
+            }
+
+            // Phase changes driven by the rig's state.
+            match phase {
+                Phase::Engaging { since } => {
+                    if fb.state == RigState::Engaged {
+                        self.pipeline.start(&sample.motion)?;
+                        tracing::info!(mode = %self.pipeline.mode(), "engaged: driving");
+                        phase = Phase::Driving;
+                    } else if now - since > self.engage_timeout {
+                        self.emergency_park();
+                        return Err(format!(
+                            "the motion base did not engage within {:.0} s (state {})",
+                            self.engage_timeout.as_secs_f64(),
+                            fb.state
+                        )
+                        .into());
+                    }
+                }
+                Phase::Driving | Phase::Washing { .. } if fb.state != RigState::Engaged => {
+                    tracing::error!(state = %fb.state, "the motion base left the engaged state on its own: stopping");
+                    self.emergency_park();
+                    return Err(format!(
+                        "the motion base left the engaged state on its own (now {})",
+                        fb.state
+                    )
+                    .into());
+                }
+                Phase::Parking { since, then } => {
+                    if fb.state == RigState::Parked {
+                        tracing::info!("parked");
+                        match then {
+                            After::Exit => return Ok(()),
+                            After::Hold => phase = Phase::Parked,
+                        }
+                    } else if now - since > PARK_TIMEOUT {
+                        return Err(format!(
+                            "the motion base did not park within {:.0} s (state {})",
+                            PARK_TIMEOUT.as_secs_f64(),
+                            fb.state
+                        )
+                        .into());
+                    }
+                }
+                _ => {}
+            }
+
+            if now >= next_status {
+                next_status += self.status_every;
+                self.status_line(stats, now, phase);
+            }
+        }
+    }
+
+    /// Stop as well as possible after a failure: ask for a park and send one keep-alive so a
+    /// base that still listens gets the request (its own ramp parks it).
+    fn emergency_park(&mut self) {
+        let _ = self.rig.park();
+        let hold = self.pipeline.hold_neutral();
+        let _ = self.rig.send(&hold);
+    }
+
+    /// Move towards the end (or a park) from `phase`.
+    fn request_end(
+        &mut self,
+        phase: Phase,
+        now: Instant,
+        then: After,
+        quit_now: &mut bool,
+    ) -> Phase {
+        match phase {
+            Phase::Driving => Phase::Washing { since: now, then },
+            Phase::Washing { since, then: t } => Phase::Washing {
+                since,
+                then: if then == After::Exit { After::Exit } else { t },
+            },
+            Phase::Engaging { .. } => {
+                let _ = self.rig.park();
+                Phase::Parking { since: now, then }
+            }
+            Phase::Parking { since, then: t } => Phase::Parking {
+                since,
+                then: if then == After::Exit { After::Exit } else { t },
+            },
+            Phase::Parked => {
+                if then == After::Exit {
+                    *quit_now = true;
+                }
+                Phase::Parked
+            }
+        }
+    }
+
+    fn command(
+        &mut self,
+        cmd: Command,
+        phase: Phase,
+        now: Instant,
+        stats: &DriveStats,
+        quit_now: &mut bool,
+    ) -> Phase {
+        let Some(ctl) = self.control.as_mut() else {
+            return phase;
+        };
+        match cmd {
+            Command::Mode(m) => match self.pipeline.switch(m) {
+                Ok(true) => {
+                    tracing::info!(mode = %m, "cueing switched (bumpless)");
+                    ctl.reply(true, format_args!("mode {m}"));
+                }
+                Ok(false) => ctl.reply(true, format_args!("mode {m} (already active)")),
+                Err(e) => {
+                    tracing::warn!(mode = %m, error = %e, "mode switch refused");
+                    ctl.reply(false, format_args!("cannot switch to {m}: {e}"));
+                }
+            },
+            Command::Status => {
+                let c = self.pipeline.supervisor().counters();
+                let inp = self.input.counters();
+                ctl.reply(
+                    true,
+                    format_args!(
+                        "state={} rig={} mode={} t={:.2} ticks={} late={} late_p99_us={} fallbacks={} clamps={} rejected_inputs={} stale_ticks={} switches={}",
+                        phase.name(),
+                        self.rig.state(),
+                        self.pipeline.mode(),
+                        stats.drive_ticks as f64 * self.period.as_secs_f64(),
+                        stats.ticks,
+                        stats.late,
+                        stats.lateness.quantile(0.99).as_micros(),
+                        stats.fallbacks,
+                        c.stroke_clamped + c.speed_clamped + c.accel_clamped + c.braking_clamped,
+                        inp.rejected(),
+                        inp.stale_ticks,
+                        self.pipeline.switches()
+                    ),
+                );
+            }
+            Command::Park => match phase {
+                Phase::Driving | Phase::Engaging { .. } => {
+                    tracing::info!("park requested");
+                    ctl.reply(true, format_args!("parking"));
+                    let mut q = false;
+                    return self.request_end(phase, now, After::Hold, &mut q);
+                }
+                Phase::Parked => ctl.reply(true, format_args!("parked already")),
+                _ => ctl.reply(true, format_args!("parking")),
+            },
+            Command::Engage => match phase {
+                Phase::Parked => match self.rig.engage() {
+                    Ok(()) => {
+                        tracing::info!("engage requested");
+                        ctl.reply(true, format_args!("engaging"));
+                        return Phase::Engaging { since: now };
+                    }
+                    Err(e) => ctl.reply(false, format_args!("cannot engage: {e}")),
+                },
+                Phase::Driving | Phase::Engaging { .. } => {
+                    ctl.reply(true, format_args!("engaged already"))
+                }
+                _ => ctl.reply(
+                    false,
+                    format_args!("busy {}: engage once parked", phase.name()),
+                ),
+            },
+            Command::Quit => {
+                tracing::info!("quit requested");
+                ctl.reply(true, format_args!("quitting"));
+                return self.request_end(phase, now, After::Exit, quit_now);
+            }
+        }
+        phase
+    }
+
+    fn status_line(&self, stats: &mut DriveStats, now: Instant, phase: Phase) {
+        let elapsed = now
+            .saturating_duration_since(stats.window_start)
+            .as_secs_f64();
+        let c = self.pipeline.supervisor().counters();
+        let inp = self.input.counters();
+        tracing::info!(
+            phase = phase.name(),
+            rig = %self.rig.state(),
+            mode = %self.pipeline.mode(),
+            rate_hz = format_args!("{:.1}", stats.window_ticks as f64 / elapsed.max(1e-9)),
+            late_p99_us = stats.window_lateness.quantile(0.99).as_micros() as u64,
+            late_total = stats.late,
+            solve_p99_us = stats.window_solve.quantile(0.99).as_micros() as u64,
+            solve_max_us = stats.window_solve.max().as_micros() as u64,
+            fallbacks = stats.window_fallbacks,
+            stroke_pct = format_args!("{:.0}", 100.0 * stats.window_stroke),
+            clamped_ticks = stats.window_clamped,
+            rejected_inputs = inp.rejected() + c.rejected_non_finite + c.rejected_out_of_range,
+            stale_ticks = inp.stale_ticks,
+            "status"
+        );
+        stats.window_lateness.clear();
+        stats.window_solve.clear();
+        stats.window_ticks = 0;
+        stats.window_start = now;
+        stats.window_stroke = 0.0;
+        stats.window_clamped = 0;
+        stats.window_fallbacks = 0;
+    }
+
+    /// Print the end-of-drive summary to stdout.
+    pub fn print_summary(&self, s: &DriveStats) {
+        let us = |d: Duration| d.as_micros();
+        let c = self.pipeline.supervisor().counters();
+        let i = s.input;
+        println!(
+            "drive summary: {} ticks at {:.0} Hz ({:.2} s driving) · rig {} ({}) · final mode {} · mode switches {}",
+            s.ticks,
+            1.0 / self.period.as_secs_f64(),
+            s.drive_ticks as f64 * self.period.as_secs_f64(),
+            self.rig.name(),
+            self.rig.state(),
+            self.pipeline.mode(),
+            self.pipeline.switches()
+        );
+        println!(
+            "timing: lateness p50 {} µs · p99 {} µs · max {} µs · late ticks {} (> {} µs) · skipped {}",
+            us(s.lateness.quantile(0.5)),
+            us(s.lateness.quantile(0.99)),
+            us(s.lateness.max()),
+            s.late,
+            us(self.period.mul_f64(LATE_FRACTION)),
+            s.skipped
+        );
+        println!(
+            "cueing: solve p50 {} µs · p99 {} µs · max {} µs · fallbacks {} · errors {}",
+            us(s.solve.quantile(0.5)),
+            us(s.solve.quantile(0.99)),
+            us(s.solve.max()),
+            s.fallbacks,
+            s.cue_errors
+        );
+        println!(
+            "supervisor: clamped ticks stroke {} · speed {} · accel {} · braking {} · rejected {} · max stroke used {:.0} %",
+            c.stroke_clamped,
+            c.speed_clamped,
+            c.accel_clamped,
+            c.braking_clamped,
+            c.rejected_non_finite + c.rejected_out_of_range,
+            100.0 * s.max_stroke
+        );
+        println!(
+            "input: accepted {} · rejected {} (size {}, magic {}, non-finite {}, range {}, order {}) · stale ticks {}",
+            i.accepted,
+            i.rejected(),
+            i.wrong_size,
+            i.bad_magic,
+            i.non_finite,
+            i.out_of_range,
+            i.out_of_order,
+            i.stale_ticks
+        );
+    }
+}
+
+/// `washout drive`.
+pub fn main(args: DriveArgs) -> Result<(), AppError> {
+    let mut drive = Drive::open(&args)?;
+    let signals = drive.signal_counter();
+    ctrlc::set_handler(move || {
+        signals.fetch_add(1, Ordering::Relaxed);
+    })
+    .map_err(|e| format!("cannot install the Ctrl-C/SIGTERM handler: {e}"))?;
+    if let Some(addr) = drive.control_addr() {
+        tracing::info!(%addr, "control port listening");
+    }
+    let (stats, result) = drive.run();
+    drive.print_summary(&stats);
+    result
+}

@@ -1,0 +1,226 @@
+//! One control tick of `washout drive`, independent of timing and I/O: the cueing algorithm
+//! (both built at start-up, one active), inverse kinematics and the safety supervisor.
+//!
+//! Per tick ([`Pipeline::step`]):
+//! 1. the active algorithm's `step` gives the platform command (pose, velocity, acceleration);
+//! 2. the true inverse kinematics (eq. 6) gives the desired piston displacements
+//!    `d = platform.displacements(pose)`;
+//! 3. [`Supervisor::update`] limits them to the stroke, speed, acceleration and braking bounds;
+//! 4. the velocity feed-forward: when the supervisor passed the command through unchanged
+//!    (no flag), `J_pose(pose) · pose_velocity` (the analytic piston speeds, clamped to the
+//!    supervisor's speed limit); otherwise the supervisor's own output speed.
+//!
+//! # Bumpless switching
+//!
+//! [`Pipeline::switch`] makes the other (already built) algorithm active and calls its
+//! `reset(last command, last vehicle motion)`, so it continues from the platform motion last
+//! commanded; the supervisor sits behind it and limits any residual step. Nothing is built at
+//! the switch.
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector6;
+use washout_cueing::{
+    build, CueInput, CueStatus, CueingAlgorithm, CueingConfig, CueingError, Mode, PlatformMotion,
+    VehicleMotion,
+};
+use washout_kinematics::{Platform, LEGS};
+use washout_rig::{ClampFlags, Setpoint, Supervisor, SupervisorConfig};
+
+/// The outcome of one tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickOutput {
+    /// The setpoint to send.
+    pub setpoint: Setpoint,
+    /// What the supervisor did.
+    pub flags: ClampFlags,
+    /// What the cueing algorithm did (`Nominal` when it failed, see `error`).
+    pub status: CueStatus,
+    /// The platform command of the cueing algorithm (the previous one when it failed).
+    pub command: PlatformMotion,
+    /// The desired displacements from the inverse kinematics of the command, m.
+    pub desired: Vector6<f64>,
+    /// Time spent in the algorithm's `step`.
+    pub solve: Duration,
+    /// The algorithm's error, if its step failed: the supervisor washes to neutral this tick
+    /// and the algorithm is restarted from its last command with the vehicle at rest.
+    pub error: Option<CueingError>,
+}
+
+/// Both cueing algorithms and the supervisor (see the module documentation).
+pub struct Pipeline {
+    platform: Platform,
+    dt: f64,
+    classical: Box<dyn CueingAlgorithm>,
+    mpc: Box<dyn CueingAlgorithm>,
+    mode: Mode,
+    supervisor: Supervisor,
+    last_command: PlatformMotion,
+    last_vehicle: VehicleMotion,
+    switches: u64,
+}
+
+impl std::fmt::Debug for Pipeline {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Pipeline")
+            .field("dt", &self.dt)
+            .field("mode", &self.mode)
+            .field("switches", &self.switches)
+            .finish()
+    }
+}
+
+impl Pipeline {
+    /// Build both algorithms for `platform` at tick `dt` (s), `mode` active, and the supervisor.
+    pub fn new(
+        platform: &Platform,
+        config: &CueingConfig,
+        mode: Mode,
+        dt: f64,
+        supervisor: SupervisorConfig,
+    ) -> Result<Pipeline, crate::run::AppError> {
+        let classical = build(Mode::Classical, config, platform, dt)?;
+        let mpc = build(Mode::Mpc, config, platform, dt)?;
+        Ok(Pipeline {
+            platform: platform.clone(),
+            dt,
+            classical,
+            mpc,
+            mode,
+            supervisor: Supervisor::new(platform, dt, supervisor)?,
+            last_command: PlatformMotion::neutral(),
+            last_vehicle: VehicleMotion::at_rest(),
+            switches: 0,
+        })
+    }
+
+    /// The active mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Mode switches so far.
+    pub fn switches(&self) -> u64 {
+        self.switches
+    }
+
+    /// The supervisor.
+    pub fn supervisor(&self) -> &Supervisor {
+        &self.supervisor
+    }
+
+    /// The last platform command.
+    pub fn last_command(&self) -> &PlatformMotion {
+        &self.last_command
+    }
+
+    /// Tick length, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn active(&mut self) -> &mut dyn CueingAlgorithm {
+        match self.mode {
+            Mode::Classical => self.classical.as_mut(),
+            Mode::Mpc => self.mpc.as_mut(),
+        }
+    }
+
+    /// Start (or restart after a park) at neutral and at rest, with `vehicle` as the steady
+    /// input: the active algorithm is reset there and the supervisor output set to neutral.
+    pub fn start(&mut self, vehicle: &VehicleMotion) -> Result<(), CueingError> {
+        self.last_command = PlatformMotion::neutral();
+        self.last_vehicle = *vehicle;
+        let neutral = PlatformMotion::neutral();
+        self.active().reset(&neutral, vehicle)?;
+        self.supervisor.reset(&Vector6::zeros());
+        Ok(())
+    }
+
+    /// Make `mode` active, bumpless (see the module documentation). `Ok(false)` when it was
+    /// active already; on `Err` the previous algorithm stays active.
+    pub fn switch(&mut self, mode: Mode) -> Result<bool, CueingError> {
+        if mode == self.mode {
+            return Ok(false);
+        }
+        let (state, vehicle) = (self.last_command, self.last_vehicle);
+        let next = match mode {
+            Mode::Classical => self.classical.as_mut(),
+            Mode::Mpc => self.mpc.as_mut(),
+        };
+        next.reset(&state, &vehicle)?;
+        self.mode = mode;
+        self.switches += 1;
+        Ok(true)
+    }
+
+    /// One tick without cueing: the supervisor brings the output to neutral (`hold`) — before
+    /// an engage, while washing out before a park, while parking.
+    pub fn hold_neutral(&mut self) -> Setpoint {
+        self.supervisor.update(&Vector6::zeros()).setpoint
+    }
+
+    /// True when the supervisor's output is at neutral and at rest (within `tol` m, m/s).
+    pub fn at_neutral(&self, tol: f64) -> bool {
+        let o = self.supervisor.output();
+        o.displacement
+            .iter()
+            .chain(o.velocity.iter())
+            .all(|x| x.abs() <= tol)
+    }
+
+    /// One control tick with the vehicle motion `vehicle` (see the module documentation).
+    pub fn step(&mut self, vehicle: &VehicleMotion) -> TickOutput {
+        let dt = self.dt;
+        let t0 = Instant::now();
+        let result = self.active().step(&CueInput {
+            now: *vehicle,
+            dt,
+            preview: &[],
+        });
+        let solve = t0.elapsed();
+        self.last_vehicle = *vehicle;
+        match result {
+            Ok(out) => {
+                let command = out.command;
+                let desired = self.platform.displacements(&command.pose);
+                let sup = self.supervisor.update(&desired);
+                let mut setpoint = sup.setpoint;
+                if sup.flags.is_clear() && command.is_finite() {
+                    let (_, _, v_max, _) = self.supervisor.limits();
+                    let j = self.platform.jacobian_pose(&command.pose);
+                    let ff = j * command.velocity;
+                    for i in 0..LEGS {
+                        setpoint.velocity[i] = ff[i].clamp(-v_max, v_max);
+                    }
+                }
+                if command.is_finite() {
+                    self.last_command = command;
+                }
+                TickOutput {
+                    setpoint,
+                    flags: sup.flags,
+                    status: out.status,
+                    command,
+                    desired,
+                    solve,
+                    error: None,
+                }
+            }
+            Err(e) => {
+                let sup = self.supervisor.stale();
+                // Restart the algorithm where it was; it is stepped again next tick.
+                let (state, rest) = (self.last_command, VehicleMotion::at_rest());
+                let _ = self.active().reset(&state, &rest);
+                TickOutput {
+                    setpoint: sup.setpoint,
+                    flags: sup.flags,
+                    status: CueStatus::Nominal,
+                    command: self.last_command,
+                    desired: self.platform.displacements(&self.last_command.pose),
+                    solve,
+                    error: Some(e),
+                }
+            }
+        }
+    }
+}

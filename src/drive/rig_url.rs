@@ -1,0 +1,137 @@
+//! The `--rig URL` of `washout drive`.
+//!
+//! | URL | backend |
+//! |---|---|
+//! | `sim` | the in-process simulated hydraulic rig ([`SimRig`]) |
+//! | `moog://HOST:PORT` | a Moog 6DOF2000E-compatible base (or `washout rig-emulator`) over UDP ([`MoogLink`]) |
+//! | `record:FILE` | a dry run: an ideal rig, every setpoint and feedback written to the CSV `FILE` |
+//! | `record:FILE,<rig>` | record in front of `sim` or `moog://...` |
+use std::path::PathBuf;
+
+use washout_kinematics::Platform;
+use washout_rig::{Actuator, LinkConfig, MoogLink, Recorder, SimRig};
+
+use crate::run::AppError;
+
+/// A parsed `--rig` URL.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RigUrl {
+    /// In-process simulated rig.
+    Sim,
+    /// UDP link to `host:port`.
+    Moog(String),
+    /// Record to a CSV file, in front of an ideal rig (`None`) or another backend.
+    Record(PathBuf, Option<Box<RigUrl>>),
+}
+
+const EXPECTED: &str =
+    "expected `sim`, `moog://HOST:PORT`, `record:FILE` or `record:FILE,<sim|moog://HOST:PORT>`";
+
+impl std::str::FromStr for RigUrl {
+    type Err = String;
+    fn from_str(s: &str) -> Result<RigUrl, String> {
+        let s = s.trim();
+        if s == "sim" {
+            return Ok(RigUrl::Sim);
+        }
+        if let Some(addr) = s.strip_prefix("moog://") {
+            let (host, port) = addr
+                .rsplit_once(':')
+                .ok_or_else(|| format!("rig URL `{s}`: missing `:PORT` after the host"))?;
+            if host.is_empty() {
+                return Err(format!("rig URL `{s}`: missing host"));
+            }
+            match port.parse::<u16>() {
+                Ok(p) if p > 0 => Ok(RigUrl::Moog(addr.to_string())),
+                _ => Err(format!("rig URL `{s}`: port `{port}` is not in 1..=65535")),
+            }
+        } else if let Some(rest) = s.strip_prefix("record:") {
+            let (file, inner) = match rest.split_once(',') {
+                Some((f, i)) => (f, Some(i)),
+                None => (rest, None),
+            };
+            if file.is_empty() {
+                return Err(format!("rig URL `{s}`: `record:` needs a file name"));
+            }
+            let inner = match inner {
+                None => None,
+                Some(i) => match i.parse::<RigUrl>()? {
+                    RigUrl::Record(..) => {
+                        return Err(format!("rig URL `{s}`: a recorder cannot wrap a recorder"))
+                    }
+                    other => Some(Box::new(other)),
+                },
+            };
+            Ok(RigUrl::Record(PathBuf::from(file), inner))
+        } else {
+            Err(format!("unknown rig URL `{s}`: {EXPECTED}"))
+        }
+    }
+}
+
+impl std::fmt::Display for RigUrl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RigUrl::Sim => f.write_str("sim"),
+            RigUrl::Moog(a) => write!(f, "moog://{a}"),
+            RigUrl::Record(p, None) => write!(f, "record:{}", p.display()),
+            RigUrl::Record(p, Some(i)) => write!(f, "record:{},{i}", p.display()),
+        }
+    }
+}
+
+impl RigUrl {
+    /// Open the backend for `platform`.
+    pub fn open(&self, platform: &Platform) -> Result<Box<dyn Actuator>, AppError> {
+        Ok(match self {
+            RigUrl::Sim => Box::new(SimRig::new(platform)?),
+            RigUrl::Moog(addr) => Box::new(
+                MoogLink::connect(addr.as_str(), platform, LinkConfig::default())
+                    .map_err(|e| format!("motion base {addr}: {e}"))?,
+            ),
+            RigUrl::Record(path, None) => Box::new(Recorder::standalone(platform, path)?),
+            RigUrl::Record(path, Some(inner)) => {
+                Box::new(Recorder::new(inner.open(platform)?, path)?)
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_the_documented_forms() {
+        assert_eq!("sim".parse(), Ok(RigUrl::Sim));
+        assert_eq!(
+            "moog://127.0.0.1:991".parse(),
+            Ok(RigUrl::Moog("127.0.0.1:991".into()))
+        );
+        assert_eq!(
+            "record:out.csv".parse(),
+            Ok(RigUrl::Record("out.csv".into(), None))
+        );
+        assert_eq!(
+            "record:a/b.csv,moog://base:5000".parse(),
+            Ok(RigUrl::Record(
+                "a/b.csv".into(),
+                Some(Box::new(RigUrl::Moog("base:5000".into())))
+            ))
+        );
+        let u: RigUrl = "record:x.csv,sim".parse().unwrap();
+        assert_eq!(u.to_string(), "record:x.csv,sim");
+    }
+
+    #[test]
+    fn rejects_bad_urls_with_the_reason() {
+        let e = |s: &str| s.parse::<RigUrl>().unwrap_err();
+        assert!(e("udp://x:1").contains("unknown rig URL"));
+        assert!(e("moog://127.0.0.1").contains("missing `:PORT`"));
+        assert!(e("moog://127.0.0.1:0").contains("not in 1..=65535"));
+        assert!(e("moog://:80").contains("missing host"));
+        assert!(e("record:").contains("needs a file name"));
+        assert!(e("record:a.csv,record:b.csv").contains("cannot wrap"));
+        assert!(e("record:a.csv,nope").contains("unknown rig URL"));
+    }
+}
