@@ -1,4 +1,5 @@
 //! The washout application: the offline run, metrics, plots and the command-line entry points.
+pub mod bench;
 pub mod compare;
 pub mod metrics;
 pub mod plot;

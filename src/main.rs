@@ -18,6 +18,9 @@ enum Command {
     Run(washout::run::RunArgs),
     /// Run the cueing modes over the scenario library and print one comparison table.
     Compare(washout::compare::CompareArgs),
+    /// Time the controller over the scenario library (or Clarabel on exported QPs) and print
+    /// the per-tick time distribution and deadline misses.
+    Bench(washout::bench::BenchArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -25,6 +28,7 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Run(args) => washout::run::main(args),
         Command::Compare(args) => washout::compare::main(args),
+        Command::Bench(args) => washout::bench::main(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -89,6 +89,8 @@ pub struct SimResult {
     pub rows: Vec<Row>,
     /// QP files written.
     pub exported: Vec<PathBuf>,
+    /// Controller compute time of every tick, µs, sorted ascending (for deadline counts).
+    pub tick_samples_us: Vec<f64>,
 }
 
 /// Errors of an offline run.
@@ -294,6 +296,7 @@ pub fn simulate(
         summary,
         rows,
         exported,
+        tick_samples_us: ticks,
     })
 }
 
