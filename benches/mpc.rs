@@ -306,9 +306,10 @@ fn record(name: &str, tail: &Tail) {
 
 /// Criterion's measured benchmark plus, once, the tail pass.
 fn bench_loop(c: &mut Criterion, name: &str, tape: &[Recorded], make: Factory, dt: f64, bud: f64) {
-    // `cargo bench` passes `--bench`; `cargo test --benches` does not (criterion's test mode,
-    // each routine once): keep that short.
-    let measuring = std::env::args().any(|a| a == "--bench");
+    // `cargo bench` passes `--bench`; `cargo test --benches` does not, and `cargo bench --
+    // --test` adds `--test` (criterion's test mode, each routine once): keep those short.
+    let measuring =
+        std::env::args().any(|a| a == "--bench") && !std::env::args().any(|a| a == "--test");
     let mut tail_done = false;
     // One replay for the whole benchmark, so criterion's samples walk along the tape.
     let mut replay = Replay::new(tape, &make);
