@@ -168,7 +168,7 @@ fn print_row(r: &TickReport, header: bool) {
         None => "-".into(),
     };
     println!(
-        "{:<44} {:>7} {:>9.0} {:>9.0} {:>9.0} {:>10} {:>10} {:>9}",
+        "{:<44} {:>7} {:>9.1} {:>9.1} {:>9.1} {:>10} {:>10} {:>9}",
         r.scenario,
         r.ticks,
         r.tick_us.p50,

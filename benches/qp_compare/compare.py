@@ -119,7 +119,8 @@ def solve_clarabel(qp, tight=False):
     st = clarabel_settings(clarabel, qp["settings"], tight)
     solver = clarabel.DefaultSolver(qp["P"], qp["q"], qp["A"], qp["b"], clarabel_cones(clarabel, qp), st)
     sol = solver.solve()
-    ok = str(sol.status) == "Solved"
+    # The reference accepts Clarabel's reduced-accuracy stop too (tolerances 5e-5 instead of 1e-10).
+    ok = str(sol.status) == "Solved" or (tight and str(sol.status) == "AlmostSolved")
     return dict(x=np.array(sol.x), ok=ok, iters=int(sol.iterations),
                 solve_s=float(sol.solve_time), total_s=float(sol.solve_time))
 
@@ -368,7 +369,7 @@ def main():
     n, m = qps[0]["P"].shape[0], qps[0]["A"].shape[0]
     ctx = (f"{len(qps)} QPs ({n} variables, {m} constraint rows, {int(qps[0]['eq'].sum())} equalities) "
            f"from {', '.join(d.name for d in dirs)}; {args.repeat} repeats per QP (median); "
-           f"reference: Clarabel-py, tol 1e-10, solved {n_ref_ok}/{len(qps)}.\n\n")
+           f"reference: Clarabel-py, tol 1e-10, solved (or almost solved) {n_ref_ok}/{len(qps)}, largest reference violation {max(r['viol'] for r in ref.values()):.1e}.\n\n")
     table = ctx + head + "\n".join(rows) + "\n"
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "table.md").write_text(table)
