@@ -21,8 +21,13 @@ fi
 grep -v '^\s*#' "$here/requirements.txt" | grep -v '^\s*$' | while read -r pkg; do
     "$venv/bin/pip" install -q "$pkg" || echo "run.sh: cannot install $pkg (compare.py reports it)" >&2
 done
-cargo build --release --bin washout
-bin="${CARGO_TARGET_DIR:-$root/target}/release/washout"
+# WASHOUT_BIN=path uses an already built binary instead of building one.
+if [ -n "${WASHOUT_BIN:-}" ]; then
+    bin="$WASHOUT_BIN"
+else
+    cargo build --release --bin washout
+    bin="${CARGO_TARGET_DIR:-$root/target}/release/washout"
+fi
 qps="${CARGO_TARGET_DIR:-$root/target}/qp_compare/qps"
 rm -rf "$qps"
 for s in double-lane-change-80 braking-60 slalom offroad-heave; do
