@@ -5,3 +5,4 @@ pub mod metrics;
 pub mod plot;
 pub mod run;
 pub mod sim;
+pub mod tune;

@@ -18,6 +18,8 @@ enum Command {
     Run(washout::run::RunArgs),
     /// Run the cueing modes over the scenario library and print one comparison table.
     Compare(washout::compare::CompareArgs),
+    /// Search the classical washout's parameters over the library (the tuned baseline).
+    Tune(washout::tune::TuneArgs),
     /// Time the controller over the scenario library (or Clarabel on exported QPs) and print
     /// the per-tick time distribution and deadline misses.
     Bench(washout::bench::BenchArgs),
@@ -28,6 +30,7 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Run(args) => washout::run::main(args),
         Command::Compare(args) => washout::compare::main(args),
+        Command::Tune(args) => washout::tune::main(args),
         Command::Bench(args) => washout::bench::main(args),
     };
     match result {

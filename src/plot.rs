@@ -1,15 +1,339 @@
-//! Plots of a run (placeholder until implemented).
+//! Plots of a run, written as SVG files into the run folder:
+//!
+//! * `perceived_f.svg`: perceived specific force, vehicle (`pref_f*`) against simulator
+//!   (`psim_f*`), one panel per axis x, y, z, m/s², against time.
+//! * `perceived_w.svg`: perceived angular velocity, vehicle (`pref_w*`) against simulator
+//!   (`psim_w*`), one panel per axis roll, pitch, yaw, deg/s.
+//! * `strokes.svg`: the six piston displacements `v1..v6` (eq. 6), m, with the platform's
+//!   stroke limits `stroke_min` / `stroke_max` as dashed lines.
+//! * `pose.svg`: the commanded pose, translation x y z (m) and rotation roll pitch yaw (deg).
+//!
+//! Drawn with `plotters`' SVG backend without any font feature: the backend writes text as SVG
+//! `<text>` elements (font family `sans-serif`, chosen by the viewer) and plotters only
+//! *estimates* text extents for the layout, so no font file or system font is read when the
+//! plots are made and nothing can fail for want of fonts on a fresh machine.
+//!
+//! Long runs are thinned for drawing by min/max decimation (per bucket of ticks the smallest and
+//! largest value are kept, so peaks such as a stroke limit reached for one tick stay visible);
+//! at most [`MAX_POINTS`] points per series.
 use std::path::Path;
 
+use plotters::prelude::*;
 use washout_kinematics::Platform;
 
-use crate::sim::Row;
+use crate::run::AppError;
+use crate::sim::{Row, COLUMNS};
 
-/// Write the plots of a run into `out`.
-pub fn write_plots(
-    _out: &Path,
-    _rows: &[Row],
-    _platform: &Platform,
-) -> Result<(), crate::run::AppError> {
+/// Largest number of points drawn per series.
+pub const MAX_POINTS: usize = 4000;
+
+/// Width and height of every figure, px.
+const SIZE: (u32, u32) = (1100, 820);
+
+/// Series colours: vehicle / first series, simulator / second, then the rest.
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn col(name: &str) -> usize {
+    COLUMNS
+        .iter()
+        .position(|c| *c == name)
+        .unwrap_or_else(|| panic!("column {name} exists in COLUMNS (static list)"))
+}
+
+/// Min/max decimation of `(t, y)` to at most about `max_points` points.
+pub fn decimate(t: &[f64], y: &[f64], max_points: usize) -> Vec<(f64, f64)> {
+    let n = t.len().min(y.len());
+    let buckets = (max_points / 2).max(1);
+    if n <= max_points {
+        return t.iter().zip(y).map(|(a, b)| (*a, *b)).collect();
+    }
+    let per = n.div_ceil(buckets);
+    let mut out = Vec::with_capacity(2 * buckets + 2);
+    let mut start = 0;
+    while start < n {
+        let end = (start + per).min(n);
+        let (mut imin, mut imax) = (start, start);
+        for i in start..end {
+            if y[i] < y[imin] {
+                imin = i;
+            }
+            if y[i] > y[imax] {
+                imax = i;
+            }
+        }
+        let (a, b) = if imin <= imax {
+            (imin, imax)
+        } else {
+            (imax, imin)
+        };
+        out.push((t[a], y[a]));
+        if b != a {
+            out.push((t[b], y[b]));
+        }
+        start = end;
+    }
+    out
+}
+
+/// One curve of a panel.
+struct Curve {
+    label: String,
+    points: Vec<(f64, f64)>,
+    color: RGBColor,
+    dashed: bool,
+}
+
+/// One panel: title, y-axis label (with unit) and curves.
+struct Panel {
+    title: String,
+    y_label: String,
+    curves: Vec<Curve>,
+}
+
+fn y_range(curves: &[Curve]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for c in curves {
+        for &(_, y) in &c.points {
+            if y.is_finite() {
+                lo = lo.min(y);
+                hi = hi.max(y);
+            }
+        }
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 1e-9 {
+        0.08 * span
+    } else {
+        0.5 * lo.abs().max(0.1)
+    };
+    (lo - pad, hi + pad)
+}
+
+fn draw_err(path: &Path, e: impl std::fmt::Display) -> AppError {
+    format!("cannot draw {}: {e}", path.display()).into()
+}
+
+/// Draw `panels` stacked vertically into an SVG file, with a figure title.
+fn figure(path: &Path, title: &str, t_max: f64, panels: &[Panel]) -> Result<(), AppError> {
+    let root = SVGBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let root = root
+        .titled(title, ("sans-serif", 26))
+        .map_err(|e| draw_err(path, e))?;
+    let areas = root.split_evenly((panels.len(), 1));
+    let t_max = if t_max > 0.0 { t_max } else { 1.0 };
+    for (i, (area, p)) in areas.iter().zip(panels).enumerate() {
+        let (lo, hi) = y_range(&p.curves);
+        let last = i + 1 == panels.len();
+        let mut chart = ChartBuilder::on(area)
+            .caption(&p.title, ("sans-serif", 19))
+            .margin(8)
+            .margin_right(20)
+            .x_label_area_size(if last { 42 } else { 24 })
+            .y_label_area_size(78)
+            .build_cartesian_2d(0.0..t_max, lo..hi)
+            .map_err(|e| draw_err(path, e))?;
+        let mut mesh = chart.configure_mesh();
+        mesh.y_desc(&p.y_label)
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 16))
+            .light_line_style(RGBColor(235, 235, 235))
+            .bold_line_style(RGBColor(205, 205, 205))
+            .x_labels(12)
+            .y_labels(8);
+        if last {
+            mesh.x_desc("time t, s");
+        }
+        mesh.draw().map_err(|e| draw_err(path, e))?;
+        let width = if p.curves.len() > 4 { 1 } else { 2 };
+        for c in &p.curves {
+            let style = ShapeStyle::from(&c.color).stroke_width(if c.dashed { 2 } else { width });
+            let color = c.color;
+            let anno = if c.dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(c.points.iter().copied(), 8, 5, style))
+                    .map_err(|e| draw_err(path, e))?
+            } else {
+                chart
+                    .draw_series(LineSeries::new(c.points.iter().copied(), style))
+                    .map_err(|e| draw_err(path, e))?
+            };
+            anno.label(c.label.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(3))
+            });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| draw_err(path, e))?;
+    }
+    root.present().map_err(|e| draw_err(path, e))?;
     Ok(())
+}
+
+/// Write `perceived_f.svg`, `perceived_w.svg`, `strokes.svg` and `pose.svg` into `out`.
+/// Does nothing for an empty run.
+pub fn write_plots(out: &Path, rows: &[Row], platform: &Platform) -> Result<(), AppError> {
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let column = |name: &str| -> Vec<f64> {
+        let i = col(name);
+        rows.iter().map(|r| r[i]).collect()
+    };
+    let t = column("t");
+    let t_max = t.last().copied().unwrap_or(1.0);
+    let series = |name: &str, scale: f64| -> Vec<(f64, f64)> {
+        let y: Vec<f64> = column(name).into_iter().map(|v| v * scale).collect();
+        decimate(&t, &y, MAX_POINTS)
+    };
+    let curve = |label: &str, points: Vec<(f64, f64)>, color: usize| Curve {
+        label: label.to_string(),
+        points,
+        color: PALETTE[color % PALETTE.len()],
+        dashed: false,
+    };
+
+    // Perceived specific force and angular velocity: vehicle against simulator.
+    let deg = 1.0f64.to_degrees();
+    for (file, title, prefix, axes, unit, scale) in [
+        (
+            "perceived_f.svg",
+            "Perceived specific force: vehicle vs simulator",
+            "f",
+            ["x (surge)", "y (sway)", "z (heave)"],
+            "m/s²",
+            1.0,
+        ),
+        (
+            "perceived_w.svg",
+            "Perceived angular velocity: vehicle vs simulator",
+            "w",
+            ["x (roll)", "y (pitch)", "z (yaw)"],
+            "deg/s",
+            deg,
+        ),
+    ] {
+        let panels: Vec<Panel> = ["x", "y", "z"]
+            .iter()
+            .zip(axes)
+            .map(|(a, axis_name)| Panel {
+                title: format!("axis {axis_name}"),
+                y_label: format!("perceived {prefix}{a}, {unit}"),
+                curves: vec![
+                    curve(
+                        "vehicle (pref)",
+                        series(&format!("pref_{prefix}{a}"), scale),
+                        0,
+                    ),
+                    curve(
+                        "simulator (psim)",
+                        series(&format!("psim_{prefix}{a}"), scale),
+                        1,
+                    ),
+                ],
+            })
+            .collect();
+        figure(&out.join(file), title, t_max, &panels)?;
+    }
+
+    // Piston displacements against the stroke limits.
+    let mut legs: Vec<Curve> = (1..=6)
+        .map(|i| curve(&format!("v{i}"), series(&format!("v{i}"), 1.0), i - 1))
+        .collect();
+    for (label, v) in [
+        (
+            format!("stroke_max {:+.3} m", platform.stroke_max),
+            platform.stroke_max,
+        ),
+        (
+            format!("stroke_min {:+.3} m", platform.stroke_min),
+            platform.stroke_min,
+        ),
+    ] {
+        legs.push(Curve {
+            label,
+            points: vec![(0.0, v), (t_max, v)],
+            color: BLACK,
+            dashed: true,
+        });
+    }
+    figure(
+        &out.join("strokes.svg"),
+        &format!(
+            "Piston displacements v1..v6 and stroke limits, {}",
+            platform.name
+        ),
+        t_max,
+        &[Panel {
+            title: "piston displacement from neutral (eq. 6)".into(),
+            y_label: "displacement v, m".into(),
+            curves: legs,
+        }],
+    )?;
+
+    // Commanded pose.
+    let trans = ["x", "y", "z"]
+        .iter()
+        .enumerate()
+        .map(|(i, a)| curve(a, series(a, 1.0), i))
+        .collect();
+    let rot = ["roll", "pitch", "yaw"]
+        .iter()
+        .enumerate()
+        .map(|(i, a)| curve(a, series(a, deg), i))
+        .collect();
+    figure(
+        &out.join("pose.svg"),
+        "Commanded platform pose",
+        t_max,
+        &[
+            Panel {
+                title: "translation of O2 from neutral".into(),
+                y_label: "offset, m".into(),
+                curves: trans,
+            },
+            Panel {
+                title: "rotation (R = Rz(yaw) Ry(pitch) Rx(roll))".into(),
+                y_label: "angle, deg".into(),
+                curves: rot,
+            },
+        ],
+    )?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::decimate;
+
+    #[test]
+    fn decimation_keeps_extremes_and_bounds_the_count() {
+        let t: Vec<f64> = (0..10_000).map(|i| i as f64 * 0.01).collect();
+        let mut y: Vec<f64> = t.iter().map(|t| (t * 0.7).sin()).collect();
+        y[4321] = 5.0; // a one-tick spike
+        y[777] = -3.0;
+        let d = decimate(&t, &y, 1000);
+        assert!(d.len() <= 1002, "{} points", d.len());
+        assert!(d.contains(&(t[4321], 5.0)));
+        assert!(d.contains(&(t[777], -3.0)));
+        // time stays increasing
+        assert!(d.windows(2).all(|w| w[1].0 > w[0].0));
+        // short series are kept as they are
+        assert_eq!(decimate(&t[..10], &y[..10], 1000).len(), 10);
+    }
 }

@@ -1,0 +1,637 @@
+//! `washout tune`: the tuned classical baseline, found by a deterministic coordinate search over
+//! the classical washout's parameters on the whole scenario library.
+//!
+//! **Feasible** means, on *every* scenario of the library (closed loop of [`crate::sim`], true
+//! inverse kinematics):
+//! * no tick with a leg outside its stroke (`stroke_violations == 0`) and at most
+//!   [`STROKE_MARGIN`] of the stroke used (`max_stroke_fraction <= 0.95`),
+//! * no tick outside a per-axis pose limit (`pose_limit_violations == 0`),
+//! * false rotation at most the tilt-rate limit plus [`FALSE_RATE_TOLERANCE_DEG_S`]
+//!   (`max_false_rotation_rate_deg_s <= 3.01` with the fixed 3 deg/s limit),
+//! * piston speed within the platform's `max_speed`,
+//! * every controller output finite.
+//!
+//! **Objective** among feasible candidates: the mean over the library of the perceived
+//! specific-force RMSE of x and y, `J_xy = mean_s (rmse_fx + rmse_fy) / 2` (m/s²); the heave
+//! channel (`translation_gain[2]`, `lambda[2]`) is chosen by its own `J_z = mean_s rmse_fz`, as
+//! it hardly changes `J_xy`. Candidates whose objective lies within [`TIE_TOLERANCE`] (relative)
+//! of the best are ties, and the tie is broken toward the larger gain / the faster washout (more
+//! negative `lambda`, higher split frequency): among equally good settings the one that moves
+//! the platform most (and washes out fastest).
+//!
+//! **Search**: start from [`start_point`] (the published defaults with the rotational gains at 0,
+//! independent of the current config file, so the result is reproducible) with the tilt-rate
+//! limit fixed at 3 deg/s; then sweep the parameters one at a time in the order of [`params`], each over its
+//! grid (plus its current value), keeping the best value; repeat the sweep until a whole sweep
+//! changes nothing (at most `--sweeps`). While no candidate is feasible, candidates are ranked by
+//! a violation measure (see [`Evaluation::violation`]), ties going to the gentler value. The result depends only on the library, the platform and the
+//! perception model; threads only split the scenarios of one evaluation.
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use washout_cueing::classical::ClassicalConfig;
+use washout_cueing::Mode;
+
+use crate::compare::{format_table, scenario_files, CompareRow};
+use crate::metrics::Summary;
+use crate::run::{load, AppError, Loaded};
+use crate::sim::{simulate, SimOptions};
+
+/// Largest stroke fraction allowed (a 5 % margin to the limits).
+pub const STROKE_MARGIN: f64 = 0.95;
+/// False rotation allowed beyond the tilt-rate limit, deg/s (numerical slack).
+pub const FALSE_RATE_TOLERANCE_DEG_S: f64 = 0.01;
+/// Tilt-rate limit kept fixed during the search, deg/s.
+pub const TILT_RATE_LIMIT_DEG_S: f64 = 3.0;
+/// Relative tolerance within which two objective values are a tie.
+pub const TIE_TOLERANCE: f64 = 2e-3;
+
+/// Arguments of `washout tune`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TuneArgs {
+    /// Scenario files (TOML); default: every `*.toml` of the library folder.
+    pub scenarios: Vec<PathBuf>,
+    /// The library folder used when no scenario is given (as for `washout compare`).
+    #[arg(long)]
+    pub library: Option<PathBuf>,
+    /// Platform file (TOML); default: each scenario's, else the embedded IFV base.
+    #[arg(long)]
+    pub platform: Option<PathBuf>,
+    /// Controller configuration whose `[perception]` (and `[mpc]`) tables are used; default:
+    /// each scenario's, else the embedded default. Its `[classical]` table is NOT the start.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Write the result into the `[classical]` table of this config file (the rest of the file
+    /// is kept as it is); without it the table is printed.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Threads per evaluation (scenarios are split among them).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Largest number of sweeps over all parameters.
+    #[arg(long, default_value_t = 4)]
+    pub sweeps: usize,
+}
+
+/// Which objective a parameter is chosen by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Objective {
+    /// `J_xy`: mean perceived specific-force RMSE of x and y.
+    Xy,
+    /// `J_z`: mean perceived specific-force RMSE of z.
+    Z,
+}
+
+/// One searched parameter.
+pub struct Param {
+    /// TOML key, e.g. `lambda[0]`.
+    pub name: &'static str,
+    /// The values tried.
+    pub grid: Vec<f64>,
+    /// `+1`: ties go to the larger value; `-1`: to the smaller (more negative `lambda`).
+    pub prefer: f64,
+    /// The objective it is chosen by.
+    pub objective: Objective,
+    get: fn(&ClassicalConfig) -> f64,
+    set: fn(&mut ClassicalConfig, f64),
+}
+
+impl Param {
+    /// The parameter's value in `c`.
+    pub fn get(&self, c: &ClassicalConfig) -> f64 {
+        (self.get)(c)
+    }
+    /// Set the parameter in `c`.
+    pub fn set(&self, c: &mut ClassicalConfig, v: f64) {
+        (self.set)(c, v)
+    }
+}
+
+fn steps(from: i32, to: i32, step: i32) -> Vec<f64> {
+    (from..=to)
+        .step_by(step as usize)
+        .map(|k| k as f64 / 100.0)
+        .collect()
+}
+
+/// The searched parameters in sweep order, with their grids:
+/// rotation gains (roll, pitch, yaw) `0..1` step 0.05 first (they decide the false rotation);
+/// then `split_hz` in `{0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1, 1.25, 1.6, 2, 2.5}` Hz,
+/// `tilt_gain`
+/// `0..1` step 0.05 (a gain above 1 would cue a sustained acceleration stronger than the
+/// vehicle's), translation gains x, y, z `0..1` step 0.05 and washout poles
+/// `lambda` in `-{0.25, 0.35, 0.5, 0.75, 1, 1.25, 1.5, 2, 2.5, 3, 3.5, 4, 5, 6, 8, 10, 12, 16}`
+/// 1/s, per axis.
+pub fn params() -> Vec<Param> {
+    let gains = steps(0, 100, 5);
+    let lambdas: Vec<f64> = [
+        -1600, -1200, -1000, -800, -600, -500, -400, -350, -300, -250, -200, -150, -125, -100, -75,
+        -50, -35, -25,
+    ]
+    .iter()
+    .map(|k| *k as f64 / 100.0)
+    .collect();
+    let split: Vec<f64> = [10, 15, 20, 25, 30, 40, 50, 60, 80, 100, 125, 160, 200, 250]
+        .iter()
+        .map(|k| *k as f64 / 100.0)
+        .collect();
+    macro_rules! p {
+        ($name:expr, $grid:expr, $prefer:expr, $obj:expr, $($field:tt)+) => {
+            Param {
+                name: $name,
+                grid: $grid.clone(),
+                prefer: $prefer,
+                objective: $obj,
+                get: |c| c.$($field)+,
+                set: |c, v| c.$($field)+ = v,
+            }
+        };
+    }
+    vec![
+        p!(
+            "rotation_gain[0]",
+            gains,
+            1.0,
+            Objective::Xy,
+            rotation_gain[0]
+        ),
+        p!(
+            "rotation_gain[1]",
+            gains,
+            1.0,
+            Objective::Xy,
+            rotation_gain[1]
+        ),
+        p!(
+            "rotation_gain[2]",
+            gains,
+            1.0,
+            Objective::Xy,
+            rotation_gain[2]
+        ),
+        p!("split_hz", split, 1.0, Objective::Xy, split_hz),
+        p!("tilt_gain", gains, 1.0, Objective::Xy, tilt_gain),
+        p!(
+            "translation_gain[0]",
+            gains,
+            1.0,
+            Objective::Xy,
+            translation_gain[0]
+        ),
+        p!("lambda[0]", lambdas, -1.0, Objective::Xy, lambda[0]),
+        p!(
+            "translation_gain[1]",
+            gains,
+            1.0,
+            Objective::Xy,
+            translation_gain[1]
+        ),
+        p!("lambda[1]", lambdas, -1.0, Objective::Xy, lambda[1]),
+        p!(
+            "translation_gain[2]",
+            gains,
+            1.0,
+            Objective::Z,
+            translation_gain[2]
+        ),
+        p!("lambda[2]", lambdas, -1.0, Objective::Z, lambda[2]),
+    ]
+}
+
+/// The figures of one candidate over the library.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// `J_xy`, m/s².
+    pub j_xy: f64,
+    /// `J_z`, m/s².
+    pub j_z: f64,
+    /// Constraint violation measure, 0 when feasible: the sum over scenarios of
+    /// `max(0, stroke_fraction - 0.95) + 0.01 (stroke + pose + non-finite ticks)
+    /// + max(0, false_rate - 3.01)/3 + max(0, piston_speed/max_speed - 1)`.
+    pub violation: f64,
+    /// Per-scenario summaries.
+    pub summaries: Vec<Summary>,
+}
+
+impl Evaluation {
+    /// Whether every constraint holds on every scenario.
+    pub fn feasible(&self) -> bool {
+        self.violation == 0.0
+    }
+    fn objective(&self, o: Objective) -> f64 {
+        match o {
+            Objective::Xy => self.j_xy,
+            Objective::Z => self.j_z,
+        }
+    }
+}
+
+/// The violation measure of one run (0 = inside every limit); see [`Evaluation::violation`].
+pub fn violation(s: &Summary, max_speed: f64, tilt_rate_limit_deg_s: f64) -> f64 {
+    let mut v = (s.max_stroke_fraction - STROKE_MARGIN).max(0.0);
+    v += 0.01 * (s.stroke_violations + s.pose_limit_violations + s.non_finite_outputs) as f64;
+    v += (s.max_false_rotation_rate_deg_s - tilt_rate_limit_deg_s - FALSE_RATE_TOLERANCE_DEG_S)
+        .max(0.0)
+        / 3.0;
+    v += (s.max_piston_speed / max_speed - 1.0).max(0.0);
+    if !s.max_stroke_fraction.is_finite() || !s.max_false_rotation_rate_deg_s.is_finite() {
+        v += 1.0;
+    }
+    v
+}
+
+/// Evaluate the classical washout with `cfg` on every loaded scenario (`jobs` threads).
+pub fn evaluate(
+    scenarios: &[Loaded],
+    cfg: &ClassicalConfig,
+    jobs: usize,
+) -> Result<Evaluation, AppError> {
+    let run = |l: &Loaded| -> Result<Summary, String> {
+        let mut config = l.config.clone();
+        config.classical = cfg.clone();
+        simulate(
+            &l.name,
+            &l.trace,
+            &l.platform,
+            &config,
+            Mode::Classical,
+            &SimOptions::default(),
+        )
+        .map(|r| r.summary)
+        .map_err(|e| format!("{}: {e}", l.name))
+    };
+    let jobs = jobs.clamp(1, scenarios.len().max(1));
+    let results: Vec<Result<Summary, String>> = if jobs == 1 {
+        scenarios.iter().map(run).collect()
+    } else {
+        // Scenario i goes to thread i % jobs; results are put back in scenario order.
+        let mut slots: Vec<Option<Result<Summary, String>>> = vec![None; scenarios.len()];
+        std::thread::scope(|sc| {
+            let handles: Vec<_> = (0..jobs)
+                .map(|j| {
+                    let run = &run;
+                    sc.spawn(move || {
+                        (j..scenarios.len())
+                            .step_by(jobs)
+                            .map(|i| (i, run(&scenarios[i])))
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            for h in handles {
+                match h.join() {
+                    Ok(v) => {
+                        for (i, r) in v {
+                            slots[i] = Some(r);
+                        }
+                    }
+                    Err(_) => {
+                        for s in slots.iter_mut().filter(|s| s.is_none()) {
+                            *s = Some(Err("a tuning worker panicked".into()));
+                        }
+                    }
+                }
+            }
+        });
+        slots
+            .into_iter()
+            .map(|s| s.unwrap_or_else(|| Err("a tuning run did not finish".into())))
+            .collect()
+    };
+    let summaries = results
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(AppError::from)?;
+    let n = summaries.len().max(1) as f64;
+    let j_xy = summaries
+        .iter()
+        .map(|s| 0.5 * (s.rmse_perceived_f[0] + s.rmse_perceived_f[1]))
+        .sum::<f64>()
+        / n;
+    let j_z = summaries.iter().map(|s| s.rmse_perceived_f[2]).sum::<f64>() / n;
+    let viol = summaries
+        .iter()
+        .zip(scenarios)
+        .map(|(s, l)| violation(s, l.platform.max_speed, cfg.tilt_rate_limit_deg_s))
+        .sum::<f64>();
+    let j_xy = if j_xy.is_finite() {
+        j_xy
+    } else {
+        f64::INFINITY
+    };
+    let j_z = if j_z.is_finite() { j_z } else { f64::INFINITY };
+    Ok(Evaluation {
+        j_xy,
+        j_z,
+        violation: viol,
+        summaries,
+    })
+}
+
+/// The outcome of [`search`].
+pub struct TuneResult {
+    /// The tuned parameters.
+    pub config: ClassicalConfig,
+    /// Its evaluation.
+    pub evaluation: Evaluation,
+    /// Candidates evaluated (distinct).
+    pub evaluations: usize,
+    /// Sweeps done.
+    pub sweeps: usize,
+    /// One line per sweep and parameter: what was chosen.
+    pub log: Vec<String>,
+}
+
+/// Pick the index of the best candidate among `(value, evaluation)` for a parameter.
+/// `best_seen` is the best objective of any feasible candidate so far (for `p.objective`): ties
+/// are measured against it, so that accepting ties cannot make the objective creep upwards from
+/// sweep to sweep.
+fn pick(cands: &[(f64, &Evaluation)], p: &Param, best_seen: f64) -> usize {
+    let feasible: Vec<usize> = (0..cands.len())
+        .filter(|&i| cands[i].1.feasible())
+        .collect();
+    if feasible.is_empty() {
+        // Least violation; ties (equal violation) to the gentler value (smaller gain, slower
+        // washout), the safer way out of infeasibility.
+        let best = cands
+            .iter()
+            .map(|c| c.1.violation)
+            .fold(f64::INFINITY, f64::min);
+        return (0..cands.len())
+            .filter(|&i| cands[i].1.violation <= best * (1.0 + 1e-9))
+            .min_by(|&a, &b| (p.prefer * cands[a].0).total_cmp(&(p.prefer * cands[b].0)))
+            .unwrap_or(0);
+    }
+    let best = feasible
+        .iter()
+        .map(|&i| cands[i].1.objective(p.objective))
+        .fold(f64::INFINITY, f64::min)
+        .min(best_seen);
+    feasible
+        .into_iter()
+        .filter(|&i| cands[i].1.objective(p.objective) <= best * (1.0 + TIE_TOLERANCE))
+        .max_by(|&a, &b| (p.prefer * cands[a].0).total_cmp(&(p.prefer * cands[b].0)))
+        .unwrap_or(0)
+}
+
+/// The coordinate search described in the module documentation, from `start`.
+pub fn search(
+    scenarios: &[Loaded],
+    start: &ClassicalConfig,
+    jobs: usize,
+    max_sweeps: usize,
+    mut progress: impl FnMut(&str),
+) -> Result<TuneResult, AppError> {
+    let ps = params();
+    let key = |c: &ClassicalConfig| -> Vec<u64> { ps.iter().map(|p| p.get(c).to_bits()).collect() };
+    let mut cache: HashMap<Vec<u64>, Evaluation> = HashMap::new();
+    let mut current = start.clone();
+    let mut log = Vec::new();
+    let mut sweeps = 0;
+    for sweep in 1..=max_sweeps.max(1) {
+        sweeps = sweep;
+        let mut changed = false;
+        for p in &ps {
+            let now = p.get(&current);
+            let mut values = p.grid.clone();
+            if !values.contains(&now) {
+                values.push(now);
+            }
+            values.sort_by(f64::total_cmp);
+            for &v in &values {
+                let mut c = current.clone();
+                p.set(&mut c, v);
+                let k = key(&c);
+                if !cache.contains_key(&k) {
+                    let e = evaluate(scenarios, &c, jobs)?;
+                    cache.insert(k, e);
+                }
+            }
+            let evals: Vec<(f64, &Evaluation)> = values
+                .iter()
+                .map(|&v| {
+                    let mut c = current.clone();
+                    p.set(&mut c, v);
+                    (v, &cache[&key(&c)])
+                })
+                .collect();
+            let best_seen = cache
+                .values()
+                .filter(|e| e.feasible())
+                .map(|e| e.objective(p.objective))
+                .fold(f64::INFINITY, f64::min);
+            let i = pick(&evals, p, best_seen);
+            let (v, e) = evals[i];
+            let line = format!(
+                "sweep {sweep} {:<20} {:>7} -> {:>7}  J_xy {:.4}  J_z {:.4}  {}",
+                p.name,
+                format!("{now}"),
+                format!("{v}"),
+                e.j_xy,
+                e.j_z,
+                if e.feasible() {
+                    "feasible".to_string()
+                } else {
+                    format!("violation {:.3}", e.violation)
+                }
+            );
+            progress(&line);
+            log.push(line);
+            if v != now {
+                p.set(&mut current, v);
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    let evaluation = cache[&key(&current)].clone();
+    Ok(TuneResult {
+        config: current,
+        evaluation,
+        evaluations: cache.len(),
+        sweeps,
+        log,
+    })
+}
+
+/// The `[classical]` table for `cfg` (every field), with a comment naming the search.
+pub fn classical_table(cfg: &ClassicalConfig, e: &Evaluation) -> Result<String, AppError> {
+    let body = toml::to_string(cfg)?;
+    let mut s = String::from("[classical]\n");
+    s.push_str(
+        "# Tuned baseline: `cargo run --release -- tune --out problems/configs/default.toml`\n\
+         # (coordinate search over the scenario library; problems/configs/README.md).\n",
+    );
+    let _ = writeln!(
+        s,
+        "# Library mean perceived-f RMSE (x+y)/2 = {:.4} m/s^2, z = {:.4} m/s^2; {}.",
+        e.j_xy,
+        e.j_z,
+        if e.feasible() {
+            "inside every limit on every scenario"
+        } else {
+            "NOT feasible"
+        }
+    );
+    s.push_str(&body);
+    Ok(s)
+}
+
+/// Replace the `[classical]` table of the TOML text `doc` by `table` (which starts with its
+/// `[classical]` header), keeping everything else, including the comments just above the next
+/// table's header; append the table when `doc` has none.
+pub fn splice_classical(doc: &str, table: &str) -> String {
+    let lines: Vec<&str> = doc.lines().collect();
+    let is_header = |l: &str| {
+        let t = l.trim_start();
+        t.starts_with('[') && !t.starts_with("[[") && t.contains(']') && !t.contains('=')
+    };
+    let Some(start) = lines.iter().position(|l| l.trim() == "[classical]") else {
+        let mut out = doc.trim_end().to_string();
+        out.push_str("\n\n");
+        out.push_str(table.trim_end());
+        out.push('\n');
+        return out;
+    };
+    let mut end = lines[start + 1..]
+        .iter()
+        .position(|l| is_header(l) && !l.trim().starts_with("[classical."))
+        .map(|i| start + 1 + i)
+        .unwrap_or(lines.len());
+    // Keep the comment block (and blank lines) directly above the next header.
+    while end > start + 1 && {
+        let t = lines[end - 1].trim();
+        t.starts_with('#') || t.is_empty()
+    } {
+        end -= 1;
+    }
+    while end < lines.len() && lines[end].trim().is_empty() {
+        end += 1;
+    }
+    let mut out = String::new();
+    for l in &lines[..start] {
+        out.push_str(l);
+        out.push('\n');
+    }
+    out.push_str(table.trim_end());
+    out.push_str("\n\n");
+    for l in &lines[end..] {
+        out.push_str(l);
+        out.push('\n');
+    }
+    out
+}
+
+/// The start of the search: the published defaults ([`ClassicalConfig::default`]) with the
+/// tilt-rate limit at [`TILT_RATE_LIMIT_DEG_S`] and the rotational gains at 0 (the defaults'
+/// 0.6 makes the rotational high-pass swing beyond the vehicle's own rate, a false rotation far
+/// above 3 deg/s on every scenario with vehicle rotation); the search raises them again as far
+/// as the limits allow.
+pub fn start_point() -> ClassicalConfig {
+    ClassicalConfig {
+        tilt_rate_limit_deg_s: TILT_RATE_LIMIT_DEG_S,
+        rotation_gain: [0.0; 3],
+        ..ClassicalConfig::default()
+    }
+}
+
+/// `washout tune`.
+pub fn main(args: TuneArgs) -> Result<(), AppError> {
+    let files = scenario_files(&args.scenarios, args.library.as_deref())?;
+    let scenarios = files
+        .iter()
+        .map(|f| {
+            load(
+                Some(f),
+                None,
+                100.0,
+                args.platform.as_deref(),
+                args.config.as_deref(),
+            )
+            .map_err(|e| AppError::from(format!("{}: {e}", f.display())))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let start = start_point();
+    let t0 = std::time::Instant::now();
+    let res = search(&scenarios, &start, args.jobs, args.sweeps, |l| {
+        eprintln!("{l}")
+    })?;
+    eprintln!(
+        "{} candidates in {} sweeps, {:.0} s",
+        res.evaluations,
+        res.sweeps,
+        t0.elapsed().as_secs_f64()
+    );
+    let rows: Vec<CompareRow> = res
+        .evaluation
+        .summaries
+        .iter()
+        .zip(&files)
+        .map(|(s, f)| CompareRow {
+            file: f
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            summary: s.clone(),
+        })
+        .collect();
+    print!("{}", format_table(&rows));
+    let table = classical_table(&res.config, &res.evaluation)?;
+    if !res.evaluation.feasible() {
+        eprintln!(
+            "warning: no feasible candidate found (violation {:.3})",
+            res.evaluation.violation
+        );
+    }
+    match &args.out {
+        Some(path) => {
+            let doc = if path.exists() {
+                std::fs::read_to_string(path)
+                    .map_err(|e| format!("cannot read {}: {e}", path.display()))?
+            } else {
+                String::new()
+            };
+            let new = splice_classical(&doc, &table);
+            // The result must still parse as a controller configuration.
+            washout_cueing::CueingConfig::from_toml_str(&new, &path.display().to_string())?;
+            std::fs::write(path, new)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            println!("wrote the [classical] table of {}", path.display());
+        }
+        None => print!("{table}"),
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splice_replaces_only_the_classical_table() {
+        let doc = "# head\n\n[classical]\nsplit_hz = 0.5\n\n# mpc comment\n[mpc]\nx = 1\n\n[perception]\nmodel = \"a\"\n";
+        let out = splice_classical(doc, "[classical]\nsplit_hz = 0.3\n");
+        assert_eq!(
+            out,
+            "# head\n\n[classical]\nsplit_hz = 0.3\n\n# mpc comment\n[mpc]\nx = 1\n\n[perception]\nmodel = \"a\"\n"
+        );
+        let appended = splice_classical("[mpc]\n", "[classical]\na = 1\n");
+        assert_eq!(appended, "[mpc]\n\n[classical]\na = 1\n");
+    }
+
+    #[test]
+    fn grids_hold_valid_values() {
+        for p in params() {
+            let mut c = ClassicalConfig::default();
+            for &v in &p.grid {
+                p.set(&mut c, v);
+                assert_eq!(p.get(&c), v, "{}", p.name);
+                c.validate()
+                    .unwrap_or_else(|e| panic!("{} = {v}: {e}", p.name));
+            }
+        }
+    }
+}
