@@ -322,7 +322,57 @@ fn qp_main(dir: &Path, args: &BenchArgs) -> Result<(), AppError> {
 
 #[cfg(test)]
 mod tests {
-    use super::count_over;
+    use super::{count_over, time_qp};
+    use clarabel::solver::{DefaultSolver, IPSolver, SolverJSONReadWrite};
+    use nalgebra::Vector3;
+    use washout_cueing::mpc::{MpcConfig, MpcWashout};
+    use washout_cueing::{CueInput, CueingAlgorithm, VehicleMotion};
+    use washout_kinematics::Platform;
+
+    /// A QP exported by the MPC, read by our loader, gives the objective that Clarabel's own
+    /// loader (`load_from_file`) reports, with both LDL backends, and has the MPC's size.
+    #[test]
+    fn exported_qp_round_trips_through_our_loader() {
+        let platform = Platform::default_ifv();
+        let mut mpc = MpcWashout::new(&MpcConfig::default(), &platform, 0.01).unwrap();
+        let now = VehicleMotion::from_acceleration(
+            Vector3::new(1.0, 0.5, 0.0),
+            Vector3::new(0.0, 0.0, 0.1),
+        );
+        for _ in 0..20 {
+            mpc.step(&CueInput {
+                now,
+                dt: 0.01,
+                preview: &[],
+            })
+            .unwrap();
+        }
+        let dir = std::env::temp_dir().join(format!("washout-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("qp.json");
+        mpc.export_qp(&path).unwrap();
+
+        let ours = time_qp(&path, None, 2).unwrap();
+        let mut f = std::fs::File::open(&path).unwrap();
+        let mut theirs = DefaultSolver::<f64>::load_from_file(&mut f, None).unwrap();
+        theirs.solve();
+        assert_eq!(ours.status, "Solved");
+        assert_eq!(format!("{:?}", theirs.solution.status), "Solved");
+        let obj = theirs.solution.obj_val;
+        assert!(obj.abs() > 1e-9, "a moving vehicle gives a non-trivial QP");
+        assert!(
+            (ours.objective - obj).abs() <= 1e-6 * (1.0 + obj.abs()),
+            "{} vs {obj}",
+            ours.objective
+        );
+        assert_eq!((ours.n, ours.m), mpc.qp_size());
+        assert!(ours.solve_s > 0.0 && ours.setup_s > 0.0);
+
+        let faer = time_qp(&path, Some("faer"), 1).unwrap();
+        assert_eq!(faer.status, "Solved");
+        assert!((faer.objective - obj).abs() <= 1e-5 * (1.0 + obj.abs()));
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     #[test]
     fn count_over_is_strict() {
