@@ -130,7 +130,7 @@ def solve_osqp(qp):
     l = np.where(qp["eq"], qp["b"], -np.inf)
     prob = osqp.OSQP()
     prob.setup(qp["P"], qp["q"], qp["A"], l, qp["b"], eps_abs=1e-6, eps_rel=1e-6,
-               max_iter=20000, polishing=True, verbose=False)
+               max_iter=4000, polishing=True, verbose=False)
     res = prob.solve()
     info = res.info
     ok = str(info.status).lower() == "solved"
