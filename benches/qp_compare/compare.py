@@ -334,10 +334,17 @@ def main():
         t = [p["solve_s"] * 1e6 for _, p in per if math.isfinite(p["solve_s"])]
         medians[name] = pct(t, 0.5) if t else float("nan")
     fastest = min(v for v in medians.values() if math.isfinite(v))
+    tot_medians = {}
+    for name, r in results.items():
+        tot = [p["total_s"] * 1e6 for _, p in r["per"] if p.get("total_s") is not None
+               and math.isfinite(p["total_s"])]
+        if tot:
+            tot_medians[name] = pct(tot, 0.5)
+    fastest_tot = min(tot_medians.values())
     for name, r in results.items():
         per = r["per"]
         if not per:
-            rows.append(f"| {name} | {r['version']} | - | - | - | - | - | - | - | - | - | {r['note']} |")
+            rows.append(f"| {name} | {r['version']} | - | - | - | - | - | - | - | - | - | - | {r['note']} |")
             summary[name] = dict(note=r["note"])
             continue
         t = [p["solve_s"] * 1e6 for _, p in per if math.isfinite(p["solve_s"])]
@@ -352,20 +359,19 @@ def main():
                  max_us=max(t), total_p50_us=pct(tot, 0.5) if tot else None,
                  iters_p50=pct(it, 0.5), iters_max=max(it), success=sum(ok) / len(ok),
                  max_violation=max(viol), max_gap=max(gap), ratio=medians[name] / fastest,
-                 note=r["note"], times_us=t)
+                 ratio_total=tot_medians[name] / fastest_tot if name in tot_medians else None,
+                 note=r["note"], times_us=t, total_times_us=tot)
         summary[name] = s
+        tot_p50 = "-" if s["total_p50_us"] is None else f"{s['total_p50_us']:.0f}"
+        tot_ratio = "-" if s["ratio_total"] is None else f"{s['ratio_total']:.1f}"
         rows.append(
             f"| {name} | {r['version']} | {s['p50_us']:.0f} | {s['p99_us']:.0f} | {s['max_us']:.0f} | "
-            f"{s['total_p50_us']:.0f} | {s['iters_p50']} / {s['iters_max']} | {100 * s['success']:.1f} | "
-            f"{s['max_violation']:.1e} | {s['max_gap']:.1e} | {s['ratio']:.1f} | {r['note']} |"
-            if s["total_p50_us"] is not None else
-            f"| {name} | {r['version']} | {s['p50_us']:.0f} | {s['p99_us']:.0f} | {s['max_us']:.0f} | - | "
-            f"{s['iters_p50']} / {s['iters_max']} | {100 * s['success']:.1f} | {s['max_violation']:.1e} | "
-            f"{s['max_gap']:.1e} | {s['ratio']:.1f} | {r['note']} |")
+            f"{tot_p50} | {s['iters_p50']} / {s['iters_max']} | {100 * s['success']:.1f} | "
+            f"{s['max_violation']:.1e} | {s['max_gap']:.1e} | {s['ratio']:.1f} | {tot_ratio} | {r['note']} |")
 
     head = ("| solver | version | solve p50 µs | p99 µs | max µs | setup+solve p50 µs | iterations p50 / max "
-            "| success % | max violation | max objective gap | p50 / fastest p50 | note |\n"
-            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n")
+            "| success % | max violation | max objective gap | solve p50 / fastest | setup+solve p50 / fastest | note |\n"
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n")
     n, m = qps[0]["P"].shape[0], qps[0]["A"].shape[0]
     ctx = (f"{len(qps)} QPs ({n} variables, {m} constraint rows, {int(qps[0]['eq'].sum())} equalities) "
            f"from {', '.join(d.name for d in dirs)}; {args.repeat} repeats per QP (median); "
@@ -382,15 +388,19 @@ def main():
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        names = [k for k, v in summary.items() if "times_us" in v]
-        data = [summary[k]["times_us"] for k in names]
-        fig, ax = plt.subplots(figsize=(10, 5))
-        ax.boxplot(data, whis=(1, 99), showfliers=True, flierprops=dict(markersize=2))
-        ax.set_xticks(range(1, len(names) + 1), names, rotation=20, ha="right")
-        ax.set_yscale("log")
-        ax.set_ylabel("solve time per QP, µs (solver's own timer)")
-        ax.set_title(f"MPC washout QPs ({n} vars, {m} rows): whiskers p1-p99, dots beyond")
-        ax.grid(True, which="both", axis="y", alpha=0.3)
+        fig, axes = plt.subplots(1, 2, figsize=(14, 5.5), sharey=True)
+        for ax, key, title in ((axes[0], "times_us", "solve phase"),
+                               (axes[1], "total_times_us", "setup + solve")):
+            names = [k for k, v in summary.items() if v.get(key)]
+            ax.boxplot([summary[k][key] for k in names], whis=(1, 99), showfliers=True,
+                       flierprops=dict(markersize=2))
+            ax.set_xticks(range(1, len(names) + 1), names, rotation=25, ha="right")
+            ax.set_yscale("log")
+            ax.set_title(title)
+            ax.grid(True, which="both", axis="y", alpha=0.3)
+        axes[0].set_ylabel("time per QP, µs (solver's own timer)")
+        fig.suptitle(f"MPC washout QPs ({len(qps)} QPs, {n} vars, {m} rows): box p25-p75, "
+                     "line median, whiskers p1-p99, dots beyond")
         fig.tight_layout()
         fig.savefig(args.out / "times.png", dpi=110)
         print(f"wrote {args.out / 'times.png'}")
