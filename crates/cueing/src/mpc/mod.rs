@@ -121,7 +121,7 @@ pub struct MpcConfig {
     pub false_rate_limit_deg_s: [f64; 3],
     /// Tilt (roll and pitch) acceleration limit beyond the vehicle's own, deg/s².
     pub tilt_accel_limit_deg_s2: f64,
-    /// Yaw acceleration limit, deg/s².
+    /// Yaw acceleration limit beyond the vehicle's own, deg/s².
     pub yaw_accel_limit_deg_s2: f64,
     /// Translational acceleration limit per axis, m/s².
     pub linear_accel_limit: f64,
@@ -129,6 +129,9 @@ pub struct MpcConfig {
     pub budget_ms: f64,
     /// Use the preview of the vehicle's future motion when the input carries one (an oracle).
     pub preview: bool,
+    /// Predict the reference as decaying towards rest with this time constant (s) instead of
+    /// holding it constant over the horizon (absent: hold).
+    pub reference_decay_s: Option<f64>,
     /// The vestibular model inside the prediction (default Telban & Cardullo).
     pub vestibular: washout_perception::VestibularConfig,
     /// Cost weights.
@@ -150,6 +153,7 @@ impl Default for MpcConfig {
             linear_accel_limit: 4.0,
             budget_ms: 4.0,
             preview: false,
+            reference_decay_s: None,
             vestibular: washout_perception::VestibularConfig::default(),
             weights: MpcWeights::default(),
             solver: SolverConfig::default(),
@@ -193,6 +197,9 @@ impl MpcConfig {
         pos("yaw_accel_limit_deg_s2", self.yaw_accel_limit_deg_s2)?;
         pos("linear_accel_limit", self.linear_accel_limit)?;
         pos("budget_ms", self.budget_ms)?;
+        if let Some(t) = self.reference_decay_s {
+            pos("reference_decay_s", t)?;
+        }
         if self.weights.perceived_discount_s.is_nan() || self.weights.perceived_discount_s <= 0.0 {
             return Err(cfg_err(
                 "weights.perceived_discount_s",
@@ -483,6 +490,11 @@ impl MpcWashout {
                 let idx = ((mid / self.dt).round() as usize).saturating_sub(1);
                 let m = input.preview[idx.min(input.preview.len() - 1)];
                 reference_vector(&m.specific_force, &m.angular_velocity, &mut self.y[k]);
+            } else if let Some(tau) = self.cfg.reference_decay_s {
+                // Predicted reference decays towards rest: y(t) = y_now exp(-t / tau).
+                let f = (-(t0 + 0.5 * h) / tau).exp();
+                self.y[k].copy_from(&self.y_now);
+                self.y[k] *= f;
             } else {
                 self.y[k].copy_from(&self.y_now);
             }
@@ -545,8 +557,9 @@ impl MpcWashout {
                 b[r + 3 + a] = al.max(0.0) + tilt;
                 b[r + 9 + a] = -(al.min(0.0) - tilt);
             }
-            b[r + 5] = yaw;
-            b[r + 11] = yaw;
+            let az = if k == 0 { self.alpha_hat[2] } else { 0.0 };
+            b[r + 5] = az.max(0.0) + yaw;
+            b[r + 11] = -(az.min(0.0) - yaw);
         }
     }
 
@@ -753,6 +766,7 @@ impl CueingAlgorithm for MpcWashout {
             if !good {
                 self.plan_valid = false;
                 u0 = self.brake_input();
+                self.keep_rates_in_band(&mut u0, &input.now.angular_velocity);
             }
         }
         self.propagate(&u0);
@@ -784,11 +798,7 @@ impl MpcWashout {
             let w0 = self.x0[6 + c];
             let lo = w_vehicle[a].min(0.0) - 0.95 * thr[a];
             let hi = w_vehicle[a].max(0.0) + 0.95 * thr[a];
-            let lim = if a < 2 {
-                tilt + self.alpha_hat[a].abs()
-            } else {
-                yaw
-            };
+            let lim = if a < 2 { tilt } else { yaw } + self.alpha_hat[a].abs();
             let (umin, umax) = ((lo - w0) / self.dt, (hi - w0) / self.dt);
             let (umin, umax) = (umin.max(-lim).min(lim), umax.min(lim).max(-lim));
             u[c] = u[c].clamp(umin.min(umax), umax.max(umin));
