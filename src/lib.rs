@@ -1,6 +1,8 @@
 //! The washout application: the offline run, metrics, plots and the command-line entry points.
 pub mod bench;
 pub mod compare;
+pub mod drive;
+pub mod emulator_cmd;
 pub mod metrics;
 pub mod plot;
 pub mod run;

@@ -23,15 +23,22 @@ enum Command {
     /// Time the controller over the scenario library (or Clarabel on exported QPs) and print
     /// the per-tick time distribution and deadline misses.
     Bench(washout::bench::BenchArgs),
+    /// Drive a motion base live at a fixed rate (scenario replay or UDP vehicle input).
+    Drive(washout::drive::DriveArgs),
+    /// Run an emulated Moog-compatible motion base on a UDP port.
+    RigEmulator(washout::emulator_cmd::EmulatorArgs),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    init_tracing();
     let result = match cli.command {
         Command::Run(args) => washout::run::main(args),
         Command::Compare(args) => washout::compare::main(args),
         Command::Tune(args) => washout::tune::main(args),
         Command::Bench(args) => washout::bench::main(args),
+        Command::Drive(args) => washout::drive::main(args),
+        Command::RigEmulator(args) => washout::emulator_cmd::main(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -40,4 +47,15 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// Log to stderr, filtered by `RUST_LOG` (default `info`).
+fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
 }

@@ -13,9 +13,10 @@
 //! # Bumpless switching
 //!
 //! [`Pipeline::switch`] makes the other (already built) algorithm active and calls its
-//! `reset(last command, last vehicle motion)`, so it continues from the platform motion last
-//! commanded; the supervisor sits behind it and limits any residual step. Nothing is built at
-//! the switch.
+//! `reset(state, last vehicle motion)` with the platform motion last commanded (for the
+//! classical washout extrapolated by one tick, see [`Pipeline::switch`]), so it continues
+//! from there; the supervisor sits behind it and limits any residual step. Nothing is built
+//! at the switch.
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector6;
@@ -138,11 +139,18 @@ impl Pipeline {
 
     /// Make `mode` active, bumpless (see the module documentation). `Ok(false)` when it was
     /// active already; on `Err` the previous algorithm stays active.
+    ///
+    /// The MPC's first command after a reset is one tick beyond the reset state, so it is reset
+    /// at the last command. The classical washout's first command after a reset IS the reset
+    /// state (its filters output before they update), so it is reset at the last command
+    /// extrapolated by one tick (`pose + v dt + a dt²/2`, `v + a dt`, `a`); otherwise the
+    /// platform would stall for one tick, a speed step of the full piston speed.
     pub fn switch(&mut self, mode: Mode) -> Result<bool, CueingError> {
         if mode == self.mode {
             return Ok(false);
         }
-        let (state, vehicle) = (self.last_command, self.last_vehicle);
+        let state = self.reset_state(mode);
+        let vehicle = self.last_vehicle;
         let next = match mode {
             Mode::Classical => self.classical.as_mut(),
             Mode::Mpc => self.mpc.as_mut(),
@@ -151,6 +159,23 @@ impl Pipeline {
         self.mode = mode;
         self.switches += 1;
         Ok(true)
+    }
+
+    /// The state to reset `mode` at for a bumpless switch (see [`Pipeline::switch`]).
+    fn reset_state(&self, mode: Mode) -> PlatformMotion {
+        let c = self.last_command;
+        match mode {
+            Mode::Mpc => c,
+            Mode::Classical => {
+                let dt = self.dt;
+                let p = c.pose.to_vector() + c.velocity * dt + c.acceleration * (0.5 * dt * dt);
+                PlatformMotion {
+                    pose: washout_kinematics::Pose::from_vector(&p),
+                    velocity: c.velocity + c.acceleration * dt,
+                    acceleration: c.acceleration,
+                }
+            }
+        }
     }
 
     /// One tick without cueing: the supervisor brings the output to neutral (`hold`) — before
