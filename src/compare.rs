@@ -218,10 +218,16 @@ fn line(
     false_w: f64,
     fallbacks: usize,
     p99: f64,
-    change: [Option<f64>; 2],
+    change: Option<[Option<f64>; 2]>,
 ) -> Line {
     let c = |x: Option<f64>| x.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
-    let pc = |x: Option<f64>| x.map(|v| format!("{v:+.1}")).unwrap_or_else(|| "".into());
+    // Empty on rows without a comparison; `-` where the classical RMSE is 0.
+    let pc = |i: usize| match change {
+        None => String::new(),
+        Some(c) => c[i]
+            .map(|v| format!("{v:+.1}"))
+            .unwrap_or_else(|| "-".into()),
+    };
     Line {
         cells: vec![
             name.to_string(),
@@ -239,8 +245,8 @@ fn line(
             format!("{false_w:.2}"),
             fallbacks.to_string(),
             format!("{p99:.1}"),
-            pc(change[0]),
-            pc(change[1]),
+            pc(0),
+            pc(1),
         ],
     }
 }
@@ -256,11 +262,11 @@ pub fn format_table(rows: &[CompareRow]) -> String {
     for r in rows {
         let s = &r.summary;
         let change = match (s.mode == mpc_name, classical(&r.file)) {
-            (true, Some(c)) => [
+            (true, Some(c)) => Some([
                 change_percent(s.rmse_perceived_f[0], c.summary.rmse_perceived_f[0]),
                 change_percent(s.rmse_perceived_f[1], c.summary.rmse_perceived_f[1]),
-            ],
-            _ => [None, None],
+            ]),
+            _ => None,
         };
         lines.push(line(
             &r.file,
@@ -299,9 +305,9 @@ pub fn format_table(rows: &[CompareRow]) -> String {
             .find(|(mm, _)| *mm == Mode::Classical.to_string())
         {
             Some((_, cf)) if *m == mpc_name => {
-                [change_percent(f[0], cf[0]), change_percent(f[1], cf[1])]
+                Some([change_percent(f[0], cf[0]), change_percent(f[1], cf[1])])
             }
-            _ => [None, None],
+            _ => None,
         };
         lines.push(line(
             "mean",

@@ -123,7 +123,7 @@ pub fn main(args: RunArgs) -> Result<(), AppError> {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", l.name, args.mode)));
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", slug(&l.name), args.mode)));
     std::fs::create_dir_all(&out)
         .map_err(|e| format!("cannot create output folder {}: {e}", out.display()))?;
     if let Some(dir) = &args.export_qp {
@@ -148,6 +148,29 @@ pub fn main(args: RunArgs) -> Result<(), AppError> {
         );
     }
     Ok(())
+}
+
+/// A scenario name as one folder name: ASCII letters and digits kept (lower case), every other
+/// run of characters (spaces, `/` as in `km/h`, commas) becomes one `-`.
+/// ```
+/// use washout::run::slug;
+/// assert_eq!(slug("ISO 3888-1 double lane change, 80 km/h"), "iso-3888-1-double-lane-change-80-km-h");
+/// ```
+pub fn slug(name: &str) -> String {
+    let mut out = String::new();
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c.to_ascii_lowercase());
+        } else if !out.is_empty() && !out.ends_with('-') {
+            out.push('-');
+        }
+    }
+    let s = out.trim_end_matches('-').to_string();
+    if s.is_empty() {
+        "run".into()
+    } else {
+        s
+    }
 }
 
 /// Write `timeseries.csv`, `summary.json` and the plots into `out`.

@@ -402,10 +402,8 @@ pub fn search(
             for &v in &values {
                 let mut c = current.clone();
                 p.set(&mut c, v);
-                let k = key(&c);
-                if !cache.contains_key(&k) {
-                    let e = evaluate(scenarios, &c, jobs)?;
-                    cache.insert(k, e);
+                if let std::collections::hash_map::Entry::Vacant(slot) = cache.entry(key(&c)) {
+                    slot.insert(evaluate(scenarios, &c, jobs)?);
                 }
             }
             let evals: Vec<(f64, &Evaluation)> = values

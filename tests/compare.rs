@@ -1,0 +1,111 @@
+//! `washout compare` end to end: two tiny scenarios, both modes, one table; `--json` holds one
+//! summary per run and the table's change column agrees with the summaries.
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("washout-compare-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn scenario(dir: &Path, file: &str, axis: &str, amplitude: f64) -> PathBuf {
+    let p = dir.join(file);
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"tiny {axis}\"\ndescription = \"2 s step\"\nrate_hz = 100\nduration_s = 2.0\n\n[[profile]]\nkind = \"step\"\naxis = \"{axis}\"\namplitude = {amplitude}\nstart_s = 0.3\n"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+#[test]
+fn compare_prints_one_table_with_both_modes() {
+    let dir = temp_dir("two");
+    let a = scenario(&dir, "tiny-surge.toml", "ax", 1.0);
+    let b = scenario(&dir, "tiny-sway.toml", "ay", -0.8);
+    let json = dir.join("all.json");
+    let csv = dir.join("all.csv");
+    let o = Command::new(env!("CARGO_BIN_EXE_washout"))
+        .args([
+            "compare",
+            a.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "--json",
+        ])
+        .arg(&json)
+        .arg("--csv")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let header = out.lines().next().unwrap();
+    for h in [
+        "scenario", "mode", "rmse_fx", "rmse_fy", "stroke%", "false_w", "p99_us", "dfx%",
+    ] {
+        assert!(header.contains(h), "header lacks {h}: {header}");
+    }
+    // One line per scenario and mode, then one mean line per mode.
+    for (name, mode) in [
+        ("tiny-surge", "classical"),
+        ("tiny-surge", "mpc"),
+        ("tiny-sway", "classical"),
+        ("tiny-sway", "mpc"),
+        ("mean", "classical"),
+        ("mean", "mpc"),
+    ] {
+        let n = out
+            .lines()
+            .filter(|l| {
+                let mut w = l.split_whitespace();
+                w.next() == Some(name) && w.next() == Some(mode)
+            })
+            .count();
+        assert_eq!(n, 1, "{name} {mode} in\n{out}");
+    }
+    // The JSON has the four summaries; the MPC's change of rmse_fx on the surge step as printed
+    // equals 100 (mpc - classical) / classical from them.
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let runs = v.as_array().unwrap();
+    assert_eq!(runs.len(), 4);
+    let fx = |file: &str, mode: &str| {
+        runs.iter()
+            .find(|r| r["file"] == file && r["mode"] == mode)
+            .unwrap()["rmse_perceived_f"][0]
+            .as_f64()
+            .unwrap()
+    };
+    let expect = 100.0 * (fx("tiny-surge", "mpc") - fx("tiny-surge", "classical"))
+        / fx("tiny-surge", "classical");
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("tiny-surge") && l.split_whitespace().nth(1) == Some("mpc"))
+        .unwrap();
+    let cells: Vec<&str> = line.split_whitespace().collect();
+    let col = header.split_whitespace().position(|h| h == "dfx%").unwrap();
+    let printed: f64 = cells[col].parse().unwrap();
+    assert!(
+        (printed - expect).abs() < 0.051,
+        "dfx% {printed} vs {expect}"
+    );
+    // CSV: header plus one line per run.
+    let c = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(c.lines().count(), 5);
+    assert!(c.starts_with("file,scenario,mode,"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn compare_rejects_an_unknown_mode() {
+    let o = Command::new(env!("CARGO_BIN_EXE_washout"))
+        .args(["compare", "--modes", "classical,bogus"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("bogus"));
+}
