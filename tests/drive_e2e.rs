@@ -1,0 +1,458 @@
+//! End-to-end over loopback with the real binaries: `washout rig-emulator` as a child process
+//! and `washout drive` onto it through the Moog UDP link.
+//!
+//! * `drive_follows_and_switches_mode_over_the_link`: a 10 s drive with a `mode mpc` switch on
+//!   the control port half-way; the recorded setpoints and feedback (`record:FILE,moog://...`)
+//!   stay within the stroke and the emulated cylinders follow the setpoints; the emulator's
+//!   own counters (printed on SIGTERM) show no ignored frame, no fault and displacements within
+//!   the stroke.
+//! * `drive_stops_when_the_base_dies`: the emulator is killed mid-drive; the drive must exit
+//!   non-zero with a clear message within 0.5 s (the link's feedback timeout is 200 ms).
+//! * `emulator_cli_ignores_bad_datagrams`: truncated, oversized and NaN frames and a frame from
+//!   an unconfigured peer are ignored and counted by the emulator process, which still answers
+//!   a good frame afterwards.
+//!
+//! The platform is the default IFV base with a fast engage (0.5 s) and a park position 5 cm
+//! below neutral, to keep the tests short.
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdout, Command, Stdio};
+use std::sync::mpsc;
+use std::thread::{self, JoinHandle};
+use std::time::{Duration, Instant};
+
+use washout_kinematics::Platform;
+use washout_rig::protocol::{lengths_from_displacements, CommandFrame, CommandWord, ResponseFrame};
+
+const EXE: &str = env!("CARGO_BIN_EXE_washout");
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("drive_e2e");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(format!("{}-{name}", std::process::id()))
+}
+
+/// The default platform file with a fast engage, written to a temporary file.
+fn fast_platform_file(test: &str) -> PathBuf {
+    let text = washout_kinematics::DEFAULT_PLATFORM_TOML;
+    assert!(
+        text.trim_end().lines().any(|l| l.trim() == "[hydraulics]"),
+        "the default platform file has a [hydraulics] table"
+    );
+    let mut out = String::new();
+    for line in text.lines() {
+        out.push_str(line);
+        out.push('\n');
+        if line.trim() == "[hydraulics]" {
+            out.push_str("engage_time_s = 0.5\npark_displacement = -0.05\n");
+        }
+    }
+    let path = tmp(&format!("{test}-platform.toml"));
+    std::fs::write(&path, out).unwrap();
+    path
+}
+
+struct Emu {
+    child: Child,
+    addr: SocketAddr,
+    rest: Option<JoinHandle<String>>,
+}
+
+impl Emu {
+    fn start(platform: &Path, extra: &[&str]) -> Emu {
+        let mut child = Command::new(EXE)
+            .args(["rig-emulator", "--listen", "127.0.0.1:0", "--platform"])
+            .arg(platform)
+            .args(extra)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut out = BufReader::new(child.stdout.take().unwrap());
+        let mut first = String::new();
+        out.read_line(&mut first).unwrap();
+        let addr = first
+            .trim()
+            .strip_prefix("listening on ")
+            .unwrap_or_else(|| panic!("unexpected first line {first:?}"))
+            .parse()
+            .unwrap();
+        let rest = thread::spawn(move || read_all(out));
+        Emu {
+            child,
+            addr,
+            rest: Some(rest),
+        }
+    }
+
+    /// SIGTERM by pid, then the counters it prints.
+    fn terminate(&mut self) -> (bool, String) {
+        let pid = self.child.id().to_string();
+        let ok = Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "kill -TERM {pid}");
+        let status =
+            wait_timeout(&mut self.child, Duration::from_secs(10)).expect("emulator exits");
+        let out = self.rest.take().unwrap().join().unwrap();
+        (status.success(), out)
+    }
+}
+
+impl Drop for Emu {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn read_all(mut r: BufReader<ChildStdout>) -> String {
+    let mut s = String::new();
+    let _ = r.read_to_string(&mut s);
+    s
+}
+
+fn wait_timeout(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
+    let end = Instant::now() + limit;
+    while Instant::now() < end {
+        if let Some(s) = child.try_wait().unwrap() {
+            return Some(s);
+        }
+        thread::sleep(Duration::from_millis(2));
+    }
+    None
+}
+
+/// The value of a `key value` line.
+fn counter(out: &str, key: &str) -> f64 {
+    out.lines()
+        .find_map(|l| l.strip_prefix(key).and_then(|v| v.strip_prefix(' ')))
+        .unwrap_or_else(|| panic!("no `{key}` in\n{out}"))
+        .trim()
+        .parse()
+        .unwrap_or_else(|_| panic!("`{key}` is not a number in\n{out}"))
+}
+
+fn free_tcp_port() -> SocketAddr {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+}
+
+/// A drive child with its stderr lines forwarded to a channel (and kept).
+struct DriveProc {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+    stderr: Vec<String>,
+    stdout: Option<JoinHandle<String>>,
+}
+
+impl DriveProc {
+    fn start(args: &[&str], platform: &Path) -> DriveProc {
+        let mut child = Command::new(EXE)
+            .arg("drive")
+            .args(args)
+            .arg("--platform")
+            .arg(platform)
+            .env("RUST_LOG", "info")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let err = child.stderr.take().unwrap();
+        let (tx, lines) = mpsc::channel();
+        thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        let out = BufReader::new(child.stdout.take().unwrap());
+        let stdout = Some(thread::spawn(move || read_all(out)));
+        DriveProc {
+            child,
+            lines,
+            stderr: Vec::new(),
+            stdout,
+        }
+    }
+
+    /// Wait for a stderr line containing `text`.
+    fn wait_for(&mut self, text: &str, limit: Duration) {
+        let end = Instant::now() + limit;
+        while let Some(left) = end.checked_duration_since(Instant::now()) {
+            match self.lines.recv_timeout(left) {
+                Ok(l) => {
+                    let hit = l.contains(text);
+                    self.stderr.push(l);
+                    if hit {
+                        return;
+                    }
+                }
+                Err(_) => break,
+            }
+        }
+        panic!(
+            "no `{text}` on the drive's stderr within {limit:?}:\n{}",
+            self.stderr.join("\n")
+        );
+    }
+
+    fn finish(&mut self, limit: Duration) -> (std::process::ExitStatus, String, String) {
+        let status = wait_timeout(&mut self.child, limit).expect("the drive exits");
+        let out = self.stdout.take().unwrap().join().unwrap();
+        while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
+            self.stderr.push(l);
+        }
+        (status, out, self.stderr.join("\n"))
+    }
+}
+
+impl Drop for DriveProc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// One control command over a fresh line, one answer line.
+fn control(stream: &mut TcpStream, reader: &mut BufReader<TcpStream>, cmd: &str) -> String {
+    stream.write_all(cmd.as_bytes()).unwrap();
+    stream.write_all(b"\n").unwrap();
+    let mut line = String::new();
+    reader.read_line(&mut line).unwrap();
+    line.trim_end().to_string()
+}
+
+#[test]
+fn drive_follows_and_switches_mode_over_the_link() {
+    let platform_file = fast_platform_file("follow");
+    let platform = Platform::from_file(&platform_file).unwrap();
+    let mut emu = Emu::start(&platform_file, &[]);
+    let csv = tmp("drive.csv");
+    let ctl = free_tcp_port();
+    let rig = format!("record:{},moog://{}", csv.display(), emu.addr);
+    let mut drive = DriveProc::start(
+        &[
+            "--rig",
+            &rig,
+            "--loop",
+            "--duration-s",
+            "10",
+            "--mode",
+            "classical",
+            "--control",
+            &ctl.to_string(),
+        ],
+        &platform_file,
+    );
+    drive.wait_for("engaged: driving", Duration::from_secs(20));
+    let engaged_at = Instant::now();
+    let mut stream = TcpStream::connect(ctl).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let mut reader = BufReader::new(stream.try_clone().unwrap());
+    let s = control(&mut stream, &mut reader, "status");
+    assert!(
+        s.starts_with("ok state=driving") && s.contains("mode=classical"),
+        "{s}"
+    );
+    // Half-way through the drive (during the lane change of the second pass is fine too).
+    thread::sleep(Duration::from_secs(5).saturating_sub(engaged_at.elapsed()));
+    let r = control(&mut stream, &mut reader, "mode mpc");
+    assert_eq!(r, "ok mode mpc");
+    let r = control(&mut stream, &mut reader, "mode fast");
+    assert!(r.starts_with("err "), "{r}");
+    thread::sleep(Duration::from_millis(500));
+    let s = control(&mut stream, &mut reader, "status");
+    assert!(s.contains("mode=mpc") && s.contains("switches=1"), "{s}");
+    drop(reader);
+    drop(stream);
+
+    let (status, out, err) = drive.finish(Duration::from_secs(40));
+    println!("{out}");
+    assert!(status.success(), "drive failed: {status}\n{err}");
+    assert!(out.contains("final mode mpc · mode switches 1"), "{out}");
+    assert!(err.contains("cueing switched (bumpless)"), "{err}");
+
+    let (ok, counters) = emu.terminate();
+    println!("{counters}");
+    assert!(ok, "the emulator exits 0 on SIGTERM");
+    assert!(counter(&counters, "frames_ok") > 1000.0);
+    assert_eq!(counter(&counters, "ignored"), 0.0);
+    assert_eq!(counter(&counters, "range_faults"), 0.0);
+    assert_eq!(counter(&counters, "watchdog_trips"), 0.0);
+    assert!(counters.contains("state parked"), "{counters}");
+    assert!(counter(&counters, "displacement_min") >= platform.stroke_min - 1e-9);
+    assert!(counter(&counters, "displacement_max") <= platform.stroke_max + 1e-9);
+
+    check_recording(&csv, &platform);
+}
+
+/// Setpoints and feedback of the recording: within the stroke, and the feedback follows the
+/// setpoints while engaged.
+fn check_recording(csv: &Path, platform: &Platform) {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let sp: Vec<usize> = (1..=6).map(|i| col(&format!("sp_v{i}"))).collect();
+    let fb: Vec<usize> = (1..=6).map(|i| col(&format!("fb_v{i}"))).collect();
+    let state = col("state");
+    let (mut engaged, mut worst, mut sq, mut n, mut sp_max) = (0usize, 0.0f64, 0.0, 0usize, 0.0f64);
+    let mut prev: Option<Vec<f64>> = None;
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| f[i].parse::<f64>().unwrap();
+        if f[state] == "error" {
+            panic!("a poll failed during the drive: {line}");
+        }
+        let s: Vec<f64> = sp.iter().map(|&i| num(i)).collect();
+        for &v in &s {
+            assert!(
+                v >= platform.stroke_min && v <= platform.stroke_max,
+                "setpoint {v}: {line}"
+            );
+        }
+        if f[state] != "offline" {
+            for &i in &fb {
+                let v = num(i);
+                assert!(
+                    v >= platform.stroke_min - 1e-6 && v <= platform.stroke_max + 1e-6,
+                    "{line}"
+                );
+            }
+        }
+        if f[state] == "engaged" {
+            engaged += 1;
+            // The feedback is the emulator's state when it answered this tick's frame, about
+            // one tick behind the setpoint: compare with the previous tick's setpoint.
+            if let Some(p) = &prev {
+                for (j, &i) in fb.iter().enumerate() {
+                    let e = num(i) - p[j];
+                    worst = worst.max(e.abs());
+                    sq += e * e;
+                    n += 1;
+                    sp_max = sp_max.max(p[j].abs());
+                }
+            }
+            prev = Some(s);
+        } else {
+            prev = None;
+        }
+    }
+    let rms = (sq / n.max(1) as f64).sqrt();
+    println!(
+        "engaged rows {engaged}: |setpoint| max {:.1} mm, tracking error rms {:.2} mm, max {:.2} mm",
+        1e3 * sp_max,
+        1e3 * rms,
+        1e3 * worst
+    );
+    assert!(engaged >= 900, "only {engaged} engaged rows");
+    assert!(sp_max > 0.02, "the drive hardly moved: {sp_max} m");
+    // Position loop Kp = 40/s without feed-forward (length mode): a lag error of about
+    // v / Kp (0.1 m/s -> 2.5 mm) plus a tick of transport and jitter.
+    assert!(
+        rms < 0.1 * sp_max,
+        "rms {rms} m vs setpoint amplitude {sp_max} m"
+    );
+    assert!(worst < 0.03, "worst tracking error {worst} m");
+}
+
+#[test]
+fn drive_stops_when_the_base_dies() {
+    let platform_file = fast_platform_file("killed");
+    let mut emu = Emu::start(&platform_file, &[]);
+    let rig = format!("moog://{}", emu.addr);
+    let mut drive = DriveProc::start(
+        &["--rig", &rig, "--loop", "--duration-s", "30"],
+        &platform_file,
+    );
+    drive.wait_for("engaged: driving", Duration::from_secs(20));
+    thread::sleep(Duration::from_millis(1000));
+    emu.child.kill().unwrap();
+    let killed = Instant::now();
+    let status = wait_timeout(&mut drive.child, Duration::from_secs(10)).expect("the drive exits");
+    let latency = killed.elapsed();
+    let (_, out, err) = drive.finish(Duration::from_secs(1));
+    println!("drive exited {latency:?} after the emulator was killed ({status})\n{out}");
+    assert!(!status.success(), "the drive must fail: {status}");
+    assert!(
+        err.contains("error: motion base feedback lost: no feedback from the motion base for"),
+        "{err}"
+    );
+    let warn_lines = err
+        .lines()
+        .filter(|l| l.contains("motion base feedback lost:"))
+        .count();
+    assert_eq!(
+        warn_lines, 2,
+        "one log line and the final error line:\n{err}"
+    );
+    assert!(
+        latency < Duration::from_millis(500),
+        "detected after {latency:?}"
+    );
+    assert!(
+        latency >= Duration::from_millis(200),
+        "faster than the timeout: {latency:?}"
+    );
+}
+
+#[test]
+fn emulator_cli_ignores_bad_datagrams() {
+    let platform_file = fast_platform_file("bad");
+    let platform = Platform::from_file(&platform_file).unwrap();
+    let host = UdpSocket::bind("127.0.0.1:0").unwrap();
+    host.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+    let host_addr = host.local_addr().unwrap().to_string();
+    let mut emu = Emu::start(&platform_file, &["--allowed-peer", &host_addr]);
+    let good = CommandFrame {
+        command: CommandWord::NewPosition,
+        values: lengths_from_displacements(&platform, &nalgebra::Vector6::zeros()),
+    }
+    .encode();
+    let mut nan = good;
+    nan[8..12].copy_from_slice(&f32::NAN.to_be_bytes());
+    assert!(CommandFrame::decode(&nan).is_err());
+    let mut long = good.to_vec();
+    long.push(0);
+    host.send_to(&good[..31], emu.addr).unwrap();
+    host.send_to(&long, emu.addr).unwrap();
+    host.send_to(&nan, emu.addr).unwrap();
+    let stranger = UdpSocket::bind("127.0.0.1:0").unwrap();
+    stranger.send_to(&good, emu.addr).unwrap();
+    // None of these is answered; the good frame from the host is.
+    thread::sleep(Duration::from_millis(100));
+    host.send_to(&good, emu.addr).unwrap();
+    let mut buf = [0u8; 128];
+    let (n, from) = host
+        .recv_from(&mut buf)
+        .expect("an answer to the good frame");
+    assert_eq!(from, emu.addr);
+    let r = ResponseFrame::decode(&buf[..n]).unwrap();
+    assert_eq!(r.state.rig_state(), washout_rig::RigState::Parked);
+    stranger
+        .set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    assert!(
+        stranger.recv_from(&mut buf).is_err(),
+        "the stranger got an answer"
+    );
+
+    let (ok, counters) = emu.terminate();
+    assert!(ok);
+    assert_eq!(counter(&counters, "wrong_size"), 2.0, "{counters}");
+    assert_eq!(counter(&counters, "non_finite"), 1.0, "{counters}");
+    assert_eq!(counter(&counters, "wrong_peer"), 1.0, "{counters}");
+    assert_eq!(counter(&counters, "ignored"), 4.0, "{counters}");
+    assert_eq!(counter(&counters, "frames_ok"), 1.0, "{counters}");
+    assert_eq!(counter(&counters, "responses_sent"), 1.0, "{counters}");
+}
