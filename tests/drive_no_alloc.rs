@@ -1,0 +1,205 @@
+//! The per-tick parts of `washout drive` allocate nothing in the steady state: the pipeline
+//! (cueing step, inverse kinematics, supervisor, feed-forward, a mode switch), the UDP input,
+//! the control port (a command and its answer), the pacer and the latency histograms.
+//! Counted by a global allocator, per thread (tests run in parallel).
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::io::{BufRead, BufReader, Write};
+use std::net::{TcpStream, UdpSocket};
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+use washout::drive::control::{Command, ControlServer};
+use washout::drive::input::{MotionPacket, UdpInput};
+use washout::drive::pipeline::Pipeline;
+use washout::drive::timing::{Histogram, Pacer};
+use washout::run::DEFAULT_CONFIG_TOML;
+use washout_cueing::{CueingConfig, Mode, VehicleMotion};
+use washout_kinematics::Platform;
+use washout_rig::SupervisorConfig;
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static ALLOC: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations(f: impl FnOnce()) -> u64 {
+    COUNT.with(|c| c.set(0));
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    COUNT.with(Cell::get)
+}
+
+fn vehicle(k: usize) -> VehicleMotion {
+    let t = k as f64 * 0.01;
+    VehicleMotion::from_acceleration(
+        Vector3::new(
+            2.0 * (1.3 * t).sin(),
+            3.0 * (0.7 * t).sin(),
+            0.5 * (2.1 * t).sin(),
+        ),
+        Vector3::new(
+            0.05 * (1.1 * t).sin(),
+            0.03 * (0.9 * t).cos(),
+            0.1 * (0.5 * t).sin(),
+        ),
+    )
+}
+
+#[test]
+fn classical_pipeline_ticks_do_not_allocate() {
+    let platform = Platform::default_ifv();
+    let cfg = CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "default").unwrap();
+    let mut p = Pipeline::new(
+        &platform,
+        &cfg,
+        Mode::Classical,
+        0.01,
+        SupervisorConfig::default(),
+    )
+    .unwrap();
+    p.start(&vehicle(0)).unwrap();
+    for k in 0..100 {
+        let _ = p.step(&vehicle(k));
+    }
+    let n = allocations(|| {
+        for k in 100..600 {
+            let out = p.step(&vehicle(k));
+            assert!(out.error.is_none());
+        }
+        let _ = p.hold_neutral();
+    });
+    assert_eq!(n, 0, "classical pipeline ticks allocated {n} times");
+}
+
+/// The MPC's own step belongs to washout-cueing; this reports its count and checks the
+/// pipeline adds nothing around it in the classical case above. A switch into the classical
+/// washout (its reset) allocates nothing either.
+#[test]
+fn switching_to_classical_does_not_allocate() {
+    let platform = Platform::default_ifv();
+    let cfg = CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "default").unwrap();
+    let mut p = Pipeline::new(
+        &platform,
+        &cfg,
+        Mode::Mpc,
+        0.01,
+        SupervisorConfig::default(),
+    )
+    .unwrap();
+    p.start(&vehicle(0)).unwrap();
+    for k in 0..50 {
+        let _ = p.step(&vehicle(k));
+    }
+    let mpc = allocations(|| {
+        for k in 50..100 {
+            let _ = p.step(&vehicle(k));
+        }
+    });
+    println!("MPC: {mpc} allocations in 50 ticks");
+    let n = allocations(|| {
+        assert!(p.switch(Mode::Classical).unwrap());
+        for k in 100..200 {
+            let _ = p.step(&vehicle(k));
+        }
+    });
+    assert_eq!(
+        n, 0,
+        "the switch to classical and its ticks allocated {n} times"
+    );
+}
+
+#[test]
+fn input_control_and_timing_do_not_allocate() {
+    let timeout = Duration::from_millis(100);
+    let mut input = UdpInput::bind("127.0.0.1:0".parse().unwrap(), timeout).unwrap();
+    let to = input.local_addr().unwrap();
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut server = ControlServer::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+    let mut client = TcpStream::connect(server.local_addr().unwrap()).unwrap();
+    client
+        .set_read_timeout(Some(Duration::from_secs(2)))
+        .unwrap();
+    let mut reader = BufReader::new(client.try_clone().unwrap());
+    // Warm up: accept the client, one packet, one command.
+    tx.send_to(
+        &MotionPacket {
+            seq: 0,
+            t: 0.0,
+            accel: [0.0; 3],
+            omega: [0.0; 3],
+        }
+        .encode(),
+        to,
+    )
+    .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while input.counters().accepted == 0 && Instant::now() < deadline {
+        let _ = input.poll(Instant::now());
+        let _ = server.poll();
+    }
+    let mut lateness = Histogram::new(Duration::from_millis(100));
+    let mut pacer = Pacer::new(Instant::now(), Duration::from_millis(1));
+    let packets: Vec<[u8; 64]> = (1..=200u32)
+        .map(|seq| {
+            MotionPacket {
+                seq,
+                t: seq as f64 * 0.01,
+                accel: [1.0, 0.5, 0.0],
+                omega: [0.0, 0.0, 0.1],
+            }
+            .encode()
+        })
+        .collect();
+    client.write_all(b"status\n").unwrap();
+    let mut answered = false;
+    let n = allocations(|| {
+        for p in &packets {
+            tx.send_to(p, to).unwrap();
+            let late = pacer.wait();
+            lateness.record(late);
+            let s = input.poll(Instant::now());
+            assert!(!s.stale);
+            if let Some(cmd) = server.poll() {
+                assert_eq!(cmd, Command::Status);
+                server.reply(
+                    true,
+                    format_args!("ticks={} p99_us={}", 7, lateness.quantile(0.99).as_micros()),
+                );
+                answered = true;
+            }
+        }
+        let _ = lateness.quantile(0.5);
+    });
+    assert!(answered, "the status command was not seen");
+    assert_eq!(n, 0, "input, control and timing allocated {n} times");
+    let mut line = String::new();
+    reader.read_line(&mut line).unwrap();
+    assert!(line.starts_with("ok ticks=7 p99_us="), "{line}");
+    assert!(input.counters().accepted >= 2);
+}
