@@ -191,10 +191,14 @@ fn mean_opt(v: impl Iterator<Item = Option<f64>>) -> Option<f64> {
     m.is_finite().then_some(m)
 }
 
-/// Percent change of `new` against `base`: `100 (new - base) / base`.
+/// Percent change of `new` against `base`: `100 (new - base) / base`; `None` when `base` is
+/// below [`CHANGE_FLOOR`] (no cue to compare with: the percentage would be meaningless).
 pub fn change_percent(new: f64, base: f64) -> Option<f64> {
-    (base.abs() > 1e-12).then(|| 100.0 * (new - base) / base)
+    (base.abs() >= CHANGE_FLOOR).then(|| 100.0 * (new - base) / base)
 }
+
+/// Smallest base RMSE for a percent change, m/s² (1 mm/s², far below perception thresholds).
+pub const CHANGE_FLOOR: f64 = 1e-3;
 
 const HEADER: [&str; 17] = [
     "scenario", "mode", "rmse_fx", "rmse_fy", "rmse_fz", "corr_x", "corr_y", "rmse_wr", "rmse_wp",
@@ -221,7 +225,7 @@ fn line(
     change: Option<[Option<f64>; 2]>,
 ) -> Line {
     let c = |x: Option<f64>| x.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
-    // Empty on rows without a comparison; `-` where the classical RMSE is 0.
+    // Empty on rows without a comparison; `-` where the classical RMSE is below CHANGE_FLOOR.
     let pc = |i: usize| match change {
         None => String::new(),
         Some(c) => c[i]
@@ -361,7 +365,7 @@ pub fn format_table(rows: &[CompareRow]) -> String {
          (- = a constant signal); rmse_w: perceived angular velocity RMSE roll/pitch/yaw, deg/s;\n\
          stroke%: largest stroke fraction used; viol: ticks outside the stroke; false_w: largest \
          false rotation rate, deg/s; fallbk: MPC fallback ticks; p99_us: 99th percentile tick time;\n\
-         dfx%/dfy%: MPC rmse_f change vs classical (negative = better). mean rows: means, counts \
+         dfx%/dfy%: MPC rmse_f change vs classical (negative = better; - = no classical cue). mean rows: means, counts \
          (viol, fallbk) summed.\n",
     );
     out
