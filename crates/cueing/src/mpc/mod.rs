@@ -96,7 +96,7 @@ impl Default for SolverConfig {
     fn default() -> Self {
         SolverConfig {
             linear_solver: "qdldl".into(),
-            tolerance: 1e-6,
+            tolerance: 1e-5,
             max_iter: 40,
             iterative_refinement: false,
             threads: 1,
@@ -144,7 +144,7 @@ impl Default for MpcConfig {
     fn default() -> Self {
         MpcConfig {
             horizon_s: 2.0,
-            steps: 10,
+            steps: 6,
             reduced_vestibular: true,
             stroke_margin_m: 0.005,
             false_rate_limit_deg_s: [3.0, 3.0, 3.0],
@@ -604,32 +604,50 @@ impl MpcWashout {
     /// True when the pose of `x` lies inside the stroke (true IK) and pose limits.
     fn inside_limits(&self, x: &DVector<f64>) -> bool {
         let pose = Pose::from_vector(&x.fixed_rows::<6>(0).into_owned());
-        pose.is_finite() && self.platform.check_workspace(&pose).is_ok()
+        if !(pose.is_finite() && self.platform.check_workspace(&pose).is_ok()) {
+            return false;
+        }
+        // Stoppable: on every pose axis the braking distance at the axis's acceleration limit
+        // fits before the limit it is moving towards.
+        let lim = self.accel_limits();
+        let lo = self.platform.pose_limits.min.to_array();
+        let hi = self.platform.pose_limits.max.to_array();
+        (0..6).all(|c| {
+            let (q, v) = (x[c], x[6 + c]);
+            let d = if v > 0.0 { hi[c] - q } else { q - lo[c] };
+            v * v <= 2.0 * lim[c] * d.max(0.0) + 1e-12
+        })
     }
 
-    /// Braking input towards neutral: a critically damped pull (ω 0.6 rad/s) limited to the
-    /// acceleration boxes and, for the angles, to the false-rate limit.
-    fn brake_input(&self) -> [f64; 6] {
-        let wn: f64 = 0.6;
+    /// Acceleration limits per pose coordinate: translational, tilt, yaw.
+    fn accel_limits(&self) -> [f64; 6] {
         let tilt = self.cfg.tilt_accel_limit_deg_s2.to_radians();
         let yaw = self.cfg.yaw_accel_limit_deg_s2.to_radians();
-        let lim = [
-            self.cfg.linear_accel_limit,
-            self.cfg.linear_accel_limit,
-            self.cfg.linear_accel_limit,
-            tilt,
-            tilt,
-            yaw,
-        ];
+        let l = self.cfg.linear_accel_limit;
+        [l, l, l, tilt, tilt, yaw]
+    }
+
+    /// Braking input towards neutral: a pull back to neutral (ω 0.6 rad/s, angles within the
+    /// false-rate limit) through a speed loop, overridden by full deceleration on any axis whose
+    /// braking distance reaches the limit it is moving towards.
+    fn brake_input(&self) -> [f64; 6] {
+        let wn: f64 = 0.6;
+        let lim = self.accel_limits();
+        let lo = self.platform.pose_limits.min.to_array();
+        let hi = self.platform.pose_limits.max.to_array();
         let thr = self.cfg.false_rate_limit_deg_s.map(f64::to_radians);
         std::array::from_fn(|c| {
             let (q, v) = (self.x0[c], self.x0[6 + c]);
+            let d = if v > 0.0 { hi[c] - q } else { q - lo[c] };
+            if v * v >= 2.0 * 0.8 * lim[c] * d.max(0.0) && v != 0.0 {
+                return -v.signum() * lim[c];
+            }
             let mut target_v = -wn * q;
             if c >= 3 {
                 target_v = target_v.clamp(-0.8 * thr[c - 3], 0.8 * thr[c - 3]);
             }
-            // Speed loop towards the target velocity, within one tick's reach.
-            let u = (target_v - v) * 2.0 * wn.max(1.0 / (50.0 * self.dt));
+            // Speed loop towards the target velocity (time constant 0.1 s).
+            let u = (target_v - v) * 10.0;
             u.clamp(-lim[c], lim[c])
         })
     }
