@@ -150,6 +150,8 @@ pub struct DriveStats {
     pub lateness: Histogram,
     /// Cueing step time of every driving tick.
     pub solve: Histogram,
+    /// Work time of every tick (wake-up to the end of the tick's processing).
+    pub work: Histogram,
     /// Cueing fallbacks.
     pub fallbacks: u64,
     /// Cueing steps that failed.
@@ -177,6 +179,7 @@ impl DriveStats {
             skipped: 0,
             lateness: Histogram::new(range),
             solve: Histogram::new(range),
+            work: Histogram::new(range),
             fallbacks: 0,
             cue_errors: 0,
             max_stroke: 0.0,
@@ -466,6 +469,7 @@ impl Drive {
                 _ => {}
             }
 
+            stats.work.record(now.elapsed());
             if now >= next_status {
                 next_status += self.status_every;
                 self.status_line(stats, now, phase);
@@ -647,6 +651,12 @@ impl Drive {
             s.late,
             us(self.period.mul_f64(LATE_FRACTION)),
             s.skipped
+        );
+        println!(
+            "tick work: p50 {} µs · p99 {} µs · max {} µs",
+            us(s.work.quantile(0.5)),
+            us(s.work.quantile(0.99)),
+            us(s.work.max())
         );
         println!(
             "cueing: solve p50 {} µs · p99 {} µs · max {} µs · fallbacks {} · errors {}",
