@@ -242,6 +242,11 @@ def run_rust(washout, dirs, repeat, linear_solver):
     return out
 
 
+def us(v):
+    """Microseconds for the table: one decimal below 10."""
+    return f"{v:.1f}" if v < 10 else f"{v:.0f}"
+
+
 def pct(v, p):
     """Nearest-rank percentile (as the Rust side)."""
     s = sorted(v)
@@ -254,8 +259,8 @@ def main():
     ap.add_argument("--qp-dir", required=True, type=Path)
     ap.add_argument("--washout", default="target/release/washout")
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--qpoases-max", type=int, default=40,
-                    help="solve only this many QPs (evenly spread) with qpOASES: it takes ~1 s each")
+    ap.add_argument("--qpoases-max", type=int, default=1000,
+                    help="solve at most this many QPs (evenly spread) with qpOASES, the slowest")
     ap.add_argument("--out", type=Path, default=Path("benches/qp_compare/results"))
     args = ap.parse_args()
 
@@ -352,9 +357,11 @@ def main():
                and math.isfinite(p["total_s"])]
         it = [p["iters"] for _, p in per]
         ok = [p["ok"] for _, p in per]
-        viol = [violation(qp, p["x"]) if np.all(np.isfinite(p["x"])) else math.inf for qp, p in per]
+        # Accuracy over the QPs the solver reported solved (the success column counts the rest).
+        solved = [(qp, p) for qp, p in per if p["ok"] and np.all(np.isfinite(p["x"]))]
+        viol = [violation(qp, p["x"]) for qp, p in solved] or [math.nan]
         gap = [abs(objective(qp, p["x"]) - ref[qp["name"]]["obj"]) / max(1.0, abs(ref[qp["name"]]["obj"]))
-               if np.all(np.isfinite(p["x"])) else math.inf for qp, p in per]
+               for qp, p in solved] or [math.nan]
         s = dict(version=r["version"], qps=len(per), p50_us=pct(t, 0.5), p99_us=pct(t, 0.99),
                  max_us=max(t), total_p50_us=pct(tot, 0.5) if tot else None,
                  iters_p50=pct(it, 0.5), iters_max=max(it), success=sum(ok) / len(ok),
@@ -362,10 +369,10 @@ def main():
                  ratio_total=tot_medians[name] / fastest_tot if name in tot_medians else None,
                  note=r["note"], times_us=t, total_times_us=tot)
         summary[name] = s
-        tot_p50 = "-" if s["total_p50_us"] is None else f"{s['total_p50_us']:.0f}"
+        tot_p50 = "-" if s["total_p50_us"] is None else us(s["total_p50_us"])
         tot_ratio = "-" if s["ratio_total"] is None else f"{s['ratio_total']:.1f}"
         rows.append(
-            f"| {name} | {r['version']} | {s['p50_us']:.0f} | {s['p99_us']:.0f} | {s['max_us']:.0f} | "
+            f"| {name} | {r['version']} | {us(s['p50_us'])} | {us(s['p99_us'])} | {us(s['max_us'])} | "
             f"{tot_p50} | {s['iters_p50']} / {s['iters_max']} | {100 * s['success']:.1f} | "
             f"{s['max_violation']:.1e} | {s['max_gap']:.1e} | {s['ratio']:.1f} | {tot_ratio} | {r['note']} |")
 

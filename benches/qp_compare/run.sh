@@ -35,6 +35,6 @@ for s in double-lane-change-80 braking-60 slalom offroad-heave; do
         --out "${CARGO_TARGET_DIR:-$root/target}/qp_compare/run-$s" \
         --export-qp "$qps/$s" --export-every "$EVERY" >/dev/null
 done
-echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; load: $(uptime | sed 's/.*load average/load average/')"
+echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc --all) cores, $(nproc) usable here; load: $(uptime | sed 's/.*load average/load average/')"
 "$venv/bin/python" "$here/compare.py" --qp-dir "$qps" --washout "$bin" --repeat "$REPEAT" \
     --out "$here/results" "$@"
