@@ -44,7 +44,12 @@ impl StateSpace {
                 b.ncols()
             )));
         }
-        if a.iter().chain(b.iter()).chain(c.iter()).chain(d.iter()).any(|v| !v.is_finite()) {
+        if a.iter()
+            .chain(b.iter())
+            .chain(c.iter())
+            .chain(d.iter())
+            .any(|v| !v.is_finite())
+        {
             return Err(LtiError::NonFinite("state-space matrices"));
         }
         Ok(Self { a, b, c, d })

@@ -49,8 +49,9 @@ fn poly_add(a: &[f64], b: &[f64]) -> Vec<f64> {
 }
 
 fn poly_eval(p: &[f64], s: Complex<f64>) -> Complex<f64> {
-    p.iter()
-        .fold(Complex::new(0.0, 0.0), |acc, c| acc * s + Complex::new(*c, 0.0))
+    p.iter().fold(Complex::new(0.0, 0.0), |acc, c| {
+        acc * s + Complex::new(*c, 0.0)
+    })
 }
 
 impl TransferFunction {

@@ -36,7 +36,8 @@ fn double_pole_step_matches_closed_form() {
 fn sine_steady_state_matches_frequency_response() {
     // Second-order high-pass s^2/(s^2 + 2 z w s + w^2) driven by a sine: amplitude and phase.
     let w0 = 2.0;
-    let tf = TransferFunction::new(vec![1.0, 0.0, 0.0], vec![1.0, 2.0 * 0.7 * w0, w0 * w0]).unwrap();
+    let tf =
+        TransferFunction::new(vec![1.0, 0.0, 0.0], vec![1.0, 2.0 * 0.7 * w0, w0 * w0]).unwrap();
     let dt = 0.001;
     let w = 3.0;
     let mut sys = DiscreteSiso::new(&tf, dt).unwrap();
