@@ -63,7 +63,7 @@ fn mpc_tick_allocates_only_inside_the_solver() {
         .map(|k| {
             let t = k as f64 * dt;
             VehicleMotion::from_acceleration(
-                Vector3::new(2.0 * t.sin(), -1.0 * (0.7 * t).cos(), 0.5 * t.sin()),
+                Vector3::new(2.0 * t.sin(), -(0.7 * t).cos(), 0.5 * t.sin()),
                 Vector3::new(0.05 * t.cos(), 0.02, -0.1 * t.sin()),
             )
         })
