@@ -2,8 +2,8 @@
 //!
 //! * `mpc_tick/h{1,2,4}s_{qdldl,faer}` — the full MPC tick ([`MpcWashout::step`]: data update,
 //!   Clarabel solve, fallback check) for horizons of 1, 2 (the default) and 4 s with the number of
-//!   prediction steps fixed at the default 10 (the geometric grid stretches, the QP keeps its
-//!   size), with each of Clarabel's two sparse LDL backends;
+//!   prediction steps fixed at the default `mpc.steps` (the geometric grid stretches, the QP keeps
+//!   its size), with each of Clarabel's two sparse LDL backends;
 //! * `classical_tick` — the classical washout's tick;
 //! * `live_tick/{mpc,classical}` — the whole live-loop tick with the simulated rig: cueing step,
 //!   supervisor (true inverse kinematics, limits), `SimRig::send` and `SimRig::poll` (hydraulics
