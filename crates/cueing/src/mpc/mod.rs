@@ -324,8 +324,10 @@ pub struct MpcWashout {
     plan_age: usize,
     y: Vec<DVector<f64>>,
     y_now: DVector<f64>,
+    /// Angular-velocity reference of the first step at the last tick.
     w_prev: Vector3<f64>,
-    alpha_hat: Vector3<f64>,
+    /// Angular acceleration of the reference per prediction step.
+    alpha: Vec<Vector3<f64>>,
     stats: MpcStats,
 }
 
@@ -411,7 +413,7 @@ impl MpcWashout {
             y: vec![DVector::zeros(6); n_steps],
             y_now: DVector::zeros(6),
             w_prev: Vector3::zeros(),
-            alpha_hat: Vector3::zeros(),
+            alpha: vec![Vector3::zeros(); n_steps],
             stats: MpcStats::default(),
         };
         me.reset(&PlatformMotion::neutral(), &VehicleMotion::at_rest())?;
@@ -486,10 +488,17 @@ impl MpcWashout {
         for k in 0..self.qp.n_steps {
             let h = self.qp.steps[k].h;
             if use_preview {
-                let mid = t0 + 0.5 * h;
-                let idx = ((mid / self.dt).round() as usize).saturating_sub(1);
-                let m = input.preview[idx.min(input.preview.len() - 1)];
-                reference_vector(&m.specific_force, &m.angular_velocity, &mut self.y[k]);
+                // The command (node 1) is emitted now and judged against the vehicle's motion
+                // now, so node times are shifted back by one tick: step k is referenced at its
+                // mid time minus dt; `preview[i]` is the vehicle i + 1 ticks ahead.
+                let tau = t0 + 0.5 * h - self.dt;
+                if tau < 0.5 * self.dt {
+                    self.y[k].copy_from(&self.y_now);
+                } else {
+                    let idx = ((tau / self.dt).round() as usize).saturating_sub(1);
+                    let m = input.preview[idx.min(input.preview.len() - 1)];
+                    reference_vector(&m.specific_force, &m.angular_velocity, &mut self.y[k]);
+                }
             } else if let Some(tau) = self.cfg.reference_decay_s {
                 // Predicted reference decays towards rest: y(t) = y_now exp(-t / tau).
                 let f = (-(t0 + 0.5 * h) / tau).exp();
@@ -553,11 +562,11 @@ impl MpcWashout {
                 b[r + 6 + c] = lin;
             }
             for a in 0..2 {
-                let al = if k == 0 { self.alpha_hat[a] } else { 0.0 };
+                let al = self.alpha[k][a];
                 b[r + 3 + a] = al.max(0.0) + tilt;
                 b[r + 9 + a] = -(al.min(0.0) - tilt);
             }
-            let az = if k == 0 { self.alpha_hat[2] } else { 0.0 };
+            let az = self.alpha[k][2];
             b[r + 5] = az.max(0.0) + yaw;
             b[r + 11] = -(az.min(0.0) - yaw);
         }
@@ -712,7 +721,7 @@ impl CueingAlgorithm for MpcWashout {
         self.plan_valid = false;
         self.plan_age = 0;
         self.w_prev = vehicle.angular_velocity;
-        self.alpha_hat = Vector3::zeros();
+        self.alpha.iter_mut().for_each(|a| *a = Vector3::zeros());
         Ok(())
     }
 
@@ -726,13 +735,20 @@ impl CueingAlgorithm for MpcWashout {
         if !input.now.is_finite() {
             return Err(CueingError::NonFiniteInput(input.now));
         }
-        // The vehicle's angular acceleration over the last tick, unfiltered: allowing the
-        // platform this much beyond the tilt-acceleration limit on the first move is exactly what
-        // keeps it inside the false-rate band when the vehicle's own rate changes.
-        self.alpha_hat = (input.now.angular_velocity - self.w_prev) / self.dt;
-        self.w_prev = input.now.angular_velocity;
-
         self.fill_references(input);
+        // The reference's angular acceleration per step, unfiltered: the rate band at node k+1
+        // moves by this much from node k, so allowing the platform this much beyond the tilt- and
+        // yaw-acceleration limits is exactly what keeps the band reachable (the QP feasible)
+        // when the vehicle's own rate changes. Step 0 starts from the reference of the last tick.
+        let w0 = Vector3::new(self.y[0][3], self.y[0][4], self.y[0][5]);
+        self.alpha[0] = (w0 - self.w_prev) / self.dt;
+        for k in 1..self.qp.n_steps {
+            let (a, b) = (&self.y[k - 1], &self.y[k]);
+            let dw = Vector3::new(b[3] - a[3], b[4] - a[4], b[5] - a[5]);
+            self.alpha[k] = dw / self.qp.steps[k].h;
+        }
+        self.w_prev = w0;
+
         self.update_constraints();
         self.qp.set_dynamics_rhs(&self.x0, &self.y);
         self.qp.set_linear_cost(&self.y, &self.u_prev);
@@ -816,7 +832,7 @@ impl MpcWashout {
             let w0 = self.x0[6 + c];
             let lo = w_vehicle[a].min(0.0) - 0.95 * thr[a];
             let hi = w_vehicle[a].max(0.0) + 0.95 * thr[a];
-            let lim = if a < 2 { tilt } else { yaw } + self.alpha_hat[a].abs();
+            let lim = if a < 2 { tilt } else { yaw } + self.alpha[0][a].abs();
             let (umin, umax) = ((lo - w0) / self.dt, (hi - w0) / self.dt);
             let (umin, umax) = (umin.max(-lim).min(lim), umax.min(lim).max(-lim));
             u[c] = u[c].clamp(umin.min(umax), umax.max(umin));
