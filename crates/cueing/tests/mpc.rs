@@ -372,3 +372,45 @@ fn bad_input_and_config_rejected() {
     let e = MpcWashout::new(&cfg, &p, DT).err().unwrap().to_string();
     assert!(e.contains("linear_solver") && e.contains("mumps"), "{e}");
 }
+
+/// With a preview of a braking event the MPC anticipates it (nose-down pitch and forward
+/// surge before the vehicle brakes); without preview it cannot.
+#[test]
+fn preview_anticipates_braking() {
+    let p = Platform::default_ifv();
+    let braking = |t: f64| {
+        let a = if (2.0..4.0).contains(&t) { -4.0 } else { 0.0 };
+        VehicleMotion::from_acceleration(Vector3::new(a, 0.0, 0.0), Vector3::zeros())
+    };
+    let motions: Vec<VehicleMotion> = (0..400).map(|k| braking(k as f64 * DT)).collect();
+    let mut pitch_before = [0.0; 2];
+    for (i, preview) in [false, true].into_iter().enumerate() {
+        let cfg = MpcConfig {
+            preview,
+            budget_ms: 1e3,
+            ..MpcConfig::default()
+        };
+        let mut m = MpcWashout::new(&cfg, &p, DT).unwrap();
+        for k in 0..199 {
+            let out = m
+                .step(&CueInput {
+                    now: motions[k],
+                    dt: DT,
+                    preview: &motions[k + 1..(k + 201).min(motions.len())],
+                })
+                .unwrap();
+            assert!(p.check_workspace(&out.command.pose).is_ok());
+            pitch_before[i] = out.command.pose.pitch;
+        }
+    }
+    assert!(
+        pitch_before[0].abs() < 1e-6,
+        "no preview: {}",
+        pitch_before[0]
+    );
+    assert!(
+        pitch_before[1] > 0.2f64.to_radians(),
+        "preview: pitch {} deg just before braking",
+        pitch_before[1].to_degrees()
+    );
+}
