@@ -456,3 +456,44 @@ fn emulator_cli_ignores_bad_datagrams() {
     assert_eq!(counter(&counters, "frames_ok"), 1.0, "{counters}");
     assert_eq!(counter(&counters, "responses_sent"), 1.0, "{counters}");
 }
+
+/// A fault reported by the base stops the drive with one clear line: the emulator is given a
+/// platform whose stroke is only ±5 cm, so the MPC's lane-change setpoints (inside the drive's
+/// own ±33 cm) are out of its range, it latches CMD_RANGE_ERR and faults; the drive must say so and
+/// exit non-zero.
+#[test]
+fn drive_stops_on_a_base_fault() {
+    let platform_file = fast_platform_file("fault");
+    let narrow = tmp("fault-narrow-platform.toml");
+    let text = std::fs::read_to_string(&platform_file)
+        .unwrap()
+        .replace("stroke_min = -0.33", "stroke_min = -0.05")
+        .replace("stroke_max = 0.33", "stroke_max = 0.05");
+    assert!(text.contains("stroke_max = 0.05"));
+    std::fs::write(&narrow, text).unwrap();
+    let emu = Emu::start(&narrow, &[]);
+    let rig = format!("moog://{}", emu.addr);
+    // The MPC uses about 60 % of the stroke on the lane change, far beyond ±5 cm.
+    let mut drive = DriveProc::start(
+        &[
+            "--rig",
+            &rig,
+            "--mode",
+            "mpc",
+            "--loop",
+            "--duration-s",
+            "30",
+        ],
+        &platform_file,
+    );
+    let status = wait_timeout(&mut drive.child, Duration::from_secs(25)).expect("the drive exits");
+    let (_, out, err) = drive.finish(Duration::from_secs(1));
+    println!("{out}");
+    assert!(
+        !status.success(),
+        "the drive must fail on a base fault: {status}"
+    );
+    assert!(err.contains("motion base fault"), "{err}");
+    assert!(err.contains("CMD_RANGE_ERR"), "the fault is named: {err}");
+    drop(emu);
+}
