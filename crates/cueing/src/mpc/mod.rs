@@ -36,7 +36,7 @@ pub mod model;
 pub mod qp;
 
 use model::{geometric_grid, reduce_tf, reference_vector, PredictionModel, Step};
-use qp::{Qp, Weights};
+use qp::Qp;
 
 /// Cost weights of the MPC (TOML table `[mpc.weights]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -366,19 +366,9 @@ impl MpcWashout {
             .map(|h| model.discretize(*h))
             .collect::<Result<Vec<_>, _>>()?;
         let tick = model.discretize(dt)?;
-        let w = &cfg.weights;
-        let weights = Weights {
-            perceived_f: w.perceived_f,
-            perceived_w: w.perceived_w,
-            position: w.position,
-            velocity: w.velocity,
-            effort: w.effort,
-            jerk: w.jerk,
-            terminal: w.terminal,
-            perceived_discount_s: w.perceived_discount_s,
-        };
+
         let j0 = platform.jacobian_pose(&Pose::NEUTRAL);
-        let qp = Qp::new(&model, steps, &weights, &j0);
+        let qp = Qp::new(&model, steps, &cfg.weights, &j0);
         let mut node_t = Vec::with_capacity(qp.n_steps);
         let mut acc = 0.0;
         for st in &qp.steps {

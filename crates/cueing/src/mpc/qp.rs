@@ -16,27 +16,8 @@ use nalgebra::{DMatrix, DVector, Matrix3, Matrix6};
 
 use super::model::{PredictionModel, Step, NQ};
 
-/// Cost weights (already validated), per unit time unless noted.
-#[derive(Debug, Clone)]
-pub struct Weights {
-    /// Perceived specific-force error, per axis x, y, z ((m/s²)⁻² s⁻¹).
-    pub perceived_f: [f64; 3],
-    /// Perceived angular-velocity error, per axis ((rad/s)⁻² s⁻¹).
-    pub perceived_w: [f64; 3],
-    /// Washout of the pose towards neutral, per coordinate.
-    pub position: [f64; 6],
-    /// Washout of the pose rate, per coordinate.
-    pub velocity: [f64; 6],
-    /// Input effort (pose acceleration), per coordinate.
-    pub effort: [f64; 6],
-    /// Smoothness: squared input change divided by the mean step length, per coordinate.
-    pub jerk: [f64; 6],
-    /// Terminal pose penalty (not per unit time).
-    pub terminal: [f64; 6],
-    /// Time constant of the discount on the perceived-error terms, s: the weight of step k is
-    /// `h_k exp(-t_k / τ)` with `t_k` the step's mid time (infinite: no discount).
-    pub perceived_discount_s: f64,
-}
+/// Cost weights (validated by [`super::MpcConfig::validate`]).
+pub type Weights = super::MpcWeights;
 
 /// The QP with its fixed pattern and the bookkeeping to update it.
 pub struct Qp {
