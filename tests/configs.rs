@@ -33,3 +33,30 @@ fn shipped_configs_parse_and_build() {
     let default = CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "default").unwrap();
     assert_eq!(decay.classical, default.classical);
 }
+
+/// Clarabel's own time limit must stay off: its solve time includes the data-update timers
+/// accumulated over every tick, so any finite limit would turn every solve of a long run into
+/// MaxTime (the wall-clock budget of the MPC is the limit instead). The exported QP carries the
+/// settings; Clarabel writes an infinite limit as f64::MAX.
+#[test]
+fn mpc_solver_has_no_clarabel_time_limit() {
+    use washout_cueing::{CueInput, VehicleMotion};
+    let platform = Platform::default_ifv();
+    let cfg = CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "default").unwrap();
+    let mut alg = build(Mode::Mpc, &cfg, &platform, 0.01).unwrap();
+    let _ = alg
+        .step(&CueInput {
+            now: VehicleMotion::at_rest(),
+            dt: 0.01,
+            preview: &[],
+        })
+        .unwrap();
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("configs-test");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("qp-{}.json", std::process::id()));
+    assert!(alg.export_problem(&path).unwrap());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let limit = json["settings"]["time_limit"].as_f64().unwrap();
+    assert!(limit > 1e300, "Clarabel time_limit = {limit} s");
+}

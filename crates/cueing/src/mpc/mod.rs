@@ -674,9 +674,12 @@ fn solver_settings(cfg: &MpcConfig) -> Result<DefaultSettings<f64>, CueingError>
         .iterative_refinement_enable(s.iterative_refinement)
         .direct_solve_method(s.linear_solver.clone())
         .max_threads(s.threads)
-        // Clarabel counts setup time in its solve time (upstream issue 233): its limit is only a
-        // backstop; the budget is enforced with a wall clock around the solve.
-        .time_limit((10.0 * cfg.budget_ms * 1e-3).max(0.05))
+        // No Clarabel time limit: its solve time is the sum of all its top-level timers, which
+        // include setup and the data-update timers accumulated over every tick (upstream issue
+        // 233), so any finite limit is eventually exceeded on every solve of a long run (MaxTime
+        // forever after ~50 s of cumulative updates). The budget is enforced with a wall clock
+        // around the solve instead.
+        .time_limit(f64::INFINITY)
         .build()
         .map_err(|e| CueingError::Setup(format!("Clarabel settings: {e}")))
 }
