@@ -125,6 +125,37 @@ pub struct CueInput<'a> {
     pub preview: &'a [VehicleMotion],
 }
 
+impl CueInput<'_> {
+    /// Check the tick against the one the algorithm was built for (relative tolerance 1e-9,
+    /// NaN rejected) and that the vehicle input is finite.
+    pub fn validate(&self, expected_dt: f64) -> Result<(), CueingError> {
+        if !(self.dt - expected_dt).abs().le(&(1e-9 * expected_dt)) {
+            return Err(CueingError::TickMismatch {
+                expected: expected_dt,
+                got: self.dt,
+            });
+        }
+        if !self.now.is_finite() {
+            return Err(CueingError::NonFiniteInput(self.now));
+        }
+        Ok(())
+    }
+}
+
+/// Check a start for [`CueingAlgorithm::reset`]: the platform state and the vehicle input must
+/// be finite.
+pub fn check_start(state: &PlatformMotion, vehicle: &VehicleMotion) -> Result<(), CueingError> {
+    if !state.is_finite() {
+        return Err(CueingError::BadStart(format!(
+            "non-finite platform state {state:?}"
+        )));
+    }
+    if !vehicle.is_finite() {
+        return Err(CueingError::NonFiniteInput(*vehicle));
+    }
+    Ok(())
+}
+
 /// Errors of a cueing algorithm.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]

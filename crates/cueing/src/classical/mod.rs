@@ -219,14 +219,7 @@ impl CueingAlgorithm for ClassicalWashout {
         state: &PlatformMotion,
         vehicle: &VehicleMotion,
     ) -> Result<(), CueingError> {
-        if !state.is_finite() {
-            return Err(CueingError::BadStart(format!(
-                "non-finite platform state {state:?}"
-            )));
-        }
-        if !vehicle.is_finite() {
-            return Err(CueingError::NonFiniteInput(*vehicle));
-        }
+        crate::check_start(state, vehicle)?;
         let a = accel_of(vehicle);
         let p = state.pose.to_vector();
         let v = &state.velocity;
@@ -247,15 +240,7 @@ impl CueingAlgorithm for ClassicalWashout {
     /// One tick; allocation-free. Errors on a tick length other than [`dt`](Self::dt) (relative
     /// tolerance 1e-9) and on non-finite input; the status is always nominal.
     fn step(&mut self, input: &CueInput<'_>) -> Result<CueOutput, CueingError> {
-        if !(input.dt - self.dt).abs().le(&(1e-9 * self.dt)) {
-            return Err(CueingError::TickMismatch {
-                expected: self.dt,
-                got: input.dt,
-            });
-        }
-        if !input.now.is_finite() {
-            return Err(CueingError::NonFiniteInput(input.now));
-        }
+        input.validate(self.dt)?;
         let a = accel_of(&input.now);
         let mut t = [TranslationOut::default(); 3];
         for (i, out) in t.iter_mut().enumerate() {

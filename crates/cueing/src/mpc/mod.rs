@@ -702,14 +702,7 @@ impl CueingAlgorithm for MpcWashout {
         state: &PlatformMotion,
         vehicle: &VehicleMotion,
     ) -> Result<(), CueingError> {
-        if !state.is_finite() {
-            return Err(CueingError::BadStart(format!(
-                "non-finite platform state {state:?}"
-            )));
-        }
-        if !vehicle.is_finite() {
-            return Err(CueingError::NonFiniteInput(*vehicle));
-        }
+        crate::check_start(state, vehicle)?;
         let report = self.platform.check_workspace(&state.pose);
         if !report.is_ok() {
             return Err(CueingError::BadStart(report.to_string()));
@@ -728,15 +721,7 @@ impl CueingAlgorithm for MpcWashout {
     }
 
     fn step(&mut self, input: &CueInput<'_>) -> Result<CueOutput, CueingError> {
-        if (input.dt - self.dt).abs() > 1e-9 * self.dt.max(1.0) {
-            return Err(CueingError::TickMismatch {
-                expected: self.dt,
-                got: input.dt,
-            });
-        }
-        if !input.now.is_finite() {
-            return Err(CueingError::NonFiniteInput(input.now));
-        }
+        input.validate(self.dt)?;
         self.fill_references(input);
         // The reference's angular acceleration per step, unfiltered: the rate band at node k+1
         // moves by this much from node k, so allowing the platform this much beyond the tilt- and
