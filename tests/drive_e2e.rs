@@ -497,3 +497,86 @@ fn drive_stops_on_a_base_fault() {
     assert!(err.contains("CMD_RANGE_ERR"), "the fault is named: {err}");
     drop(emu);
 }
+
+/// Live UDP vehicle input through the CLI: packets of a sustained 2 m/s² forward acceleration
+/// move the platform (recorded setpoints leave neutral), a wrong-magic, a NaN and a duplicate
+/// packet are rejected and counted by kind, and after the sender stops the input goes stale
+/// (counted) while the drive keeps running and washes out.
+#[test]
+fn drive_takes_live_udp_input() {
+    use washout::drive::input::MotionPacket;
+    let platform_file = fast_platform_file("udp");
+    let port = UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let input = format!("127.0.0.1:{port}");
+    let rec = tmp("udp-record.csv");
+    let rig = format!("record:{}", rec.display());
+    let mut drive = DriveProc::start(
+        &["--udp-input", &input, "--rig", &rig, "--duration-s", "4"],
+        &platform_file,
+    );
+    drive.wait_for("engaged: driving", Duration::from_secs(10));
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut seq = 0u32;
+    let packet = |seq: u32, ax: f64| MotionPacket {
+        seq,
+        t: seq as f64 * 0.01,
+        accel: [ax, 0.0, 0.0],
+        omega: [0.0; 3],
+    };
+    for k in 0..150 {
+        seq += 1;
+        tx.send_to(&packet(seq, 2.0).encode(), &input).unwrap();
+        if k == 50 {
+            let mut bad = packet(seq + 1, 2.0).encode();
+            bad[0] ^= 0xff; // wrong magic
+            tx.send_to(&bad, &input).unwrap();
+            tx.send_to(&packet(seq + 1, f64::NAN).encode(), &input)
+                .unwrap();
+            tx.send_to(&packet(seq, 2.0).encode(), &input).unwrap(); // duplicate
+        }
+        thread::sleep(Duration::from_millis(10));
+    }
+    let (status, out, err) = drive.finish(Duration::from_secs(20));
+    assert!(status.success(), "{status}\n{err}");
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("input:"))
+        .unwrap_or_else(|| panic!("no input line in\n{out}"));
+    let num = |key: &str| -> u64 {
+        let i = line
+            .find(key)
+            .unwrap_or_else(|| panic!("`{key}` in {line}"))
+            + key.len();
+        line[i..]
+            .trim_start()
+            .split(|c: char| !c.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!(num("accepted") >= 100, "{line}");
+    assert_eq!(num("magic"), 1, "{line}");
+    assert_eq!(num("non-finite"), 1, "{line}");
+    assert_eq!(num("order"), 1, "{line}");
+    assert!(
+        num("stale ticks") >= 100,
+        "the input must go stale after the sender stops: {line}"
+    );
+    // The recorded setpoints left neutral while the packets came.
+    let csv = std::fs::read_to_string(&rec).unwrap();
+    let mut max_sp: f64 = 0.0;
+    for l in csv.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        for v in &f[2..8] {
+            if let Ok(x) = v.parse::<f64>() {
+                max_sp = max_sp.max(x.abs());
+            }
+        }
+    }
+    assert!(max_sp > 0.001, "setpoints never left neutral: {max_sp} m");
+}
