@@ -276,25 +276,6 @@ impl MpcConfig {
     }
 }
 
-/// Telban & Cardullo (2005) vestibular transfer functions: otolith
-/// `K (τa s + 1)/((τL s + 1)(τS s + 1))` (K 0.4, τa 10 s, τL 5 s, τS 0.016 s) for x, y, z and
-/// canal `τL τa s² / ((τL s + 1)(τa s + 1))` (τL 5.73 s, τa 80 s) for roll, pitch, yaw.
-pub fn telban_cardullo_tfs() -> [TransferFunction; 6] {
-    let oto = TransferFunction::new(vec![0.4 * 10.0, 0.4], vec![5.0 * 0.016, 5.0 + 0.016, 1.0])
-        .expect("valid otolith TF");
-    let (tl, ta) = (5.73, 80.0);
-    let canal = TransferFunction::new(vec![tl * ta, 0.0, 0.0], vec![tl * ta, tl + ta, 1.0])
-        .expect("valid canal TF");
-    [
-        oto.clone(),
-        oto.clone(),
-        oto,
-        canal.clone(),
-        canal.clone(),
-        canal,
-    ]
-}
-
 /// Counters of the MPC.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct MpcStats {
@@ -861,13 +842,18 @@ mod tests {
 
     #[test]
     fn reduction_drops_fast_pole_and_slow_pair() {
-        let tfs = telban_cardullo_tfs();
-        let oto = reduce_tf(&tfs[0], 20.0, 0.05);
+        // Telban & Cardullo, written out by hand: otolith 0.4 (10 s + 1)/((5 s + 1)(0.016 s + 1)),
+        // canal 5.73·80 s²/((5.73 s + 1)(80 s + 1)).
+        let oto = TransferFunction::new(vec![4.0, 0.4], vec![5.0 * 0.016, 5.016, 1.0]).unwrap();
+        let (tl, ta) = (5.73, 80.0);
+        let canal =
+            TransferFunction::new(vec![tl * ta, 0.0, 0.0], vec![tl * ta, tl + ta, 1.0]).unwrap();
+        let oto = reduce_tf(&oto, 20.0, 0.05);
         // K (τa s + 1)/(τL s + 1): DC 0.4, HF 0.8.
         assert_eq!(oto.order(), 1);
         assert!((oto.dc_gain() - 0.4).abs() < 1e-9);
         assert!((oto.freq_response(1e6).re - 0.8).abs() < 1e-4);
-        let canal = reduce_tf(&tfs[3], 20.0, 0.05);
+        let canal = reduce_tf(&canal, 20.0, 0.05);
         // τL s/(τL s + 1)
         assert_eq!(canal.order(), 1);
         let w = 0.3;
