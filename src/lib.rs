@@ -1,5 +1,6 @@
 //! The washout application: the offline run, metrics, plots and the command-line entry points.
 pub mod bench;
+pub mod bound_cmd;
 pub mod compare;
 pub mod drive;
 pub mod emulator_cmd;

@@ -18,6 +18,9 @@ enum Command {
     Run(washout::run::RunArgs),
     /// Run the cueing modes over the scenario library and print one comparison table.
     Compare(washout::compare::CompareArgs),
+    /// The best perceived-force RMSE any washout could reach on each scenario within the limits
+    /// (a clairvoyant lower bound), next to the cueing modes' figures.
+    Bound(washout::bound_cmd::BoundArgs),
     /// Search the classical washout's parameters over the library (the tuned baseline).
     Tune(washout::tune::TuneArgs),
     /// Time the controller over the scenario library (or Clarabel on exported QPs) and print
@@ -35,6 +38,7 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Run(args) => washout::run::main(args),
         Command::Compare(args) => washout::compare::main(args),
+        Command::Bound(args) => washout::bound_cmd::main(args),
         Command::Tune(args) => washout::tune::main(args),
         Command::Bench(args) => washout::bench::main(args),
         Command::Drive(args) => washout::drive::main(args),

@@ -13,6 +13,7 @@ use nalgebra::{Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 use washout_kinematics::{Platform, Pose};
 
+pub mod bound;
 pub mod classical;
 pub mod mpc;
 

@@ -1,0 +1,293 @@
+//! `washout bound`: the best perceived specific-force RMSE that any washout could reach on each
+//! scenario within the platform's limits ([`washout_cueing::bound`]), next to what the cueing
+//! modes reach, so that a target such as "30 % below the classical washout" can be checked
+//! against what is physically possible.
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use washout_cueing::bound::{solve_bound, BoundAxis, BoundInput, BoundLimits};
+use washout_cueing::{CueingConfig, Mode};
+use washout_kinematics::Platform;
+use washout_lti::DiscreteSiso;
+use washout_scenario::VehicleTrace;
+
+use crate::compare::{change_percent, run_all, scenario_files};
+use crate::run::{load, AppError};
+
+/// Arguments of `washout bound`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BoundArgs {
+    /// Scenario files (TOML); default: every `*.toml` of the library folder.
+    pub scenarios: Vec<PathBuf>,
+    /// The library folder used when no scenario is given (as for `washout compare`).
+    #[arg(long)]
+    pub library: Option<PathBuf>,
+    /// Controller configuration (TOML): its perception model and the MPC's false-rotation and
+    /// tilt-acceleration limits define the bound; default: each scenario's, else the embedded
+    /// default.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Platform file (TOML); default: each scenario's, else the embedded IFV base.
+    #[arg(long)]
+    pub platform: Option<PathBuf>,
+    /// Cueing modes to run and show next to the bound, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "classical,mpc")]
+    pub modes: Vec<Mode>,
+    /// Only the bound (and the still platform), no cueing runs.
+    #[arg(long)]
+    pub bound_only: bool,
+    /// Also write the rows as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// The bound of one vehicle motion, per axis x, y, z.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TraceBound {
+    /// Perceived specific-force RMSE with the platform held still, m/s².
+    pub still: [f64; 3],
+    /// Lower bound on the perceived specific-force RMSE, m/s².
+    pub bound: [f64; 3],
+    /// Time from which the platform may move (the vehicle's first departure from rest), s.
+    pub rest_until_s: f64,
+}
+
+/// First tick at which the vehicle's motion departs from rest (any axis).
+pub fn first_motion(trace: &VehicleTrace) -> usize {
+    let moving = |k: usize| {
+        trace.accel[k].iter().any(|a| a.abs() > 1e-12)
+            || trace.omega[k].iter().any(|w| w.abs() > 1e-12)
+    };
+    (0..trace.t.len())
+        .find(|&k| moving(k))
+        .unwrap_or(trace.t.len())
+}
+
+/// The per-axis bound problems of `trace` on `platform` with `config`'s perception model and MPC
+/// limits, solved.
+pub fn bound_trace(
+    trace: &VehicleTrace,
+    platform: &Platform,
+    config: &CueingConfig,
+) -> Result<TraceBound, AppError> {
+    let n = trace.t.len();
+    if n == 0 {
+        return Err("the vehicle motion has no samples".into());
+    }
+    if platform.head.x != 0.0 || platform.head.y != 0.0 {
+        tracing::warn!(
+            "the bound assumes the head on the centre line; head = {:?} m: yaw-induced forces \
+             at the head are left out",
+            platform.head
+        );
+    }
+    let params = config.perception.params()?;
+    let rest_until = first_motion(trace);
+    let lo = platform.pose_limits.min.to_array();
+    let hi = platform.pose_limits.max.to_array();
+    let mpc = &config.mpc;
+    let mut out = TraceBound {
+        still: [0.0; 3],
+        bound: [0.0; 3],
+        rest_until_s: rest_until as f64 * trace.dt,
+    };
+    for (i, axis) in [BoundAxis::X, BoundAxis::Y, BoundAxis::Z]
+        .into_iter()
+        .enumerate()
+    {
+        let reference: Vec<f64> = trace.accel.iter().map(|a| a[i]).collect();
+        // Tilt about y for x (pitch), about x for y (roll).
+        let tilt_idx = if i == 0 { 1 } else { 0 };
+        let rate: Vec<f64> = trace.omega.iter().map(|w| w[tilt_idx]).collect();
+        let tf = params.otolith_tf(i);
+        let mut still = DiscreteSiso::new(&tf, trace.dt)?;
+        let sq: f64 = reference.iter().map(|f| still.step(-f).powi(2)).sum();
+        out.still[i] = (sq / n as f64).sqrt();
+        if reference.iter().all(|f| f.abs() < 1e-12) {
+            continue; // nothing to cue: the bound is 0 (the still platform reaches it)
+        }
+        let limits = BoundLimits {
+            position: [lo[i], hi[i]],
+            tilt: [lo[3 + tilt_idx], hi[3 + tilt_idx]],
+            rate_limit: mpc.false_rate_limit_deg_s[tilt_idx].to_radians(),
+            accel_limit: Some(mpc.tilt_accel_limit_deg_s2.to_radians()),
+        };
+        let input = BoundInput {
+            dt: trace.dt,
+            reference: &reference,
+            vehicle_rate: &rate,
+            rest_until,
+            head_height: platform.head.z,
+        };
+        let sol = solve_bound(axis, &input, &limits, &tf)?;
+        out.bound[i] = sol.rmse;
+    }
+    Ok(out)
+}
+
+/// One scenario's row.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BoundRow {
+    /// The scenario file's stem.
+    pub file: String,
+    /// The bound.
+    #[serde(flatten)]
+    pub bound: TraceBound,
+    /// Perceived specific-force RMSE x, y, z of each cueing mode run, m/s².
+    pub modes: Vec<(String, [f64; 3])>,
+}
+
+/// The table of `washout bound` (plain text).
+pub fn format_table(rows: &[BoundRow]) -> String {
+    let modes: Vec<String> = rows
+        .first()
+        .map(|r| r.modes.iter().map(|(m, _)| m.clone()).collect())
+        .unwrap_or_default();
+    let mut header: Vec<String> = [
+        "scenario", "still_fx", "still_fy", "bound_fx", "bound_fy", "bound_fz",
+    ]
+    .map(String::from)
+    .to_vec();
+    for m in &modes {
+        header.push(format!("{m}_fx"));
+        header.push(format!("{m}_fy"));
+    }
+    let has_cls = modes.iter().any(|m| *m == Mode::Classical.to_string());
+    if has_cls {
+        header.push("bound_dfx%".into());
+        header.push("bound_dfy%".into());
+    }
+    let cells = |name: &str, still: [f64; 3], bound: [f64; 3], runs: &[[f64; 3]]| {
+        let mut c = vec![
+            name.to_string(),
+            format!("{:.3}", still[0]),
+            format!("{:.3}", still[1]),
+            format!("{:.3}", bound[0]),
+            format!("{:.3}", bound[1]),
+            format!("{:.3}", bound[2]),
+        ];
+        for r in runs {
+            c.push(format!("{:.3}", r[0]));
+            c.push(format!("{:.3}", r[1]));
+        }
+        if has_cls {
+            let cls = modes
+                .iter()
+                .position(|m| *m == Mode::Classical.to_string())
+                .map(|i| runs[i]);
+            for a in 0..2 {
+                c.push(
+                    cls.and_then(|r| change_percent(bound[a], r[a]))
+                        .map(|v| format!("{v:+.1}"))
+                        .unwrap_or_else(|| "-".into()),
+                );
+            }
+        }
+        c
+    };
+    let mut lines: Vec<Vec<String>> = Vec::new();
+    for r in rows {
+        let runs: Vec<[f64; 3]> = r.modes.iter().map(|(_, f)| *f).collect();
+        lines.push(cells(&r.file, r.bound.still, r.bound.bound, &runs));
+    }
+    let nr = rows.len().max(1) as f64;
+    let mean3 = |f: &dyn Fn(&BoundRow) -> [f64; 3]| {
+        [0, 1, 2].map(|a| rows.iter().map(|r| f(r)[a]).sum::<f64>() / nr)
+    };
+    let still = mean3(&|r| r.bound.still);
+    let bound = mean3(&|r| r.bound.bound);
+    let runs: Vec<[f64; 3]> = (0..modes.len()).map(|i| mean3(&|r| r.modes[i].1)).collect();
+    lines.push(cells("mean", still, bound, &runs));
+    let mut width: Vec<usize> = header.iter().map(|h| h.len()).collect();
+    for l in &lines {
+        for (i, c) in l.iter().enumerate() {
+            width[i] = width[i].max(c.len());
+        }
+    }
+    let mut out = String::new();
+    let row = |out: &mut String, cells: &[String]| {
+        for (i, c) in cells.iter().enumerate() {
+            if i == 0 {
+                let _ = write!(out, "{c:<w$}", w = width[i]);
+            } else {
+                let _ = write!(out, "  {c:>w$}", w = width[i]);
+            }
+        }
+        out.push('\n');
+    };
+    row(&mut out, &header);
+    let total = width.iter().sum::<usize>() + 2 * (width.len() - 1);
+    let rule = "-".repeat(total);
+    out.push_str(&rule);
+    out.push('\n');
+    for (i, l) in lines.iter().enumerate() {
+        if i + 1 == lines.len() {
+            out.push_str(&rule);
+            out.push('\n');
+        }
+        row(&mut out, l);
+    }
+    out.push_str(
+        "still: perceived f RMSE with the platform held still; bound: lower bound on the perceived f \
+         RMSE of any washout within the limits\n(clairvoyant optimum of a relaxed problem, README \
+         \"washout bound\"); <mode>_f: the mode's RMSE; bound_df%: bound vs classical, percent. m/s².\n",
+    );
+    out
+}
+
+/// `washout bound`.
+pub fn main(args: BoundArgs) -> Result<(), AppError> {
+    let files = scenario_files(&args.scenarios, args.library.as_deref())?;
+    let modes: Vec<Mode> = if args.bound_only {
+        Vec::new()
+    } else {
+        args.modes.clone()
+    };
+    let runs = if modes.is_empty() {
+        Vec::new()
+    } else {
+        run_all(
+            &files,
+            &modes,
+            args.platform.as_deref(),
+            args.config.as_deref(),
+            1,
+            true,
+        )?
+    };
+    let mut rows = Vec::with_capacity(files.len());
+    for (s, file) in files.iter().enumerate() {
+        let l = load(
+            Some(file),
+            None,
+            100.0,
+            args.platform.as_deref(),
+            args.config.as_deref(),
+        )
+        .map_err(|e| format!("{}: {e}", file.display()))?;
+        let bound = bound_trace(&l.trace, &l.platform, &l.config)
+            .map_err(|e| format!("{}: {e}", file.display()))?;
+        let file_stem = file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| file.display().to_string());
+        let mode_rows = (0..modes.len())
+            .map(|m| {
+                let r = &runs[s * modes.len() + m];
+                (r.summary.mode.clone(), r.summary.rmse_perceived_f)
+            })
+            .collect();
+        rows.push(BoundRow {
+            file: file_stem,
+            bound,
+            modes: mode_rows,
+        });
+    }
+    print!("{}", format_table(&rows));
+    if let Some(p) = &args.json {
+        let json = serde_json::to_string_pretty(&rows)?;
+        std::fs::write(p, json + "\n").map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,86 @@
+//! `washout bound` against the cueing modes: the clairvoyant lower bound can never be above what
+//! a real controller or the still platform reaches on the same scenario.
+use std::path::Path;
+
+use washout::bound_cmd::{bound_trace, first_motion};
+use washout::run::load;
+use washout::sim::{simulate, SimOptions};
+use washout_cueing::Mode;
+
+fn check(scenario: &str) {
+    let l = load(Some(Path::new(scenario)), None, 100.0, None, None).unwrap();
+    let b = bound_trace(&l.trace, &l.platform, &l.config).unwrap();
+    assert!(
+        (b.rest_until_s - first_motion(&l.trace) as f64 * l.trace.dt).abs() < 1e-12
+            && b.rest_until_s > 0.0,
+        "{scenario}: starts at rest, then moves at {} s",
+        b.rest_until_s
+    );
+    for mode in [Mode::Classical, Mode::Mpc] {
+        let r = simulate(
+            &l.name,
+            &l.trace,
+            &l.platform,
+            &l.config,
+            mode,
+            &SimOptions::default(),
+        )
+        .unwrap();
+        for a in 0..3 {
+            let got = r.summary.rmse_perceived_f[a];
+            assert!(
+                b.bound[a] <= got + 1e-6,
+                "{scenario} {mode} axis {a}: bound {} above the run's {got}",
+                b.bound[a]
+            );
+        }
+    }
+    for a in 0..3 {
+        assert!(
+            b.bound[a] <= b.still[a] + 1e-9,
+            "{scenario} axis {a}: {b:?}"
+        );
+    }
+}
+
+#[test]
+fn the_bound_is_below_both_modes_and_the_still_platform() {
+    check("problems/scenarios/accel-step.toml");
+    check("problems/scenarios/double-lane-change-80.toml");
+}
+
+#[test]
+fn a_sustained_cue_has_a_positive_bound_and_the_cli_prints_it() {
+    let l = load(
+        Some(Path::new("problems/scenarios/accel-step.toml")),
+        None,
+        100.0,
+        None,
+        None,
+    )
+    .unwrap();
+    let b = bound_trace(&l.trace, &l.platform, &l.config).unwrap();
+    // A sustained 2 m/s²-class step cannot be cued exactly with 3 deg/s of tilt and ±0.3 m.
+    assert!(b.bound[0] > 0.05, "{b:?}");
+    assert_eq!(b.bound[1], 0.0, "no lateral motion in the scenario");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_washout"))
+        .args([
+            "bound",
+            "--bound-only",
+            "problems/scenarios/accel-step.toml",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("accel-step"))
+        .unwrap_or_else(|| panic!("no accel-step row in\n{text}"));
+    let cells: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(cells[3], format!("{:.3}", b.bound[0]), "{line}");
+}
