@@ -32,6 +32,16 @@ fn shipped_configs_parse_and_build() {
     assert_eq!(decay.mpc.reference_decay_s[1], 0.5);
     let default = CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "default").unwrap();
     assert_eq!(decay.classical, default.classical);
+    let predict = CueingConfig::from_file(&dir.join("mpc-predict.toml")).unwrap();
+    assert_eq!(
+        predict.mpc.reference_trend_s,
+        [0.2, 0.4, 0.0, 0.0, 0.0, 0.0]
+    );
+    assert_eq!(predict.classical, default.classical);
+    assert_eq!(
+        default.mpc.reference_trend_s, [0.0; 6],
+        "the default holds the reference"
+    );
 }
 
 /// Clarabel's own time limit must stay off: its solve time includes the data-update timers

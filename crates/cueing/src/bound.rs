@@ -11,10 +11,10 @@
 //!   platform file),
 //! * keeps the platform's tilt rate `q` inside the false-rotation interval of the metric,
 //!   `[min(0, w) - r, max(0, w) + r]` with `w` the vehicle's rate about the same axis and `r` the
-//!   threshold (`washout run`'s `max_false_rotation_rate_deg_s` stays within `r`), and its change
-//!   per tick inside the same kind of interval around the vehicle's rate change, widened by
-//!   `accel_limit dt` (so both an absolute tilt-acceleration limit and one relative to the
-//!   vehicle's own acceleration satisfy it),
+//!   threshold (`washout run`'s `max_false_rotation_rate_deg_s` stays within `r`), and its tilt
+//!   acceleration inside the same kind of interval around the vehicle's angular acceleration,
+//!   widened by `accel_limit` (so both an absolute tilt-acceleration limit and one relative to
+//!   the vehicle's own acceleration satisfy it),
 //! * starts at rest in neutral and stays there until the vehicle's motion first departs from rest
 //!   (any time-invariant controller for which "neutral, at rest, no input" is an equilibrium, as
 //!   for both algorithms here: before the input changes, nothing can be known of it).
@@ -33,10 +33,11 @@
 //! [`washout_perception::cab::felt_in_cab`]; the neglected terms are second order in the angles
 //! and rates: 1.5 % of the tilt cue at 10°).
 //!
-//! Time is discretised on the control tick: the acceleration `a_k` and the tilt rate `q_k` are
-//! held over `[t_k, t_{k+1})`, `θ̈_k = (q_k - q_{k-1}) / dt`, the otolith model is the exact
-//! zero-order-hold discretisation that the simulator steps, so a controller's own commands give
-//! the same error sequence up to the command interpolation.
+//! Time is discretised on the control tick: the translational acceleration `a_k` and the tilt
+//! acceleration `α_k` are held over `[t_k, t_{k+1})` (position, tilt and their rates are exact
+//! double integrals), and the otolith model is the exact zero-order-hold discretisation that the
+//! simulator steps, so a controller's own commands give the same error sequence up to the
+//! command interpolation.
 //!
 //! The reported RMSE comes from the smaller of Clarabel's primal and dual objectives (the dual
 //! objective is a lower bound of the QP's optimum up to the solver's feasibility tolerance).
@@ -86,8 +87,8 @@ pub struct BoundLimits {
     /// False-rotation threshold `r`: the tilt rate stays in `[min(0, w) - r, max(0, w) + r]`
     /// with `w` the vehicle's rate, rad/s.
     pub rate_limit: f64,
-    /// Tilt acceleration limit, rad/s², applied to the rate change per tick in the same
-    /// interval form around the vehicle's rate change (`None`: free).
+    /// Tilt acceleration limit, rad/s², applied in the same interval form around the vehicle's
+    /// angular acceleration (`None`: free).
     pub accel_limit: Option<f64>,
 }
 
@@ -252,24 +253,28 @@ pub fn solve_bound(
     let g = washout_kinematics::G;
     let tilted = axis != BoundAxis::Z;
 
-    // Variables: a (n), q (n), p (n+1), v (n+1), θ (n+1), w (ns (n+1)), e (n).
+    // Variables: a (n), α (n), p (n+1), v (n+1), θ (n+1), q (n+1), w (ns (n+1)), e (n):
+    // translational and tilt acceleration held over each tick, position, velocity, tilt, tilt
+    // rate at the ticks, otolith states, perceived error.
     let ia = 0;
-    let iq = n;
+    let il = n;
     let ip = 2 * n;
     let iv = ip + n + 1;
     let it = iv + n + 1;
-    let iw = it + n + 1;
+    let iq = it + n + 1;
+    let iw = iq + n + 1;
     let ie = iw + ns * (n + 1);
     let nv = ie + n;
 
     let mut eq = Rows::default();
-    eq.push(&[(ip, 1.0)], 0.0);
-    eq.push(&[(iv, 1.0)], 0.0);
-    eq.push(&[(it, 1.0)], 0.0);
+    for start in [ip, iv, it, iq] {
+        eq.push(&[(start, 1.0)], 0.0);
+    }
     for j in 0..ns {
         eq.push(&[(iw + j, 1.0)], 0.0);
     }
     let mut terms: Vec<(usize, f64)> = Vec::with_capacity(8 + ns);
+    let half = 0.5 * dt * dt;
     for k in 0..n {
         eq.push(&[(iv + k + 1, 1.0), (iv + k, -1.0), (ia + k, -dt)], 0.0);
         eq.push(
@@ -277,19 +282,22 @@ pub fn solve_bound(
                 (ip + k + 1, 1.0),
                 (ip + k, -1.0),
                 (iv + k, -dt),
-                (ia + k, -0.5 * dt * dt),
+                (ia + k, -half),
             ],
             0.0,
         );
-        eq.push(&[(it + k + 1, 1.0), (it + k, -1.0), (iq + k, -dt)], 0.0);
-        // Felt force f_k = a_k + σ_h h (q_k - q_{k-1}) / dt + σ_g g θ_k (linear in the variables).
-        let mut felt: Vec<(usize, f64)> = vec![(ia + k, 1.0), (it + k, sg * g)];
-        if sh != 0.0 {
-            felt.push((iq + k, sh * h / dt));
-            if k > 0 {
-                felt.push((iq + k - 1, -sh * h / dt));
-            }
-        }
+        eq.push(&[(iq + k + 1, 1.0), (iq + k, -1.0), (il + k, -dt)], 0.0);
+        eq.push(
+            &[
+                (it + k + 1, 1.0),
+                (it + k, -1.0),
+                (iq + k, -dt),
+                (il + k, -half),
+            ],
+            0.0,
+        );
+        // Felt force f_k = a_k + σ_h h α_k + σ_g g θ_k.
+        let felt = [(ia + k, 1.0), (il + k, sh * h), (it + k, sg * g)];
         let fref = input.reference[k];
         // w_{k+1} = Ad w_k + Bd (f_k - fref_k).
         for r in 0..ns {
@@ -319,7 +327,7 @@ pub fn solve_bound(
             eq.push(&[(ia + k, 1.0)], 0.0);
         }
         if k < input.rest_until || !tilted {
-            eq.push(&[(iq + k, 1.0)], 0.0);
+            eq.push(&[(il + k, 1.0)], 0.0);
         }
     }
     let n_eq = eq.len();
@@ -330,29 +338,28 @@ pub fn solve_bound(
         ineq.push(&[(ip + k, -1.0)], -limits.position[0]);
     }
     if tilted {
+        let w = input.vehicle_rate;
         for k in 1..=n {
             ineq.push(&[(it + k, 1.0)], limits.tilt[1]);
             ineq.push(&[(it + k, -1.0)], -limits.tilt[0]);
         }
         for k in 0..n {
-            let w = input.vehicle_rate[k];
             // The false-rotation interval of the metric: [min(0, w) - r, max(0, w) + r].
-            ineq.push(&[(iq + k, 1.0)], w.max(0.0) + limits.rate_limit);
-            ineq.push(&[(iq + k, -1.0)], -(w.min(0.0) - limits.rate_limit));
+            ineq.push(&[(iq + k, 1.0)], w[k].max(0.0) + limits.rate_limit);
+            ineq.push(&[(iq + k, -1.0)], -(w[k].min(0.0) - limits.rate_limit));
             if let Some(acc) = limits.accel_limit {
-                let dw = w - if k > 0 {
-                    input.vehicle_rate[k - 1]
+                // The same interval on the tilt acceleration around the vehicle's own (its
+                // backward and forward differences: both conventions of a controller fit).
+                let back = (w[k] - if k > 0 { w[k - 1] } else { 0.0 }) / dt;
+                let fwd = if k + 1 < n {
+                    (w[k + 1] - w[k]) / dt
                 } else {
                     0.0
                 };
-                let prev: &[(usize, f64)] = if k > 0 { &[(iq + k - 1, -1.0)] } else { &[] };
-                let mut t = vec![(iq + k, 1.0)];
-                t.extend_from_slice(prev);
-                // The same interval on the rate change: contains both |Δq| <= α dt and
-                // |Δq - Δw| <= α dt.
-                ineq.push(&t, dw.max(0.0) + acc * dt);
-                let neg: Vec<(usize, f64)> = t.iter().map(|&(c, v)| (c, -v)).collect();
-                ineq.push(&neg, -(dw.min(0.0) - acc * dt));
+                let hi = back.max(fwd).max(0.0) + acc;
+                let lo = back.min(fwd).min(0.0) - acc;
+                ineq.push(&[(il + k, 1.0)], hi);
+                ineq.push(&[(il + k, -1.0)], -lo);
             }
         }
     }
@@ -366,7 +373,7 @@ pub fn solve_bound(
         SupportedConeT::NonnegativeConeT(m - n_eq),
     ];
     let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
+        .verbose(std::env::var("BOUND_VERBOSE").is_ok())
         .max_iter(300)
         .build()
         .map_err(|e| BoundError::Input(format!("solver settings: {e:?}")))?;

@@ -20,12 +20,21 @@ fn telban_otolith() -> TransferFunction {
     VestibularConfig::default().params().unwrap().otolith_tf(0)
 }
 
-/// The RMSE of the greedy tilt ramp `θ_k = min(s k dt, F / g)` against a step `F` seen
-/// directly (identity otolith): pointwise the best any tilt with rate <= s can do, and itself
-/// feasible, hence the optimum.
+/// The RMSE of the greedy tilt ramp against a step `F` seen directly (identity otolith). The
+/// tilt rate starts at 0 and may jump (no acceleration limit), the tilt is its exact integral
+/// (trapezoid per tick), so the largest tilt at tick k is `s dt (k - 1/2)` for k >= 1: the
+/// greedy ramp `θ_k = min(s dt (k - 1/2), F / g)` is pointwise the best any tilt with rate <= s
+/// can do, and itself feasible, hence the optimum.
 fn ramp_rmse(f: f64, slope: f64, n: usize) -> f64 {
     let sq: f64 = (0..n)
-        .map(|k| (f - G * slope * k as f64 * DT).max(0.0).powi(2))
+        .map(|k| {
+            let reach = if k == 0 {
+                0.0
+            } else {
+                slope * DT * (k as f64 - 0.5)
+            };
+            (f - G * reach).max(0.0).powi(2)
+        })
         .sum();
     (sq / n as f64).sqrt()
 }
@@ -50,14 +59,14 @@ fn tilt_only_step_equals_the_greedy_ramp() {
         let sol = solve_bound(axis, &input, &lim, &TransferFunction::gain(1.0)).unwrap();
         let expected = ramp_rmse(f, rate, n);
         assert!(
-            (sol.rmse - expected).abs() < 2e-3 * expected,
+            (sol.rmse - expected).abs() < 1e-4 * expected,
             "{axis:?}: bound {} vs greedy ramp {expected}",
             sol.rmse
         );
         // The tilt has the sign that makes the felt force positive.
         let last = *sol.tilt.last().unwrap();
         assert!(
-            (axis.felt(0.0, 0.0, last, 0.0) - f).abs() < 1e-3,
+            (axis.felt(0.0, 0.0, last, 0.0) - f).abs() < 1e-2,
             "{axis:?}: final tilt {last} rad"
         );
     }
@@ -82,7 +91,7 @@ fn the_rate_band_follows_the_vehicle_rotation() {
     let sol = solve_bound(BoundAxis::Y, &input, &lim, &TransferFunction::gain(1.0)).unwrap();
     let expected = ramp_rmse(f, 5f64.to_radians(), n);
     assert!(
-        (sol.rmse - expected).abs() < 2e-3 * expected,
+        (sol.rmse - expected).abs() < 1e-4 * expected,
         "bound {} vs ramp at 5°/s {expected}",
         sol.rmse
     );
@@ -95,7 +104,7 @@ fn the_rate_band_follows_the_vehicle_rotation() {
     let sol = solve_bound(BoundAxis::Y, &input, &lim, &TransferFunction::gain(1.0)).unwrap();
     let expected = ramp_rmse(f, 3f64.to_radians(), n);
     assert!(
-        (sol.rmse - expected).abs() < 2e-3 * expected,
+        (sol.rmse - expected).abs() < 1e-4 * expected,
         "bound {} vs ramp at 3°/s {expected}",
         sol.rmse
     );

@@ -414,3 +414,60 @@ fn preview_anticipates_braking() {
         pitch_before[1].to_degrees()
     );
 }
+
+/// The reference prediction over the horizon: held by default; with a decay and a trend, the
+/// closed form `y(t) = y0 exp(-t / τd) + ẏ τt (1 - exp(-t / τt))` at each step's mid time
+/// (minus one tick: the first step is the emitted command), with `ẏ` the filtered rate of
+/// change, which for a ramp converges to the ramp's slope.
+#[test]
+fn reference_prediction_holds_decays_and_extrapolates_the_trend() {
+    let platform = Platform::default_ifv();
+    let slope = 2.0; // m/s³ on f_y
+    let ramp = |k: usize| {
+        VehicleMotion::from_acceleration(
+            Vector3::new(0.5, slope * k as f64 * DT, 0.0),
+            Vector3::zeros(),
+        )
+    };
+    let run = |cfg: &MpcConfig| {
+        let mut m = MpcWashout::new(cfg, &platform, DT).unwrap();
+        let ticks = 60; // 0.6 s: the slope filter (0.05 s) has settled to 1e-5
+        for k in 1..=ticks {
+            m.step(&CueInput {
+                now: ramp(k),
+                dt: DT,
+                preview: &[],
+            })
+            .unwrap();
+        }
+        (m.predicted_reference(), m.grid(), ramp(ticks))
+    };
+    let hold = run(&MpcConfig::default());
+    for y in &hold.0 {
+        assert!((y[0] - 0.5).abs() < 1e-12 && (y[1] - hold.2.specific_force.y).abs() < 1e-12);
+    }
+    let mut cfg = MpcConfig {
+        reference_decay_s: [f64::INFINITY, 0.5, f64::INFINITY, 0.5, 0.5, 0.5],
+        reference_trend_s: [0.0, 0.4, 0.0, 0.0, 0.0, 0.0],
+        ..MpcConfig::default()
+    };
+    let (pred, grid, now) = run(&cfg);
+    let y0 = now.specific_force.y;
+    let mut t0 = 0.0;
+    for (k, y) in pred.iter().enumerate() {
+        let t = (t0 + 0.5 * grid[k] - DT).max(0.0);
+        let expected = y0 * (-t / 0.5f64).exp() + slope * 0.4 * (1.0 - (-t / 0.4f64).exp());
+        assert!(
+            (y[1] - expected).abs() < 1e-4,
+            "step {k} (t = {t:.3} s): predicted f_y {} vs {expected}",
+            y[1]
+        );
+        assert!((y[0] - 0.5).abs() < 1e-12, "f_x is held: {}", y[0]);
+        t0 += grid[k];
+    }
+    cfg.reference_trend_s[1] = -1.0;
+    let e = MpcWashout::new(&cfg, &platform, DT)
+        .err()
+        .expect("negative trend refused");
+    assert!(e.to_string().contains("reference_trend_s"), "{e}");
+}

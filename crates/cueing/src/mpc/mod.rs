@@ -135,6 +135,15 @@ pub struct MpcConfig {
     /// library: `[inf, 0.5, inf, 0.5, 0.5, 0.5]` (steering manoeuvres are transient, braking and
     /// accelerating sustained) lowers the lateral perceived-force RMSE by a further 8 %.
     pub reference_decay_s: [f64; 6],
+    /// Trend term of the reference prediction, per channel, s (0: none): the reference's current
+    /// rate of change `ẏ` (filtered over `reference_slope_filter_s`) is extrapolated as
+    /// `ẏ τ (1 - exp(-t / τ))`, i.e. the current rise continues and fades within `τ`. The
+    /// prediction is then `y(t) = y(now) exp(-t / τ_decay) + ẏ τ (1 - exp(-t / τ))`. Default: no
+    /// trend (the reference is held, as the default asks); see
+    /// `problems/configs/mpc-predict.toml` for a measured setting.
+    pub reference_trend_s: [f64; 6],
+    /// Time constant of the first-order filter on the reference's rate of change, s.
+    pub reference_slope_filter_s: f64,
     /// The vestibular model inside the prediction (default Telban & Cardullo).
     pub vestibular: washout_perception::VestibularConfig,
     /// Cost weights.
@@ -157,6 +166,8 @@ impl Default for MpcConfig {
             budget_ms: 4.0,
             preview: false,
             reference_decay_s: [f64::INFINITY; 6],
+            reference_trend_s: [0.0; 6],
+            reference_slope_filter_s: 0.05,
             vestibular: washout_perception::VestibularConfig::default(),
             weights: MpcWeights::default(),
             solver: SolverConfig::default(),
@@ -209,6 +220,18 @@ impl MpcConfig {
                 ));
             }
         }
+        if self
+            .reference_trend_s
+            .iter()
+            .any(|t| !(t.is_finite() && *t >= 0.0))
+        {
+            return Err(cfg_err(
+                "reference_trend_s",
+                self.reference_trend_s,
+                "time constants must be finite and >= 0 (0: no trend)",
+            ));
+        }
+        pos("reference_slope_filter_s", self.reference_slope_filter_s)?;
         if self.weights.perceived_discount_s.is_nan() || self.weights.perceived_discount_s <= 0.0 {
             return Err(cfg_err(
                 "weights.perceived_discount_s",
@@ -314,6 +337,9 @@ pub struct MpcWashout {
     plan_age: usize,
     y: Vec<DVector<f64>>,
     y_now: DVector<f64>,
+    /// The reference of the previous tick and its filtered rate of change (trend prediction).
+    y_last: [f64; 6],
+    slope: [f64; 6],
     /// Angular-velocity reference of the first step at the last tick.
     w_prev: Vector3<f64>,
     /// Angular acceleration of the reference per prediction step.
@@ -392,6 +418,8 @@ impl MpcWashout {
             plan_age: 0,
             y: vec![DVector::zeros(6); n_steps],
             y_now: DVector::zeros(6),
+            y_last: [0.0; 6],
+            slope: [0.0; 6],
             w_prev: Vector3::zeros(),
             alpha: vec![Vector3::zeros(); n_steps],
             stats: MpcStats::default(),
@@ -417,6 +445,15 @@ impl MpcWashout {
     /// The QP's size: (variables, constraint rows).
     pub fn qp_size(&self) -> (usize, usize) {
         (self.qp.n, self.qp.n_eq + self.qp.n_ineq)
+    }
+
+    /// The reference predicted at the last tick for each prediction step, channels `[f_x, f_y,
+    /// f_z - g, ω_roll, ω_pitch, ω_yaw]` (SI units; allocates: for tests and diagnostics).
+    pub fn predicted_reference(&self) -> Vec<[f64; 6]> {
+        self.y
+            .iter()
+            .map(|y| std::array::from_fn(|c| y[c]))
+            .collect()
     }
 
     /// Prediction grid step lengths, s.
@@ -464,6 +501,12 @@ impl MpcWashout {
             &mut self.y_now,
         );
         let use_preview = self.cfg.preview && !input.preview.is_empty();
+        let gain = self.dt / (self.cfg.reference_slope_filter_s + self.dt);
+        for c in 0..6 {
+            let rate = (self.y_now[c] - self.y_last[c]) / self.dt;
+            self.slope[c] += gain * (rate - self.slope[c]);
+            self.y_last[c] = self.y_now[c];
+        }
         let mut t0 = 0.0;
         for k in 0..self.qp.n_steps {
             let h = self.qp.steps[k].h;
@@ -480,11 +523,15 @@ impl MpcWashout {
                     reference_vector(&m.specific_force, &m.angular_velocity, &mut self.y[k]);
                 }
             } else {
-                // Predicted reference: y_c(t) = y_c(now) exp(-t / τ_c), t from the emitted
-                // command (node 1), so the first step keeps the current value.
+                // Predicted reference: y_c(t) = y_c(now) exp(-t / τ_c) + trend, t from the
+                // emitted command (node 1), so the first step keeps the current value.
                 let t = (t0 + 0.5 * h - self.dt).max(0.0);
                 for c in 0..6 {
                     self.y[k][c] = self.y_now[c] * (-t / self.cfg.reference_decay_s[c]).exp();
+                    let tt = self.cfg.reference_trend_s[c];
+                    if tt > 0.0 {
+                        self.y[k][c] += self.slope[c] * tt * (1.0 - (-t / tt).exp());
+                    }
                 }
             }
             t0 += h;
@@ -698,6 +745,15 @@ impl CueingAlgorithm for MpcWashout {
         self.plan_age = 0;
         self.w_prev = vehicle.angular_velocity;
         self.alpha.iter_mut().for_each(|a| *a = Vector3::zeros());
+        reference_vector(
+            &vehicle.specific_force,
+            &vehicle.angular_velocity,
+            &mut self.y_now,
+        );
+        for c in 0..6 {
+            self.y_last[c] = self.y_now[c];
+        }
+        self.slope = [0.0; 6];
         Ok(())
     }
 
