@@ -50,6 +50,10 @@ pub struct TraceBound {
     pub bound: [f64; 3],
     /// Time from which the platform may move (the vehicle's first departure from rest), s.
     pub rest_until_s: f64,
+    /// Largest stroke fraction (true inverse kinematics) of the three axes' optimal trajectories
+    /// combined into one pose per tick: at most 1 means the leg strokes, left out of the
+    /// problem, would not have changed the bound.
+    pub stroke_fraction: f64,
 }
 
 /// First tick at which the vehicle's motion departs from rest (any axis).
@@ -90,7 +94,10 @@ pub fn bound_trace(
         still: [0.0; 3],
         bound: [0.0; 3],
         rest_until_s: rest_until as f64 * trace.dt,
+        stroke_fraction: 0.0,
     };
+    // Optimal poses per tick: x, y, z, roll, pitch (yaw stays neutral).
+    let mut poses = vec![[0.0f64; 6]; n];
     for (i, axis) in [BoundAxis::X, BoundAxis::Y, BoundAxis::Z]
         .into_iter()
         .enumerate()
@@ -121,7 +128,23 @@ pub fn bound_trace(
         };
         let sol = solve_bound(axis, &input, &limits, &tf)?;
         out.bound[i] = sol.rmse;
+        for (k, pose) in poses.iter_mut().enumerate() {
+            pose[i] = sol.position[k];
+            if axis != BoundAxis::Z {
+                pose[3 + tilt_idx] = sol.tilt[k];
+            }
+        }
     }
+    out.stroke_fraction = poses
+        .iter()
+        .flat_map(|p| {
+            platform
+                .displacements(&washout_kinematics::Pose::from_array(*p))
+                .iter()
+                .map(|v| platform.stroke_fraction(*v))
+                .collect::<Vec<_>>()
+        })
+        .fold(0.0, f64::max);
     Ok(out)
 }
 
@@ -144,7 +167,7 @@ pub fn format_table(rows: &[BoundRow]) -> String {
         .map(|r| r.modes.iter().map(|(m, _)| m.clone()).collect())
         .unwrap_or_default();
     let mut header: Vec<String> = [
-        "scenario", "still_fx", "still_fy", "bound_fx", "bound_fy", "bound_fz",
+        "scenario", "still_fx", "still_fy", "bound_fx", "bound_fy", "bound_fz", "stroke%",
     ]
     .map(String::from)
     .to_vec();
@@ -157,7 +180,7 @@ pub fn format_table(rows: &[BoundRow]) -> String {
         header.push("bound_dfx%".into());
         header.push("bound_dfy%".into());
     }
-    let cells = |name: &str, still: [f64; 3], bound: [f64; 3], runs: &[[f64; 3]]| {
+    let cells = |name: &str, still: [f64; 3], bound: [f64; 3], stroke: f64, runs: &[[f64; 3]]| {
         let mut c = vec![
             name.to_string(),
             format!("{:.3}", still[0]),
@@ -165,6 +188,7 @@ pub fn format_table(rows: &[BoundRow]) -> String {
             format!("{:.3}", bound[0]),
             format!("{:.3}", bound[1]),
             format!("{:.3}", bound[2]),
+            format!("{:.1}", 100.0 * stroke),
         ];
         for r in runs {
             c.push(format!("{:.3}", r[0]));
@@ -188,7 +212,13 @@ pub fn format_table(rows: &[BoundRow]) -> String {
     let mut lines: Vec<Vec<String>> = Vec::new();
     for r in rows {
         let runs: Vec<[f64; 3]> = r.modes.iter().map(|(_, f)| *f).collect();
-        lines.push(cells(&r.file, r.bound.still, r.bound.bound, &runs));
+        lines.push(cells(
+            &r.file,
+            r.bound.still,
+            r.bound.bound,
+            r.bound.stroke_fraction,
+            &runs,
+        ));
     }
     let nr = rows.len().max(1) as f64;
     let mean3 = |f: &dyn Fn(&BoundRow) -> [f64; 3]| {
@@ -197,7 +227,11 @@ pub fn format_table(rows: &[BoundRow]) -> String {
     let still = mean3(&|r| r.bound.still);
     let bound = mean3(&|r| r.bound.bound);
     let runs: Vec<[f64; 3]> = (0..modes.len()).map(|i| mean3(&|r| r.modes[i].1)).collect();
-    lines.push(cells("mean", still, bound, &runs));
+    let stroke = rows
+        .iter()
+        .map(|r| r.bound.stroke_fraction)
+        .fold(0.0, f64::max);
+    lines.push(cells("mean", still, bound, stroke, &runs));
     let mut width: Vec<usize> = header.iter().map(|h| h.len()).collect();
     for l in &lines {
         for (i, c) in l.iter().enumerate() {
@@ -230,7 +264,9 @@ pub fn format_table(rows: &[BoundRow]) -> String {
     out.push_str(
         "still: perceived f RMSE with the platform held still; bound: lower bound on the perceived f \
          RMSE of any washout within the limits\n(clairvoyant optimum of a relaxed problem, README \
-         \"washout bound\"); <mode>_f: the mode's RMSE; bound_df%: bound vs classical, percent. m/s².\n",
+         \"washout bound\"); stroke%: largest stroke fraction of the optimal trajectories combined \
+         (true IK; mean row: the largest);\n<mode>_f: the mode's RMSE; bound_df%: bound vs \
+         classical, percent. RMSE in m/s².\n",
     );
     out
 }

@@ -83,4 +83,5 @@ fn a_sustained_cue_has_a_positive_bound_and_the_cli_prints_it() {
         .unwrap_or_else(|| panic!("no accel-step row in\n{text}"));
     let cells: Vec<&str> = line.split_whitespace().collect();
     assert_eq!(cells[3], format!("{:.3}", b.bound[0]), "{line}");
+    assert!(b.stroke_fraction > 0.0 && b.stroke_fraction < 1.0, "{b:?}");
 }

@@ -20,7 +20,8 @@
 //!   for both algorithms here: before the input changes, nothing can be known of it).
 //!
 //! Everything else is relaxed, so the bound is optimistic: leg strokes, piston speed and
-//! acceleration are not imposed (the pose box binds first on the shipped platform), the
+//! acceleration are not imposed (`washout bound` reports the stroke the optimal trajectories
+//! would need), the
 //! translational acceleration is free, the axes are independent (no shared rate budget between
 //! roll and pitch, no yaw), the reference is known over the whole run, and the model is the
 //! small-angle linearisation of the felt force at the head,
