@@ -580,3 +580,150 @@ fn drive_takes_live_udp_input() {
     }
     assert!(max_sp > 0.001, "setpoints never left neutral: {max_sp} m");
 }
+
+/// A base that answers every datagram but never leaves standby: the drive gives up after
+/// `--engage-timeout-s`, says so with the state it saw, and commands park before it exits.
+#[test]
+fn drive_gives_up_when_the_base_never_engages() {
+    let platform = Platform::default_ifv();
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    sock.set_read_timeout(Some(Duration::from_millis(50)))
+        .unwrap();
+    let addr = sock.local_addr().unwrap();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let parked =
+        lengths_from_displacements(&platform, &nalgebra::Vector6::repeat(platform.stroke_min));
+    let base: JoinHandle<Vec<CommandWord>> = thread::spawn(move || {
+        let mut seen = Vec::new();
+        let mut buf = [0u8; 256];
+        while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
+            let Ok((n, peer)) = sock.recv_from(&mut buf) else {
+                continue;
+            };
+            if let Ok(cmd) = CommandFrame::decode(&buf[..n]) {
+                seen.push(cmd.command);
+            }
+            let reply = ResponseFrame {
+                faults: washout_rig::Faults::NONE,
+                discrete_io: 0,
+                state: washout_rig::protocol::MachineState::Standby,
+                values: parked,
+            };
+            let _ = sock.send_to(&reply.encode(), peer);
+        }
+        seen
+    });
+    let started = Instant::now();
+    let mut child = Command::new(EXE)
+        .args([
+            "drive",
+            "--rig",
+            &format!("moog://{addr}"),
+            "--engage-timeout-s",
+            "1",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = wait_timeout(&mut child, Duration::from_secs(10));
+    let took = started.elapsed();
+    if status.is_none() {
+        let _ = child.kill();
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let seen = base.join().unwrap();
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        let _ = e.read_to_string(&mut err);
+    }
+    let status = status.unwrap_or_else(|| panic!("the drive did not give up within 10 s: {err}"));
+    assert!(!status.success(), "the drive must fail: {err}");
+    assert!(
+        err.contains("did not engage within 1 s") && err.contains("state"),
+        "{err}"
+    );
+    assert!(
+        took >= Duration::from_millis(950) && took < Duration::from_secs(10),
+        "gave up after {took:?}"
+    );
+    assert!(
+        seen.contains(&CommandWord::Engage),
+        "engage requested: {seen:?}"
+    );
+    assert_eq!(
+        seen.last(),
+        Some(&CommandWord::Park),
+        "park last: {:?}",
+        &seen[seen.len().saturating_sub(5)..]
+    );
+}
+
+fn poll_state(
+    stream: &mut TcpStream,
+    reader: &mut BufReader<TcpStream>,
+    state: &str,
+    limit: Duration,
+) -> String {
+    let end = Instant::now() + limit;
+    loop {
+        let s = control(stream, reader, "status");
+        if s.starts_with(&format!("ok state={state} ")) {
+            return s;
+        }
+        assert!(
+            Instant::now() < end,
+            "no `state={state}` within {limit:?}: last {s}"
+        );
+        thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `park` on the control port washes out and parks while the drive keeps running; `engage`
+/// brings the base back and the drive continues; `quit` parks and ends it with success.
+#[test]
+fn drive_parks_and_engages_again_on_the_control_port() {
+    let platform_file = fast_platform_file("park");
+    let mut emu = Emu::start(&platform_file, &[]);
+    let ctl = free_tcp_port();
+    let rig = format!("moog://{}", emu.addr);
+    let mut drive = DriveProc::start(
+        &["--rig", &rig, "--loop", "--control", &ctl.to_string()],
+        &platform_file,
+    );
+    drive.wait_for("engaged: driving", Duration::from_secs(20));
+    let mut stream = TcpStream::connect(ctl).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let mut reader = BufReader::new(stream.try_clone().unwrap());
+    assert_eq!(
+        control(&mut stream, &mut reader, "engage"),
+        "ok engaged already"
+    );
+    assert_eq!(control(&mut stream, &mut reader, "park"), "ok parking");
+    let s = poll_state(&mut stream, &mut reader, "parked", Duration::from_secs(20));
+    assert!(s.contains("rig=parked"), "{s}");
+    assert_eq!(
+        control(&mut stream, &mut reader, "park"),
+        "ok parked already"
+    );
+    assert_eq!(control(&mut stream, &mut reader, "engage"), "ok engaging");
+    let s = poll_state(&mut stream, &mut reader, "driving", Duration::from_secs(20));
+    assert!(s.contains("rig=engaged"), "{s}");
+    assert_eq!(control(&mut stream, &mut reader, "quit"), "ok quitting");
+    drop(reader);
+    drop(stream);
+    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    println!("{out}");
+    assert!(status.success(), "drive failed: {status}\n{err}");
+    assert!(
+        err.contains("park requested") && err.contains("engage requested"),
+        "{err}"
+    );
+    let (ok, counters) = emu.terminate();
+    assert!(ok, "{counters}");
+    assert!(counters.contains("state parked"), "{counters}");
+    assert_eq!(counter(&counters, "range_faults"), 0.0);
+}
