@@ -36,6 +36,11 @@ pub struct BoundArgs {
     /// Only the bound (and the still platform), no cueing runs.
     #[arg(long)]
     pub bound_only: bool,
+    /// Let the optimal platform move before the vehicle does (the bound of an oracle that knows
+    /// the future, such as the MPC with `--preview`); default: rest until the vehicle first
+    /// moves (the bound of every causal washout).
+    #[arg(long)]
+    pub anticipate: bool,
     /// Also write the rows as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -48,7 +53,8 @@ pub struct TraceBound {
     pub still: [f64; 3],
     /// Lower bound on the perceived specific-force RMSE, m/s².
     pub bound: [f64; 3],
-    /// Time from which the platform may move (the vehicle's first departure from rest), s.
+    /// Time from which the platform may move (the vehicle's first departure from rest, or 0
+    /// with `anticipate`), s.
     pub rest_until_s: f64,
     /// Largest stroke fraction (true inverse kinematics) of the three axes' optimal trajectories
     /// combined into one pose per tick: at most 1 means the leg strokes, left out of the
@@ -68,11 +74,13 @@ pub fn first_motion(trace: &VehicleTrace) -> usize {
 }
 
 /// The per-axis bound problems of `trace` on `platform` with `config`'s perception model and MPC
-/// limits, solved.
+/// limits, solved. `anticipate`: the platform may move from the first tick (an oracle's bound)
+/// instead of resting until the vehicle first moves (a causal washout's bound).
 pub fn bound_trace(
     trace: &VehicleTrace,
     platform: &Platform,
     config: &CueingConfig,
+    anticipate: bool,
 ) -> Result<TraceBound, AppError> {
     let n = trace.t.len();
     if n == 0 {
@@ -86,7 +94,7 @@ pub fn bound_trace(
         );
     }
     let params = config.perception.params()?;
-    let rest_until = first_motion(trace);
+    let rest_until = if anticipate { 0 } else { first_motion(trace) };
     let lo = platform.pose_limits.min.to_array();
     let hi = platform.pose_limits.max.to_array();
     let mpc = &config.mpc;
@@ -301,7 +309,7 @@ pub fn main(args: BoundArgs) -> Result<(), AppError> {
             args.config.as_deref(),
         )
         .map_err(|e| format!("{}: {e}", file.display()))?;
-        let bound = bound_trace(&l.trace, &l.platform, &l.config)
+        let bound = bound_trace(&l.trace, &l.platform, &l.config, args.anticipate)
             .map_err(|e| format!("{}: {e}", file.display()))?;
         let file_stem = file
             .file_stem()

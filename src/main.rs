@@ -18,8 +18,8 @@ enum Command {
     Run(washout::run::RunArgs),
     /// Run the cueing modes over the scenario library and print one comparison table.
     Compare(washout::compare::CompareArgs),
-    /// The best perceived-force RMSE any washout could reach on each scenario within the limits
-    /// (a clairvoyant lower bound), next to the cueing modes' figures.
+    /// The best perceived-force RMSE any causal washout could reach on each scenario within the
+    /// limits (a clairvoyant lower bound), next to the cueing modes' figures.
     Bound(washout::bound_cmd::BoundArgs),
     /// Search the classical washout's parameters over the library (the tuned baseline).
     Tune(washout::tune::TuneArgs),

@@ -9,7 +9,7 @@ use washout_cueing::Mode;
 
 fn check(scenario: &str) {
     let l = load(Some(Path::new(scenario)), None, 100.0, None, None).unwrap();
-    let b = bound_trace(&l.trace, &l.platform, &l.config).unwrap();
+    let b = bound_trace(&l.trace, &l.platform, &l.config, false).unwrap();
     assert!(
         (b.rest_until_s - first_motion(&l.trace) as f64 * l.trace.dt).abs() < 1e-12
             && b.rest_until_s > 0.0,
@@ -59,7 +59,7 @@ fn a_sustained_cue_has_a_positive_bound_and_the_cli_prints_it() {
         None,
     )
     .unwrap();
-    let b = bound_trace(&l.trace, &l.platform, &l.config).unwrap();
+    let b = bound_trace(&l.trace, &l.platform, &l.config, false).unwrap();
     // A sustained 2 m/s²-class step cannot be cued exactly with 3 deg/s of tilt and ±0.3 m.
     assert!(b.bound[0] > 0.05, "{b:?}");
     assert_eq!(b.bound[1], 0.0, "no lateral motion in the scenario");
@@ -84,4 +84,42 @@ fn a_sustained_cue_has_a_positive_bound_and_the_cli_prints_it() {
     let cells: Vec<&str> = line.split_whitespace().collect();
     assert_eq!(cells[3], format!("{:.3}", b.bound[0]), "{line}");
     assert!(b.stroke_fraction > 0.0 && b.stroke_fraction < 1.0, "{b:?}");
+}
+
+/// The MPC with a perfect preview moves before the vehicle does: it may beat the causal bound
+/// but never the bound that allows anticipation.
+#[test]
+fn the_preview_oracle_stays_above_the_anticipating_bound() {
+    let l = load(
+        Some(Path::new("problems/scenarios/accel-step.toml")),
+        None,
+        100.0,
+        None,
+        None,
+    )
+    .unwrap();
+    let causal = bound_trace(&l.trace, &l.platform, &l.config, false).unwrap();
+    let oracle = bound_trace(&l.trace, &l.platform, &l.config, true).unwrap();
+    assert_eq!(oracle.rest_until_s, 0.0);
+    assert!(
+        oracle.bound[0] < causal.bound[0] - 0.01,
+        "{oracle:?} vs {causal:?}"
+    );
+    let mut cfg = l.config.clone();
+    cfg.mpc.preview = true;
+    cfg.mpc.budget_ms = 1000.0; // measure the plan, not the machine
+    let opts = SimOptions {
+        preview: true,
+        ..SimOptions::default()
+    };
+    let r = simulate(&l.name, &l.trace, &l.platform, &cfg, Mode::Mpc, &opts).unwrap();
+    let got = r.summary.rmse_perceived_f[0];
+    assert!(
+        got >= oracle.bound[0] - 1e-6,
+        "preview MPC {got} below {oracle:?}"
+    );
+    println!(
+        "accel-step x: causal bound {:.3}, anticipating {:.3}, preview MPC {got:.3}",
+        causal.bound[0], oracle.bound[0]
+    );
 }

@@ -1,5 +1,6 @@
-//! A lower bound on the perceived specific-force error that *any* washout can reach on a given
-//! vehicle motion within the platform's limits: the clairvoyant optimum of a relaxed problem.
+//! A lower bound on the perceived specific-force error that any causal washout can reach on a
+//! given vehicle motion within the platform's limits: the clairvoyant optimum of a relaxed
+//! problem.
 //!
 //! For one axis at a time (`x`: surge and pitch, `y`: sway and roll, `z`: heave) the whole
 //! recorded motion is solved as one quadratic programme with Clarabel: the platform's
