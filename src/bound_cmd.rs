@@ -44,6 +44,10 @@ pub struct BoundArgs {
     /// Also write the rows as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Write each scenario's optimal trajectory as `<DIR>/<scenario>-bound.csv` (README,
+    /// "washout bound").
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// The bound of one vehicle motion, per axis x, y, z.
@@ -82,6 +86,26 @@ pub fn bound_trace(
     config: &CueingConfig,
     anticipate: bool,
 ) -> Result<TraceBound, AppError> {
+    bound_trace_with_trajectory(trace, platform, config, anticipate).map(|(b, _)| b)
+}
+
+/// The optimal trajectories of a bound: per tick the pose `[x, y, z, roll, pitch, yaw]` (yaw 0)
+/// and the perceived specific-force error x, y, z.
+#[derive(Debug, Clone, Default)]
+pub struct BoundTrajectory {
+    /// Poses, m and rad.
+    pub poses: Vec<[f64; 6]>,
+    /// Perceived specific-force error (simulator minus vehicle), m/s².
+    pub error: Vec<[f64; 3]>,
+}
+
+/// As [`bound_trace`], with the optimal trajectories.
+pub fn bound_trace_with_trajectory(
+    trace: &VehicleTrace,
+    platform: &Platform,
+    config: &CueingConfig,
+    anticipate: bool,
+) -> Result<(TraceBound, BoundTrajectory), AppError> {
     let n = trace.t.len();
     if n == 0 {
         return Err("the vehicle motion has no samples".into());
@@ -106,6 +130,7 @@ pub fn bound_trace(
     };
     // Optimal poses per tick: x, y, z, roll, pitch (yaw stays neutral).
     let mut poses = vec![[0.0f64; 6]; n];
+    let mut error = vec![[0.0f64; 3]; n];
     for (i, axis) in [BoundAxis::X, BoundAxis::Y, BoundAxis::Z]
         .into_iter()
         .enumerate()
@@ -116,7 +141,12 @@ pub fn bound_trace(
         let rate: Vec<f64> = trace.omega.iter().map(|w| w[tilt_idx]).collect();
         let tf = params.otolith_tf(i);
         let mut still = DiscreteSiso::new(&tf, trace.dt)?;
-        let sq: f64 = reference.iter().map(|f| still.step(-f).powi(2)).sum();
+        let mut sq = 0.0;
+        for (k, f) in reference.iter().enumerate() {
+            let e = still.step(-f);
+            error[k][i] = e;
+            sq += e * e;
+        }
         out.still[i] = (sq / n as f64).sqrt();
         if reference.iter().all(|f| f.abs() < 1e-12) {
             continue; // nothing to cue: the bound is 0 (the still platform reaches it)
@@ -137,6 +167,7 @@ pub fn bound_trace(
         let sol = solve_bound(axis, &input, &limits, &tf)?;
         out.bound[i] = sol.rmse;
         for (k, pose) in poses.iter_mut().enumerate() {
+            error[k][i] = sol.perceived_error[k];
             pose[i] = sol.position[k];
             if axis != BoundAxis::Z {
                 pose[3 + tilt_idx] = sol.tilt[k];
@@ -153,7 +184,7 @@ pub fn bound_trace(
                 .collect::<Vec<_>>()
         })
         .fold(0.0, f64::max);
-    Ok(out)
+    Ok((out, BoundTrajectory { poses, error }))
 }
 
 /// One scenario's row.
@@ -279,6 +310,35 @@ pub fn format_table(rows: &[BoundRow]) -> String {
     out
 }
 
+/// Column names of the trajectory CSV of `washout bound --out`.
+pub const TRAJECTORY_COLUMNS: [&str; 13] = [
+    "t", "ref_fx", "ref_fy", "ref_fz", "x", "y", "z", "roll", "pitch", "yaw", "err_fx", "err_fy",
+    "err_fz",
+];
+
+/// Write the optimal trajectory: one line per tick, [`TRAJECTORY_COLUMNS`] (SI units: s, m/s²,
+/// m, rad; `ref_f` the vehicle's specific force with `ref_fz` excluding gravity at rest, `err_f`
+/// the perceived error of the optimal trajectory, simulator minus vehicle).
+pub fn write_trajectory(
+    path: &std::path::Path,
+    trace: &VehicleTrace,
+    traj: &BoundTrajectory,
+) -> Result<(), AppError> {
+    let mut s = TRAJECTORY_COLUMNS.join(",");
+    s.push('\n');
+    for k in 0..trace.t.len() {
+        let a = trace.accel[k];
+        let p = traj.poses[k];
+        let e = traj.error[k];
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            trace.t[k], a[0], a[1], a[2], p[0], p[1], p[2], p[3], p[4], p[5], e[0], e[1], e[2]
+        );
+    }
+    std::fs::write(path, s).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
+}
+
 /// `washout bound`.
 pub fn main(args: BoundArgs) -> Result<(), AppError> {
     let files = scenario_files(&args.scenarios, args.library.as_deref())?;
@@ -309,12 +369,19 @@ pub fn main(args: BoundArgs) -> Result<(), AppError> {
             args.config.as_deref(),
         )
         .map_err(|e| format!("{}: {e}", file.display()))?;
-        let bound = bound_trace(&l.trace, &l.platform, &l.config, args.anticipate)
-            .map_err(|e| format!("{}: {e}", file.display()))?;
+        let (bound, traj) =
+            bound_trace_with_trajectory(&l.trace, &l.platform, &l.config, args.anticipate)
+                .map_err(|e| format!("{}: {e}", file.display()))?;
         let file_stem = file
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| file.display().to_string());
+        if let Some(dir) = &args.out {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            let path = dir.join(format!("{file_stem}-bound.csv"));
+            write_trajectory(&path, &l.trace, &traj)?;
+        }
         let mode_rows = (0..modes.len())
             .map(|m| {
                 let r = &runs[s * modes.len() + m];

@@ -63,11 +63,14 @@ fn a_sustained_cue_has_a_positive_bound_and_the_cli_prints_it() {
     // A sustained 2 m/s²-class step cannot be cued exactly with 3 deg/s of tilt and ±0.3 m.
     assert!(b.bound[0] > 0.05, "{b:?}");
     assert_eq!(b.bound[1], 0.0, "no lateral motion in the scenario");
+    let out_dir = std::env::temp_dir().join(format!("washout-bound-{}", std::process::id()));
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_washout"))
         .args([
             "bound",
             "--bound-only",
             "problems/scenarios/accel-step.toml",
+            "--out",
+            out_dir.to_str().unwrap(),
         ])
         .output()
         .unwrap();
@@ -84,6 +87,37 @@ fn a_sustained_cue_has_a_positive_bound_and_the_cli_prints_it() {
     let cells: Vec<&str> = line.split_whitespace().collect();
     assert_eq!(cells[3], format!("{:.3}", b.bound[0]), "{line}");
     assert!(b.stroke_fraction > 0.0 && b.stroke_fraction < 1.0, "{b:?}");
+    // The trajectory file: its perceived error is the bound, its poses inside the box.
+    let csv = std::fs::read_to_string(out_dir.join("accel-step-bound.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some(washout::bound_cmd::TRAJECTORY_COLUMNS.join(",").as_str())
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), l.trace.t.len());
+    let rmse = (rows.iter().map(|r| r[10] * r[10]).sum::<f64>() / rows.len() as f64).sqrt();
+    assert!(
+        (rmse - b.bound[0]).abs() < 1e-4 * b.bound[0],
+        "{rmse} vs {}",
+        b.bound[0]
+    );
+    let lim = &l.platform.pose_limits;
+    for r in &rows {
+        assert!(
+            r[4] >= lim.min.x - 1e-6 && r[4] <= lim.max.x + 1e-6,
+            "x {}",
+            r[4]
+        );
+        assert!(
+            r[8] >= lim.min.pitch - 1e-6 && r[8] <= lim.max.pitch + 1e-6,
+            "pitch {}",
+            r[8]
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out_dir);
 }
 
 /// The MPC with a perfect preview moves before the vehicle does: it may beat the causal bound
