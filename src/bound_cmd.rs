@@ -368,10 +368,10 @@ pub fn main(args: BoundArgs) -> Result<(), AppError> {
             args.platform.as_deref(),
             args.config.as_deref(),
         )
-        .map_err(|e| format!("{}: {e}", file.display()))?;
+        .map_err(|e| crate::run::in_file(file, &e))?;
         let (bound, traj) =
             bound_trace_with_trajectory(&l.trace, &l.platform, &l.config, args.anticipate)
-                .map_err(|e| format!("{}: {e}", file.display()))?;
+                .map_err(|e| crate::run::in_file(file, &e))?;
         let file_stem = file
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())

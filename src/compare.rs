@@ -125,7 +125,7 @@ pub fn run_all(
         let file = &files[s];
         let mode = modes[m];
         let l = load(Some(file), None, 100.0, platform, config)
-            .map_err(|e| format!("{}: {e}", file.display()))?;
+            .map_err(|e| crate::run::in_file(file, &e))?;
         let res = simulate(
             &l.name,
             &l.trace,

@@ -52,6 +52,17 @@ pub struct RunArgs {
 /// Errors of the application, each naming the file and the cause.
 pub type AppError = Box<dyn std::error::Error + Send + Sync>;
 
+/// `error` prefixed with the file it concerns, unless its message already starts with it.
+pub fn in_file(file: &Path, error: &dyn std::fmt::Display) -> String {
+    let msg = error.to_string();
+    let name = file.display().to_string();
+    if msg.starts_with(&name) {
+        msg
+    } else {
+        format!("{name}: {msg}")
+    }
+}
+
 /// A scenario resolved to everything a run needs.
 pub struct Loaded {
     /// Scenario name.

@@ -157,3 +157,14 @@ fn the_preview_oracle_stays_above_the_anticipating_bound() {
         causal.bound[0], oracle.bound[0]
     );
 }
+
+#[test]
+fn a_missing_scenario_is_named_once() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_washout"))
+        .args(["bound", "--bound-only", "no-such-scenario.toml"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("no-such-scenario.toml").count(), 1, "{err}");
+}
