@@ -357,6 +357,7 @@ pub fn main(args: BoundArgs) -> Result<(), AppError> {
             args.config.as_deref(),
             1,
             true,
+            false,
         )?
     };
     let mut rows = Vec::with_capacity(files.len());

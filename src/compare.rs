@@ -50,6 +50,10 @@ pub struct CompareArgs {
     /// Runs at once (1 = sequential: undisturbed compute times).
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
+    /// Give the MPC a perfect preview of each scenario's future (an oracle, for research; sets
+    /// `mpc.preview = true` as `washout run --preview` does).
+    #[arg(long)]
+    pub preview: bool,
 }
 
 /// One run of the comparison.
@@ -103,6 +107,7 @@ pub fn run_all(
     config: Option<&Path>,
     jobs: usize,
     progress: bool,
+    preview: bool,
 ) -> Result<Vec<CompareRow>, AppError> {
     let work: Vec<(usize, usize)> = (0..files.len())
         .flat_map(|s| (0..modes.len()).map(move |m| (s, m)))
@@ -124,17 +129,17 @@ pub fn run_all(
     let one = |(s, m): (usize, usize)| -> Result<CompareRow, String> {
         let file = &files[s];
         let mode = modes[m];
-        let l = load(Some(file), None, 100.0, platform, config)
+        let mut l = load(Some(file), None, 100.0, platform, config)
             .map_err(|e| crate::run::in_file(file, &e))?;
-        let res = simulate(
-            &l.name,
-            &l.trace,
-            &l.platform,
-            &l.config,
-            mode,
-            &SimOptions::default(),
-        )
-        .map_err(|e| format!("{} ({mode}): {e}", file.display()))?;
+        if preview {
+            l.config.mpc.preview = true;
+        }
+        let opts = SimOptions {
+            preview,
+            ..SimOptions::default()
+        };
+        let res = simulate(&l.name, &l.trace, &l.platform, &l.config, mode, &opts)
+            .map_err(|e| format!("{} ({mode}): {e}", file.display()))?;
         Ok(CompareRow {
             file: stem(file),
             summary: res.summary,
@@ -427,6 +432,7 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
         args.config.as_deref(),
         args.jobs,
         true,
+        args.preview,
     )?;
     print!("{}", format_table(&rows));
     if let Some(p) = &args.json {

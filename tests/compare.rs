@@ -109,3 +109,28 @@ fn compare_rejects_an_unknown_mode() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("bogus"));
 }
+
+/// `--preview` gives the MPC the scenario's future: on a step it moves before the onset and its
+/// perceived-force error drops well below the held-reference MPC's.
+#[test]
+fn compare_preview_lets_the_mpc_anticipate() {
+    let dir = temp_dir("preview");
+    let a = scenario(&dir, "tiny-surge.toml", "ax", 1.0);
+    let rmse = |preview: bool| {
+        let json = dir.join(format!("p{preview}.json"));
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_washout"));
+        cmd.args(["compare", a.to_str().unwrap(), "--modes", "mpc", "--json"])
+            .arg(&json);
+        if preview {
+            cmd.arg("--preview");
+        }
+        let o = cmd.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        assert_eq!(v[0]["stroke_violations"], 0);
+        v[0]["rmse_perceived_f"][0].as_f64().unwrap()
+    };
+    let (hold, oracle) = (rmse(false), rmse(true));
+    assert!(oracle < 0.85 * hold, "preview {oracle} vs hold {hold}");
+}
