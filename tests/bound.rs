@@ -16,16 +16,19 @@ fn check(scenario: &str) {
         "{scenario}: starts at rest, then moves at {} s",
         b.rest_until_s
     );
+    let mut cfg = l.config.clone();
+    cfg.mpc.budget_ms = 1000.0; // no fallbacks on a slow machine: the plans are compared
     for mode in [Mode::Classical, Mode::Mpc] {
         let r = simulate(
             &l.name,
             &l.trace,
             &l.platform,
-            &l.config,
+            &cfg,
             mode,
             &SimOptions::default(),
         )
         .unwrap();
+        assert_eq!(r.summary.fallbacks, 0, "{scenario} {mode}");
         for a in 0..3 {
             let got = r.summary.rmse_perceived_f[a];
             assert!(

@@ -116,11 +116,16 @@ fn compare_rejects_an_unknown_mode() {
 fn compare_preview_lets_the_mpc_anticipate() {
     let dir = temp_dir("preview");
     let a = scenario(&dir, "tiny-surge.toml", "ax", 1.0);
+    // A generous budget: the plans are compared, not the machine (no fallbacks on a slow CI).
+    let cfg = dir.join("budget.toml");
+    std::fs::write(&cfg, "[mpc]\nbudget_ms = 1000.0\n").unwrap();
     let rmse = |preview: bool| {
         let json = dir.join(format!("p{preview}.json"));
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_washout"));
         cmd.args(["compare", a.to_str().unwrap(), "--modes", "mpc", "--json"])
-            .arg(&json);
+            .arg(&json)
+            .arg("--config")
+            .arg(&cfg);
         if preview {
             cmd.arg("--preview");
         }
@@ -129,6 +134,7 @@ fn compare_preview_lets_the_mpc_anticipate() {
         let v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
         assert_eq!(v[0]["stroke_violations"], 0);
+        assert_eq!(v[0]["fallbacks"], 0);
         v[0]["rmse_perceived_f"][0].as_f64().unwrap()
     };
     let (hold, oracle) = (rmse(false), rmse(true));
