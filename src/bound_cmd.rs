@@ -117,6 +117,13 @@ pub fn bound_trace_with_trajectory(
             platform.head
         );
     }
+    if n > 100_000 {
+        tracing::warn!(
+            ticks = n,
+            "a long motion for the bound: one QP of about {} variables per axis (minutes, GBs)",
+            8 * n
+        );
+    }
     let params = config.perception.params()?;
     let rest_until = if anticipate { 0 } else { first_motion(trace) };
     let lo = platform.pose_limits.min.to_array();
