@@ -5,6 +5,9 @@
 //! Two are provided, selectable at runtime through [`build`]:
 //! * [`classical`]: the filter-and-feedback washout of Thöndel's paper (Fig. 4);
 //! * [`mpc`]: a model-predictive washout solving one Clarabel QP per tick.
+//!
+//! [`bound`] computes, offline, the lowest perceived-force error any causal washout could reach
+//! on a recorded motion within the limits (the figure both algorithms are judged against).
 #![deny(missing_docs)]
 // Index loops mirror the formulas (rows, legs, axes) in the numerical code.
 #![allow(clippy::needless_range_loop)]
