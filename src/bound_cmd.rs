@@ -183,12 +183,11 @@ pub fn bound_trace_with_trajectory(
     }
     out.stroke_fraction = poses
         .iter()
-        .flat_map(|p| {
-            platform
-                .displacements(&washout_kinematics::Pose::from_array(*p))
-                .iter()
+        .map(|p| {
+            let d = platform.displacements(&washout_kinematics::Pose::from_array(*p));
+            d.iter()
                 .map(|v| platform.stroke_fraction(*v))
-                .collect::<Vec<_>>()
+                .fold(0.0, f64::max)
         })
         .fold(0.0, f64::max);
     Ok((out, BoundTrajectory { poses, error }))

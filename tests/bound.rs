@@ -46,6 +46,17 @@ fn check(scenario: &str) {
     }
 }
 
+fn load_step() -> washout::run::Loaded {
+    load(
+        Some(Path::new("problems/scenarios/accel-step.toml")),
+        None,
+        100.0,
+        None,
+        None,
+    )
+    .unwrap()
+}
+
 #[test]
 fn the_bound_is_below_both_modes_and_the_still_platform() {
     check("problems/scenarios/accel-step.toml");
@@ -54,14 +65,7 @@ fn the_bound_is_below_both_modes_and_the_still_platform() {
 
 #[test]
 fn a_sustained_cue_has_a_positive_bound_and_the_cli_prints_it() {
-    let l = load(
-        Some(Path::new("problems/scenarios/accel-step.toml")),
-        None,
-        100.0,
-        None,
-        None,
-    )
-    .unwrap();
+    let l = load_step();
     let b = bound_trace(&l.trace, &l.platform, &l.config, false).unwrap();
     // A sustained 2 m/s²-class step cannot be cued exactly with 3 deg/s of tilt and ±0.3 m.
     assert!(b.bound[0] > 0.05, "{b:?}");
@@ -127,14 +131,7 @@ fn a_sustained_cue_has_a_positive_bound_and_the_cli_prints_it() {
 /// but never the bound that allows anticipation.
 #[test]
 fn the_preview_oracle_stays_above_the_anticipating_bound() {
-    let l = load(
-        Some(Path::new("problems/scenarios/accel-step.toml")),
-        None,
-        100.0,
-        None,
-        None,
-    )
-    .unwrap();
+    let l = load_step();
     let causal = bound_trace(&l.trace, &l.platform, &l.config, false).unwrap();
     let oracle = bound_trace(&l.trace, &l.platform, &l.config, true).unwrap();
     assert_eq!(oracle.rest_until_s, 0.0);
