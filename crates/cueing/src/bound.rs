@@ -4,7 +4,8 @@
 //!
 //! For one axis at a time (`x`: surge and pitch, `y`: sway and roll, `z`: heave) the whole
 //! recorded motion is solved as one quadratic programme with Clarabel: the platform's
-//! acceleration and tilt rate at every tick are free, the future is known exactly, and the
+//! translational and tilt acceleration at every tick are free, the future is known exactly
+//! once the vehicle moves, and the
 //! objective is the metric itself, `Σ_k e_k²`, the perceived specific-force error of
 //! `washout run` (`psim_f - pref_f`: the otolith model applied to the felt-minus-vehicle force).
 //! Its square root over `N` is a lower bound on the RMSE of every controller that
@@ -22,10 +23,9 @@
 //!
 //! Everything else is relaxed, so the bound is optimistic: leg strokes, piston speed and
 //! acceleration are not imposed (`washout bound` reports the stroke the optimal trajectories
-//! would need), the
-//! translational acceleration is free, the axes are independent (no shared rate budget between
-//! roll and pitch, no yaw), the reference is known over the whole run, and the model is the
-//! small-angle linearisation of the felt force at the head,
+//! would need), the translational acceleration is free, the axes are independent (no shared
+//! rate budget between roll and pitch, no yaw), the reference is known over the whole run, and
+//! the model is the small-angle linearisation of the felt force at the head,
 //!
 //! * `x`: `f = a_x + h θ̈ - g θ` (θ pitch),
 //! * `y`: `f = a_y - h φ̈ + g φ` (φ roll),
