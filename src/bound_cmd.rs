@@ -379,10 +379,7 @@ pub fn main(args: BoundArgs) -> Result<(), AppError> {
         let (bound, traj) =
             bound_trace_with_trajectory(&l.trace, &l.platform, &l.config, args.anticipate)
                 .map_err(|e| crate::run::in_file(file, &e))?;
-        let file_stem = file
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| file.display().to_string());
+        let file_stem = crate::compare::stem(file);
         if let Some(dir) = &args.out {
             std::fs::create_dir_all(dir)
                 .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;

@@ -92,7 +92,8 @@ pub fn scenario_files(given: &[PathBuf], library: Option<&Path>) -> Result<Vec<P
     Ok(files)
 }
 
-fn stem(p: &Path) -> String {
+/// The short label of a scenario file: its stem.
+pub(crate) fn stem(p: &Path) -> String {
     p.file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| p.display().to_string())

@@ -2,7 +2,7 @@
 //! a real controller or the still platform reaches on the same scenario.
 use std::path::Path;
 
-use washout::bound_cmd::{bound_trace, first_motion};
+use washout::bound_cmd::bound_trace;
 use washout::run::load;
 use washout::sim::{simulate, SimOptions};
 use washout_cueing::Mode;
@@ -10,11 +10,18 @@ use washout_cueing::Mode;
 fn check(scenario: &str) {
     let l = load(Some(Path::new(scenario)), None, 100.0, None, None).unwrap();
     let b = bound_trace(&l.trace, &l.platform, &l.config, false).unwrap();
+    // The platform may move from the first tick with vehicle motion: none before, some at it.
+    let k_on = (b.rest_until_s / l.trace.dt).round() as usize;
+    assert!(k_on > 0 && k_on < l.trace.t.len(), "{scenario}: {b:?}");
+    let moving = |k: usize| {
+        l.trace.accel[k]
+            .iter()
+            .chain(&l.trace.omega[k])
+            .any(|v| *v != 0.0)
+    };
     assert!(
-        (b.rest_until_s - first_motion(&l.trace) as f64 * l.trace.dt).abs() < 1e-12
-            && b.rest_until_s > 0.0,
-        "{scenario}: starts at rest, then moves at {} s",
-        b.rest_until_s
+        !(0..k_on).any(moving) && moving(k_on),
+        "{scenario}: onset tick {k_on}"
     );
     let mut cfg = l.config.clone();
     cfg.mpc.budget_ms = 1000.0; // no fallbacks on a slow machine: the plans are compared
@@ -67,6 +74,7 @@ fn the_bound_is_below_both_modes_and_the_still_platform() {
 fn a_sustained_cue_has_a_positive_bound_and_the_cli_prints_it() {
     let l = load_step();
     let b = bound_trace(&l.trace, &l.platform, &l.config, false).unwrap();
+    assert_eq!(b.rest_until_s, 1.0, "the step starts at 1 s");
     // A sustained 2 m/s²-class step cannot be cued exactly with 3 deg/s of tilt and ±0.3 m.
     assert!(b.bound[0] > 0.05, "{b:?}");
     assert_eq!(b.bound[1], 0.0, "no lateral motion in the scenario");
