@@ -25,14 +25,14 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
-use washout::metrics::TickTimes;
-use washout::run::DEFAULT_CONFIG_TOML;
+use washout_cueing::BASELINE_CONFIG_TOML as DEFAULT_CONFIG_TOML;
 use washout_cueing::{
     build, CueInput, CueStatus, CueingAlgorithm, CueingConfig, Mode, PlatformMotion, VehicleMotion,
 };
 use washout_kinematics::Platform;
 use washout_rig::{Actuator, SimRig, Supervisor, SupervisorConfig};
 use washout_scenario::Scenario;
+use washout_sim::metrics::TickTimes;
 
 /// Untimed ticks at the start of every scenario before timing starts (1 s at 100 Hz).
 const WARM_TICKS: usize = 100;

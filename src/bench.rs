@@ -16,9 +16,12 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT}
 use serde::{Deserialize, Serialize};
 use washout_cueing::Mode;
 
-use crate::metrics::TickTimes;
-use crate::run::{load, AppError};
-use crate::sim::{simulate, SimOptions};
+use washout_sim::metrics::TickTimes;
+use washout_sim::{load, MotionSource};
+
+use crate::args::FileArgs;
+use crate::run::AppError;
+use washout_sim::{simulate, SimOptions};
 
 /// Arguments of `washout bench`.
 #[derive(Debug, Clone, clap::Args)]
@@ -29,12 +32,9 @@ pub struct BenchArgs {
     /// Folder of scenario files (`*.toml`).
     #[arg(long, default_value = "problems/scenarios")]
     pub scenarios: PathBuf,
-    /// Platform file (TOML); default: each scenario's, else the embedded IFV base.
-    #[arg(long)]
-    pub platform: Option<PathBuf>,
-    /// Controller configuration (TOML); default: each scenario's, else the embedded default.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// `--platform`, `--config`.
+    #[command(flatten)]
+    pub files: FileArgs,
     /// Time Clarabel on the QPs exported into this folder instead of running scenarios.
     #[arg(long)]
     pub qp_dir: Option<PathBuf>,
@@ -112,11 +112,9 @@ pub fn main(args: BenchArgs) -> Result<(), AppError> {
     let mut budgets = Vec::new();
     for f in &files {
         let l = load(
-            Some(f),
-            None,
-            100.0,
-            args.platform.as_deref(),
-            args.config.as_deref(),
+            &MotionSource::scenario(f),
+            args.files.platform(),
+            args.files.config(),
         )?;
         let opts = SimOptions::default();
         let mut res = simulate(&l.name, &l.trace, &l.platform, &l.config, args.mode, &opts)?;

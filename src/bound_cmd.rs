@@ -5,16 +5,19 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use washout_cueing::bound::{solve_bound, BoundAxis, BoundInput, BoundLimits};
-use washout_cueing::{CueingConfig, Mode};
-use washout_kinematics::Platform;
-use washout_lti::DiscreteSiso;
+use washout_cueing::Mode;
 use washout_scenario::VehicleTrace;
 
-use crate::compare::{change_percent, run_all, scenario_files};
-use crate::run::{load, AppError};
+use washout_sim::bound::{bound_trace_with_trajectory, BoundTrajectory, TraceBound};
+use washout_sim::compare::{stem, CompareSetup};
+use washout_sim::{in_file, load, MotionSource};
 
-/// Arguments of `washout bound`.
+use crate::args::FileArgs;
+use crate::compare::{change_percent, run_all, scenario_files};
+use crate::run::AppError;
+
+/// Arguments of `washout bound`. The configuration's perception model and the MPC's
+/// false-rotation and tilt-acceleration limits define the bound.
 #[derive(Debug, Clone, clap::Args)]
 pub struct BoundArgs {
     /// Scenario files (TOML); default: every `*.toml` of the library folder.
@@ -22,14 +25,9 @@ pub struct BoundArgs {
     /// The library folder used when no scenario is given (as for `washout compare`).
     #[arg(long)]
     pub library: Option<PathBuf>,
-    /// Controller configuration (TOML): its perception model and the MPC's false-rotation and
-    /// tilt-acceleration limits define the bound; default: each scenario's, else the embedded
-    /// default.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Platform file (TOML); default: each scenario's, else the embedded IFV base.
-    #[arg(long)]
-    pub platform: Option<PathBuf>,
+    /// `--platform`, `--config`.
+    #[command(flatten)]
+    pub files: FileArgs,
     /// Cueing modes to run and show next to the bound, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "classical,mpc")]
     pub modes: Vec<Mode>,
@@ -48,149 +46,6 @@ pub struct BoundArgs {
     /// "washout bound").
     #[arg(long)]
     pub out: Option<PathBuf>,
-}
-
-/// The bound of one vehicle motion, per axis x, y, z.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct TraceBound {
-    /// Perceived specific-force RMSE with the platform held still, m/s².
-    pub still: [f64; 3],
-    /// Lower bound on the perceived specific-force RMSE, m/s².
-    pub bound: [f64; 3],
-    /// Time from which the platform may move (the vehicle's first departure from rest, or 0
-    /// with `anticipate`), s.
-    pub rest_until_s: f64,
-    /// Largest stroke fraction (true inverse kinematics) of the three axes' optimal trajectories
-    /// combined into one pose per tick: at most 1 means the leg strokes, left out of the
-    /// problem, would not have changed the bound.
-    pub stroke_fraction: f64,
-}
-
-/// First tick at which the vehicle's motion departs from rest (any axis).
-pub fn first_motion(trace: &VehicleTrace) -> usize {
-    let moving = |k: usize| {
-        trace.accel[k].iter().any(|a| a.abs() > 1e-12)
-            || trace.omega[k].iter().any(|w| w.abs() > 1e-12)
-    };
-    (0..trace.t.len())
-        .find(|&k| moving(k))
-        .unwrap_or(trace.t.len())
-}
-
-/// The per-axis bound problems of `trace` on `platform` with `config`'s perception model and MPC
-/// limits, solved. `anticipate`: the platform may move from the first tick (an oracle's bound)
-/// instead of resting until the vehicle first moves (a causal washout's bound).
-pub fn bound_trace(
-    trace: &VehicleTrace,
-    platform: &Platform,
-    config: &CueingConfig,
-    anticipate: bool,
-) -> Result<TraceBound, AppError> {
-    bound_trace_with_trajectory(trace, platform, config, anticipate).map(|(b, _)| b)
-}
-
-/// The optimal trajectories of a bound: per tick the pose `[x, y, z, roll, pitch, yaw]` (yaw 0)
-/// and the perceived specific-force error x, y, z.
-#[derive(Debug, Clone, Default)]
-pub struct BoundTrajectory {
-    /// Poses, m and rad.
-    pub poses: Vec<[f64; 6]>,
-    /// Perceived specific-force error (simulator minus vehicle), m/s².
-    pub error: Vec<[f64; 3]>,
-}
-
-/// As [`bound_trace`], with the optimal trajectories.
-pub fn bound_trace_with_trajectory(
-    trace: &VehicleTrace,
-    platform: &Platform,
-    config: &CueingConfig,
-    anticipate: bool,
-) -> Result<(TraceBound, BoundTrajectory), AppError> {
-    let n = trace.t.len();
-    if n == 0 {
-        return Err("the vehicle motion has no samples".into());
-    }
-    if platform.head.x != 0.0 || platform.head.y != 0.0 {
-        tracing::warn!(
-            "the bound assumes the head on the centre line; head = {:?} m: yaw-induced forces \
-             at the head are left out",
-            platform.head
-        );
-    }
-    if n > 100_000 {
-        tracing::warn!(
-            ticks = n,
-            "a long motion for the bound: one QP of about {} variables per axis (minutes, GBs)",
-            8 * n
-        );
-    }
-    let params = config.perception.params()?;
-    let rest_until = if anticipate { 0 } else { first_motion(trace) };
-    let lo = platform.pose_limits.min.to_array();
-    let hi = platform.pose_limits.max.to_array();
-    let mpc = &config.mpc;
-    let mut out = TraceBound {
-        still: [0.0; 3],
-        bound: [0.0; 3],
-        rest_until_s: rest_until as f64 * trace.dt,
-        stroke_fraction: 0.0,
-    };
-    // Optimal poses per tick: x, y, z, roll, pitch (yaw stays neutral).
-    let mut poses = vec![[0.0f64; 6]; n];
-    let mut error = vec![[0.0f64; 3]; n];
-    for (i, axis) in [BoundAxis::X, BoundAxis::Y, BoundAxis::Z]
-        .into_iter()
-        .enumerate()
-    {
-        let reference: Vec<f64> = trace.accel.iter().map(|a| a[i]).collect();
-        // Tilt about y for x (pitch), about x for y (roll).
-        let tilt_idx = if i == 0 { 1 } else { 0 };
-        let rate: Vec<f64> = trace.omega.iter().map(|w| w[tilt_idx]).collect();
-        let tf = params.otolith_tf(i);
-        let mut still = DiscreteSiso::new(&tf, trace.dt)?;
-        let mut sq = 0.0;
-        for (k, f) in reference.iter().enumerate() {
-            let e = still.step(-f);
-            error[k][i] = e;
-            sq += e * e;
-        }
-        out.still[i] = (sq / n as f64).sqrt();
-        if reference.iter().all(|f| f.abs() < 1e-12) {
-            continue; // nothing to cue: the bound is 0 (the still platform reaches it)
-        }
-        let limits = BoundLimits {
-            position: [lo[i], hi[i]],
-            tilt: [lo[3 + tilt_idx], hi[3 + tilt_idx]],
-            rate_limit: mpc.false_rate_limit_deg_s[tilt_idx].to_radians(),
-            accel_limit: Some(mpc.tilt_accel_limit_deg_s2.to_radians()),
-        };
-        let input = BoundInput {
-            dt: trace.dt,
-            reference: &reference,
-            vehicle_rate: &rate,
-            rest_until,
-            head_height: platform.head.z,
-        };
-        let sol = solve_bound(axis, &input, &limits, &tf)?;
-        out.bound[i] = sol.rmse;
-        for (k, pose) in poses.iter_mut().enumerate() {
-            error[k][i] = sol.perceived_error[k];
-            pose[i] = sol.position[k];
-            if axis != BoundAxis::Z {
-                pose[3 + tilt_idx] = sol.tilt[k];
-            }
-        }
-    }
-    out.stroke_fraction = poses
-        .iter()
-        .map(|p| {
-            let d = platform.displacements(&washout_kinematics::Pose::from_array(*p));
-            d.iter()
-                .map(|v| platform.stroke_fraction(*v))
-                .fold(0.0, f64::max)
-        })
-        .fold(0.0, f64::max);
-    Ok((out, BoundTrajectory { poses, error }))
 }
 
 /// One scenario's row.
@@ -342,7 +197,7 @@ pub fn write_trajectory(
             trace.t[k], a[0], a[1], a[2], p[0], p[1], p[2], p[3], p[4], p[5], e[0], e[1], e[2]
         );
     }
-    std::fs::write(path, s).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
+    std::fs::write(path, s).map_err(|e| AppError::io("write", path, e))
 }
 
 /// `washout bound`.
@@ -356,33 +211,28 @@ pub fn main(args: BoundArgs) -> Result<(), AppError> {
     let runs = if modes.is_empty() {
         Vec::new()
     } else {
-        run_all(
-            &files,
-            &modes,
-            args.platform.as_deref(),
-            args.config.as_deref(),
-            1,
-            true,
-            false,
-        )?
+        let setup = CompareSetup {
+            platform: args.files.platform(),
+            config: args.files.config(),
+            jobs: 1,
+            preview: false,
+        };
+        run_all(&files, &modes, &setup, true)?
     };
     let mut rows = Vec::with_capacity(files.len());
     for (s, file) in files.iter().enumerate() {
         let l = load(
-            Some(file),
-            None,
-            100.0,
-            args.platform.as_deref(),
-            args.config.as_deref(),
+            &MotionSource::scenario(file),
+            args.files.platform(),
+            args.files.config(),
         )
-        .map_err(|e| crate::run::in_file(file, &e))?;
+        .map_err(|e| in_file(file, &e))?;
         let (bound, traj) =
             bound_trace_with_trajectory(&l.trace, &l.platform, &l.config, args.anticipate)
-                .map_err(|e| crate::run::in_file(file, &e))?;
-        let file_stem = crate::compare::stem(file);
+                .map_err(|e| in_file(file, &e))?;
+        let file_stem = stem(file);
         if let Some(dir) = &args.out {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            std::fs::create_dir_all(dir).map_err(|e| AppError::io("create", dir, e))?;
             let path = dir.join(format!("{file_stem}-bound.csv"));
             write_trajectory(&path, &l.trace, &traj)?;
         }
@@ -400,8 +250,11 @@ pub fn main(args: BoundArgs) -> Result<(), AppError> {
     }
     print!("{}", format_table(&rows));
     if let Some(p) = &args.json {
-        let json = serde_json::to_string_pretty(&rows)?;
-        std::fs::write(p, json + "\n").map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        let json = serde_json::to_string_pretty(&rows).map_err(|source| AppError::Json {
+            path: p.clone(),
+            source,
+        })?;
+        std::fs::write(p, json + "\n").map_err(|e| AppError::io("write", p, e))?;
         println!("wrote {}", p.display());
     }
     Ok(())

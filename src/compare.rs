@@ -1,7 +1,6 @@
 //! `washout compare`: run the cueing modes over a scenario library and print one table.
 //!
-//! Every (scenario, mode) pair is loaded with [`crate::run::load`] and simulated with
-//! [`crate::sim::simulate`] (`keep_rows = false`, so nothing is written per run). The table has
+//! Every (scenario, mode) pair is loaded and simulated by [`washout_sim::compare::compare_runs`] (`keep_rows = false`, so nothing is written per run). The table has
 //! one row per scenario and mode with the figures of [`Summary`], a `mean` row per mode, and, when
 //! both `classical` and `mpc` run, the MPC's change of the perceived specific-force RMSE (x, y)
 //! against the classical washout in percent: `100 (rmse_mpc - rmse_classical) / rmse_classical`
@@ -13,14 +12,12 @@
 use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
-
 use washout_cueing::Mode;
+pub use washout_sim::compare::{compare_runs, stem, CompareRow, CompareSetup};
+use washout_sim::Summary;
 
-use crate::metrics::Summary;
-use crate::run::{load, AppError};
-use crate::sim::{simulate, SimOptions};
+use crate::args::FileArgs;
+use crate::run::AppError;
 
 /// Arguments of `washout compare`.
 #[derive(Debug, Clone, clap::Args)]
@@ -34,13 +31,9 @@ pub struct CompareArgs {
     /// Cueing modes, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "classical,mpc")]
     pub modes: Vec<Mode>,
-    /// Controller configuration (TOML) for every run; default: each scenario's, else the
-    /// embedded default.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Platform file (TOML) for every run; default: each scenario's, else the embedded IFV base.
-    #[arg(long)]
-    pub platform: Option<PathBuf>,
+    /// `--platform`, `--config` for every run.
+    #[command(flatten)]
+    pub files: FileArgs,
     /// Also write every run's summary (the `summary.json` object plus `file`) as a JSON array.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -54,16 +47,6 @@ pub struct CompareArgs {
     /// `mpc.preview = true` as `washout run --preview` does).
     #[arg(long)]
     pub preview: bool,
-}
-
-/// One run of the comparison.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct CompareRow {
-    /// Short label: the scenario file's stem.
-    pub file: String,
-    /// The run's summary.
-    #[serde(flatten)]
-    pub summary: Summary,
 }
 
 /// The library folder: `problems/scenarios` under the current directory if it exists, else
@@ -92,29 +75,16 @@ pub fn scenario_files(given: &[PathBuf], library: Option<&Path>) -> Result<Vec<P
     Ok(files)
 }
 
-/// The short label of a scenario file: its stem.
-pub(crate) fn stem(p: &Path) -> String {
-    p.file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| p.display().to_string())
-}
-
-/// Run every scenario in every mode; results in the order scenario-major, mode-minor.
-/// `jobs` runs at once (1 = sequential); `progress` shows a bar on a terminal.
+/// Run every scenario in every mode ([`compare_runs`]); results in the order scenario-major,
+/// mode-minor. `progress` shows a bar on a terminal.
 pub fn run_all(
     files: &[PathBuf],
     modes: &[Mode],
-    platform: Option<&Path>,
-    config: Option<&Path>,
-    jobs: usize,
+    setup: &CompareSetup<'_>,
     progress: bool,
-    preview: bool,
 ) -> Result<Vec<CompareRow>, AppError> {
-    let work: Vec<(usize, usize)> = (0..files.len())
-        .flat_map(|s| (0..modes.len()).map(move |m| (s, m)))
-        .collect();
     let bar = if progress && std::io::stderr().is_terminal() {
-        let b = indicatif::ProgressBar::new(work.len() as u64);
+        let b = indicatif::ProgressBar::new((files.len() * modes.len()) as u64);
         if let Ok(style) =
             indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed} {msg}")
         {
@@ -124,63 +94,13 @@ pub fn run_all(
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let results: Mutex<Vec<Option<Result<CompareRow, String>>>> =
-        Mutex::new(vec![None; work.len()]);
-    let next = AtomicUsize::new(0);
-    let one = |(s, m): (usize, usize)| -> Result<CompareRow, String> {
-        let file = &files[s];
-        let mode = modes[m];
-        let mut l = load(Some(file), None, 100.0, platform, config)
-            .map_err(|e| crate::run::in_file(file, &e))?;
-        if preview {
-            l.config.mpc.preview = true;
-        }
-        let opts = SimOptions {
-            preview,
-            ..SimOptions::default()
-        };
-        let res = simulate(&l.name, &l.trace, &l.platform, &l.config, mode, &opts)
-            .map_err(|e| format!("{} ({mode}): {e}", file.display()))?;
-        Ok(CompareRow {
-            file: stem(file),
-            summary: res.summary,
-        })
-    };
-    let worker = || loop {
-        let i = next.fetch_add(1, Ordering::Relaxed);
-        if i >= work.len() {
-            break;
-        }
-        let (s, m) = work[i];
-        bar.set_message(format!("{} {}", stem(&files[s]), modes[m]));
-        let r = one(work[i]);
-        if let Ok(mut v) = results.lock() {
-            v[i] = Some(r);
-        }
+    let done = |file: &Path, mode: Mode| {
+        bar.set_message(format!("{} {mode}", stem(file)));
         bar.inc(1);
     };
-    let jobs = jobs.clamp(1, work.len().max(1));
-    if jobs == 1 {
-        worker();
-    } else {
-        std::thread::scope(|sc| {
-            for _ in 0..jobs {
-                sc.spawn(worker);
-            }
-        });
-    }
+    let rows = compare_runs(files, modes, setup, &done);
     bar.finish_and_clear();
-    let results = results
-        .into_inner()
-        .map_err(|_| "a comparison worker panicked")?;
-    results
-        .into_iter()
-        .map(|r| match r {
-            Some(Ok(row)) => Ok(row),
-            Some(Err(e)) => Err(e.into()),
-            None => Err("a comparison run did not finish".into()),
-        })
-        .collect()
+    Ok(rows?)
 }
 
 fn mean(v: impl Iterator<Item = f64>) -> f64 {
@@ -426,19 +346,20 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
         return Err("--modes: give at least one of classical, mpc".into());
     }
     let files = scenario_files(&args.scenarios, args.library.as_deref())?;
-    let rows = run_all(
-        &files,
-        &args.modes,
-        args.platform.as_deref(),
-        args.config.as_deref(),
-        args.jobs,
-        true,
-        args.preview,
-    )?;
+    let setup = CompareSetup {
+        platform: args.files.platform(),
+        config: args.files.config(),
+        jobs: args.jobs,
+        preview: args.preview,
+    };
+    let rows = run_all(&files, &args.modes, &setup, true)?;
     print!("{}", format_table(&rows));
     if let Some(p) = &args.json {
-        let json = serde_json::to_string_pretty(&rows)?;
-        std::fs::write(p, json + "\n").map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        let json = serde_json::to_string_pretty(&rows).map_err(|source| AppError::Json {
+            path: p.clone(),
+            source,
+        })?;
+        std::fs::write(p, json + "\n").map_err(|e| AppError::io("write", p, e))?;
         println!("wrote {}", p.display());
     }
     if let Some(p) = &args.csv {

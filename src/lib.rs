@@ -1,11 +1,12 @@
-//! The washout application: the offline run, metrics, plots and the command-line entry points.
+//! The washout application: argument parsing, printing, files and plots over the library crates
+//! (the offline loop, metrics and comparisons are in `washout-sim`).
+pub mod args;
 pub mod bench;
 pub mod bound_cmd;
 pub mod compare;
 pub mod drive;
 pub mod emulator_cmd;
-pub mod metrics;
+pub mod error;
 pub mod plot;
 pub mod run;
-pub mod sim;
 pub mod tune;

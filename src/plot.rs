@@ -21,8 +21,9 @@ use std::path::Path;
 use plotters::prelude::*;
 use washout_kinematics::Platform;
 
-use crate::run::AppError;
-use crate::sim::{Row, COLUMNS};
+use washout_sim::TickRecord;
+
+use crate::error::AppError;
 
 /// Largest number of points drawn per series.
 pub const MAX_POINTS: usize = 4000;
@@ -39,13 +40,6 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
 ];
-
-fn col(name: &str) -> usize {
-    COLUMNS
-        .iter()
-        .position(|c| *c == name)
-        .unwrap_or_else(|| panic!("column {name} exists in COLUMNS (static list)"))
-}
 
 /// Min/max decimation of `(t, y)` to at most about `max_points` points.
 pub fn decimate(t: &[f64], y: &[f64], max_points: usize) -> Vec<(f64, f64)> {
@@ -185,32 +179,60 @@ fn figure(path: &Path, title: &str, t_max: f64, panels: &[Panel]) -> Result<(), 
     Ok(())
 }
 
+/// A column of the time series.
+type Column = fn(&TickRecord) -> f64;
+
+/// The time series as plot series (decimated), with the curve helper.
+struct Series<'a> {
+    rows: &'a [TickRecord],
+    t: Vec<f64>,
+    t_max: f64,
+}
+
+impl Series<'_> {
+    fn points(&self, column: Column, scale: f64) -> Vec<(f64, f64)> {
+        let y: Vec<f64> = self.rows.iter().map(|r| column(r) * scale).collect();
+        decimate(&self.t, &y, MAX_POINTS)
+    }
+
+    fn curve(&self, label: &str, column: Column, scale: f64, color: usize) -> Curve {
+        Curve {
+            label: label.to_string(),
+            points: self.points(column, scale),
+            color: PALETTE[color % PALETTE.len()],
+            dashed: false,
+        }
+    }
+}
+
 /// Write `perceived_f.svg`, `perceived_w.svg`, `strokes.svg` and `pose.svg` into `out`.
 /// Does nothing for an empty run.
-pub fn write_plots(out: &Path, rows: &[Row], platform: &Platform) -> Result<(), AppError> {
+pub fn write_plots(out: &Path, rows: &[TickRecord], platform: &Platform) -> Result<(), AppError> {
     if rows.is_empty() {
         return Ok(());
     }
-    let column = |name: &str| -> Vec<f64> {
-        let i = col(name);
-        rows.iter().map(|r| r[i]).collect()
-    };
-    let t = column("t");
+    let t: Vec<f64> = rows.iter().map(|r| r.t).collect();
     let t_max = t.last().copied().unwrap_or(1.0);
-    let series = |name: &str, scale: f64| -> Vec<(f64, f64)> {
-        let y: Vec<f64> = column(name).into_iter().map(|v| v * scale).collect();
-        decimate(&t, &y, MAX_POINTS)
-    };
-    let curve = |label: &str, points: Vec<(f64, f64)>, color: usize| Curve {
-        label: label.to_string(),
-        points,
-        color: PALETTE[color % PALETTE.len()],
-        dashed: false,
-    };
+    let s = Series { rows, t, t_max };
+    perceived_plots(out, &s)?;
+    stroke_plot(out, &s, platform)?;
+    pose_plot(out, &s)
+}
 
-    // Perceived specific force and angular velocity: vehicle against simulator.
+/// Perceived specific force and angular velocity: vehicle against simulator.
+fn perceived_plots(out: &Path, s: &Series<'_>) -> Result<(), AppError> {
     let deg = 1.0f64.to_degrees();
-    for (file, title, prefix, axes, unit, scale) in [
+    let f: [(Column, Column); 3] = [
+        (|r| r.pref_fx, |r| r.psim_fx),
+        (|r| r.pref_fy, |r| r.psim_fy),
+        (|r| r.pref_fz, |r| r.psim_fz),
+    ];
+    let w: [(Column, Column); 3] = [
+        (|r| r.pref_wx, |r| r.psim_wx),
+        (|r| r.pref_wy, |r| r.psim_wy),
+        (|r| r.pref_wz, |r| r.psim_wz),
+    ];
+    for (file, title, prefix, axes, unit, scale, columns) in [
         (
             "perceived_f.svg",
             "Perceived specific force: vehicle vs simulator",
@@ -218,6 +240,7 @@ pub fn write_plots(out: &Path, rows: &[Row], platform: &Platform) -> Result<(), 
             ["x (surge)", "y (sway)", "z (heave)"],
             "m/s²",
             1.0,
+            f,
         ),
         (
             "perceived_w.svg",
@@ -226,34 +249,34 @@ pub fn write_plots(out: &Path, rows: &[Row], platform: &Platform) -> Result<(), 
             ["x (roll)", "y (pitch)", "z (yaw)"],
             "deg/s",
             deg,
+            w,
         ),
     ] {
         let panels: Vec<Panel> = ["x", "y", "z"]
             .iter()
             .zip(axes)
-            .map(|(a, axis_name)| Panel {
+            .zip(columns)
+            .map(|((a, axis_name), (vehicle, simulator))| Panel {
                 title: format!("axis {axis_name}"),
                 y_label: format!("perceived {prefix}{a}, {unit}"),
                 curves: vec![
-                    curve(
-                        "vehicle (pref)",
-                        series(&format!("pref_{prefix}{a}"), scale),
-                        0,
-                    ),
-                    curve(
-                        "simulator (psim)",
-                        series(&format!("psim_{prefix}{a}"), scale),
-                        1,
-                    ),
+                    s.curve("vehicle (pref)", vehicle, scale, 0),
+                    s.curve("simulator (psim)", simulator, scale, 1),
                 ],
             })
             .collect();
-        figure(&out.join(file), title, t_max, &panels)?;
+        figure(&out.join(file), title, s.t_max, &panels)?;
     }
+    Ok(())
+}
 
-    // Piston displacements against the stroke limits.
-    let mut legs: Vec<Curve> = (1..=6)
-        .map(|i| curve(&format!("v{i}"), series(&format!("v{i}"), 1.0), i - 1))
+/// Piston displacements against the stroke limits.
+fn stroke_plot(out: &Path, s: &Series<'_>, platform: &Platform) -> Result<(), AppError> {
+    let legs: [Column; 6] = [|r| r.v1, |r| r.v2, |r| r.v3, |r| r.v4, |r| r.v5, |r| r.v6];
+    let mut curves: Vec<Curve> = legs
+        .iter()
+        .enumerate()
+        .map(|(i, c)| s.curve(&format!("v{}", i + 1), *c, 1.0, i))
         .collect();
     for (label, v) in [
         (
@@ -265,9 +288,9 @@ pub fn write_plots(out: &Path, rows: &[Row], platform: &Platform) -> Result<(), 
             platform.stroke_min,
         ),
     ] {
-        legs.push(Curve {
+        curves.push(Curve {
             label,
-            points: vec![(0.0, v), (t_max, v)],
+            points: vec![(0.0, v), (s.t_max, v)],
             color: BLACK,
             dashed: true,
         });
@@ -278,43 +301,47 @@ pub fn write_plots(out: &Path, rows: &[Row], platform: &Platform) -> Result<(), 
             "Piston displacements v1..v6 and stroke limits, {}",
             platform.name
         ),
-        t_max,
+        s.t_max,
         &[Panel {
             title: "piston displacement from neutral (eq. 6)".into(),
             y_label: "displacement v, m".into(),
-            curves: legs,
+            curves,
         }],
-    )?;
+    )
+}
 
-    // Commanded pose.
-    let trans = ["x", "y", "z"]
-        .iter()
-        .enumerate()
-        .map(|(i, a)| curve(a, series(a, 1.0), i))
-        .collect();
-    let rot = ["roll", "pitch", "yaw"]
-        .iter()
-        .enumerate()
-        .map(|(i, a)| curve(a, series(a, deg), i))
-        .collect();
+/// The commanded pose.
+fn pose_plot(out: &Path, s: &Series<'_>) -> Result<(), AppError> {
+    let deg = 1.0f64.to_degrees();
+    let trans: [(&str, Column); 3] = [("x", |r| r.x), ("y", |r| r.y), ("z", |r| r.z)];
+    let rot: [(&str, Column); 3] = [
+        ("roll", |r| r.roll),
+        ("pitch", |r| r.pitch),
+        ("yaw", |r| r.yaw),
+    ];
+    let curves = |cols: &[(&str, Column)], scale: f64| -> Vec<Curve> {
+        cols.iter()
+            .enumerate()
+            .map(|(i, (a, c))| s.curve(a, *c, scale, i))
+            .collect()
+    };
     figure(
         &out.join("pose.svg"),
         "Commanded platform pose",
-        t_max,
+        s.t_max,
         &[
             Panel {
                 title: "translation of O2 from neutral".into(),
                 y_label: "offset, m".into(),
-                curves: trans,
+                curves: curves(&trans, 1.0),
             },
             Panel {
                 title: "rotation (R = Rz(yaw) Ry(pitch) Rx(roll))".into(),
                 y_label: "angle, deg".into(),
-                curves: rot,
+                curves: curves(&rot, deg),
             },
         ],
-    )?;
-    Ok(())
+    )
 }
 
 #[cfg(test)]

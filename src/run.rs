@@ -1,14 +1,13 @@
 //! `washout run`: one scenario offline, outputs in a folder.
 use std::path::{Path, PathBuf};
 
-use washout_cueing::{CueingConfig, Mode};
+use washout_cueing::Mode;
 use washout_kinematics::Platform;
-use washout_scenario::{read_csv, Scenario, VehicleTrace};
+use washout_sim::record::write_timeseries;
+use washout_sim::{load, simulate, MotionSource, SimOptions, SimResult};
 
-use crate::sim::{simulate, write_timeseries, SimOptions, SimResult};
-
-/// The default controller configuration (`problems/configs/default.toml`), embedded.
-pub const DEFAULT_CONFIG_TOML: &str = include_str!("../problems/configs/default.toml");
+use crate::args::FileArgs;
+pub use crate::error::AppError;
 
 /// Arguments of `washout run`.
 #[derive(Debug, Clone, clap::Args)]
@@ -25,12 +24,9 @@ pub struct RunArgs {
     /// Cueing algorithm.
     #[arg(long, default_value = "classical")]
     pub mode: Mode,
-    /// Platform file (TOML); default: the scenario's, else the embedded IFV base.
-    #[arg(long)]
-    pub platform: Option<PathBuf>,
-    /// Controller configuration (TOML); default: the scenario's, else the embedded default.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// `--platform`, `--config`.
+    #[command(flatten)]
+    pub files: FileArgs,
     /// Output folder; default `out/<scenario>-<mode>`.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -49,85 +45,23 @@ pub struct RunArgs {
     pub no_plots: bool,
 }
 
-/// Errors of the application, each naming the file and the cause.
-pub type AppError = Box<dyn std::error::Error + Send + Sync>;
-
-/// `error` prefixed with the file it concerns, unless its message already starts with it.
-pub fn in_file(file: &Path, error: &dyn std::fmt::Display) -> String {
-    let msg = error.to_string();
-    let name = file.display().to_string();
-    if msg.starts_with(&name) {
-        msg
-    } else {
-        format!("{name}: {msg}")
+impl RunArgs {
+    /// Where the vehicle motion comes from: `--input` at `--rate`, else `--scenario` (or the
+    /// embedded default).
+    pub fn source(&self) -> MotionSource {
+        match &self.input {
+            Some(path) => MotionSource::Csv {
+                path: path.clone(),
+                rate_hz: self.rate,
+            },
+            None => MotionSource::Scenario(self.scenario.clone()),
+        }
     }
-}
-
-/// A scenario resolved to everything a run needs.
-pub struct Loaded {
-    /// Scenario name.
-    pub name: String,
-    /// The vehicle motion at the tick rate.
-    pub trace: VehicleTrace,
-    /// The platform.
-    pub platform: Platform,
-    /// The controller configuration.
-    pub config: CueingConfig,
-}
-
-/// Load the platform, config and motion for a scenario (or the embedded default), with the
-/// command line's `--platform` / `--config` taking precedence over the scenario's.
-pub fn load(
-    scenario: Option<&Path>,
-    input: Option<&Path>,
-    rate: f64,
-    platform: Option<&Path>,
-    config: Option<&Path>,
-) -> Result<Loaded, AppError> {
-    let (name, trace, sc_platform, sc_config) = if let Some(csv) = input {
-        let name = csv
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "input".into());
-        (name, read_csv(csv, rate)?, None, None)
-    } else {
-        let sc = match scenario {
-            Some(p) => Scenario::from_file(p)?,
-            None => Scenario::default_embedded(),
-        };
-        let trace = sc.sample()?;
-        (
-            sc.name.clone(),
-            trace,
-            sc.platform.clone(),
-            sc.config.clone(),
-        )
-    };
-    let platform = match platform.map(Path::to_path_buf).or(sc_platform) {
-        Some(p) => Platform::from_file(&p)?,
-        None => Platform::default_ifv(),
-    };
-    let config = match config.map(Path::to_path_buf).or(sc_config) {
-        Some(p) => CueingConfig::from_file(&p)?,
-        None => CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "<embedded default.toml>")?,
-    };
-    Ok(Loaded {
-        name,
-        trace,
-        platform,
-        config,
-    })
 }
 
 /// Run one scenario and write its outputs.
 pub fn main(args: RunArgs) -> Result<(), AppError> {
-    let mut l = load(
-        args.scenario.as_deref(),
-        args.input.as_deref(),
-        args.rate,
-        args.platform.as_deref(),
-        args.config.as_deref(),
-    )?;
+    let mut l = load(&args.source(), args.files.platform(), args.files.config())?;
     if args.preview {
         l.config.mpc.preview = true;
     }
@@ -135,11 +69,9 @@ pub fn main(args: RunArgs) -> Result<(), AppError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", slug(&l.name), args.mode)));
-    std::fs::create_dir_all(&out)
-        .map_err(|e| format!("cannot create output folder {}: {e}", out.display()))?;
+    std::fs::create_dir_all(&out).map_err(|e| AppError::io("create output folder", &out, e))?;
     if let Some(dir) = &args.export_qp {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| AppError::io("create", dir, e))?;
     }
     let opts = SimOptions {
         preview: args.preview,
@@ -192,10 +124,16 @@ pub fn write_outputs(
     plots: bool,
 ) -> Result<(), AppError> {
     let ts = out.join("timeseries.csv");
-    write_timeseries(&ts, &res.rows).map_err(|e| format!("cannot write {}: {e}", ts.display()))?;
+    write_timeseries(&ts, &res.rows).map_err(|source| AppError::Csv {
+        path: ts.clone(),
+        source,
+    })?;
     let sj = out.join("summary.json");
-    let json = serde_json::to_string_pretty(&res.summary)?;
-    std::fs::write(&sj, json + "\n").map_err(|e| format!("cannot write {}: {e}", sj.display()))?;
+    let json = serde_json::to_string_pretty(&res.summary).map_err(|source| AppError::Json {
+        path: sj.clone(),
+        source,
+    })?;
+    std::fs::write(&sj, json + "\n").map_err(|e| AppError::io("write", &sj, e))?;
     if plots {
         crate::plot::write_plots(out, &res.rows, platform)?;
     }

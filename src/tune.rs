@@ -1,7 +1,7 @@
 //! `washout tune`: the tuned classical baseline, found by a deterministic coordinate search over
 //! the classical washout's parameters on the whole scenario library.
 //!
-//! **Feasible** means, on *every* scenario of the library (closed loop of [`crate::sim`], true
+//! **Feasible** means, on *every* scenario of the library (closed loop of [`washout_sim::closed_loop`], true
 //! inverse kinematics):
 //! * no tick with a leg outside its stroke (`stroke_violations == 0`) and at most
 //!   [`STROKE_MARGIN`] of the stroke used (`max_stroke_fraction <= 0.95`),
@@ -34,9 +34,13 @@ use washout_cueing::classical::ClassicalConfig;
 use washout_cueing::Mode;
 
 use crate::compare::{format_table, scenario_files, CompareRow};
-use crate::metrics::Summary;
-use crate::run::{load, AppError, Loaded};
-use crate::sim::{simulate, SimOptions};
+use washout_sim::parallel::map_in_order;
+use washout_sim::Summary;
+use washout_sim::{load, Loaded, MotionSource};
+
+use crate::args::FileArgs;
+use crate::run::AppError;
+use washout_sim::{simulate, SimOptions};
 
 /// Largest stroke fraction allowed (a 5 % margin to the limits).
 pub const STROKE_MARGIN: f64 = 0.95;
@@ -55,13 +59,10 @@ pub struct TuneArgs {
     /// The library folder used when no scenario is given (as for `washout compare`).
     #[arg(long)]
     pub library: Option<PathBuf>,
-    /// Platform file (TOML); default: each scenario's, else the embedded IFV base.
-    #[arg(long)]
-    pub platform: Option<PathBuf>,
-    /// Controller configuration whose `[perception]` (and `[mpc]`) tables are used; default:
-    /// each scenario's, else the embedded default. Its `[classical]` table is NOT the start.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// `--platform`, `--config` (the configuration's `[perception]` table is used; its
+    /// `[classical]` table is NOT the start of the search).
+    #[command(flatten)]
+    pub files: FileArgs,
     /// Write the result into the `[classical]` table of this config file (the rest of the file
     /// is kept as it is); without it the table is printed.
     #[arg(long)]
@@ -261,44 +262,7 @@ pub fn evaluate(
         .map(|r| r.summary)
         .map_err(|e| format!("{}: {e}", l.name))
     };
-    let jobs = jobs.clamp(1, scenarios.len().max(1));
-    let results: Vec<Result<Summary, String>> = if jobs == 1 {
-        scenarios.iter().map(run).collect()
-    } else {
-        // Scenario i goes to thread i % jobs; results are put back in scenario order.
-        let mut slots: Vec<Option<Result<Summary, String>>> = vec![None; scenarios.len()];
-        std::thread::scope(|sc| {
-            let handles: Vec<_> = (0..jobs)
-                .map(|j| {
-                    let run = &run;
-                    sc.spawn(move || {
-                        (j..scenarios.len())
-                            .step_by(jobs)
-                            .map(|i| (i, run(&scenarios[i])))
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            for h in handles {
-                match h.join() {
-                    Ok(v) => {
-                        for (i, r) in v {
-                            slots[i] = Some(r);
-                        }
-                    }
-                    Err(_) => {
-                        for s in slots.iter_mut().filter(|s| s.is_none()) {
-                            *s = Some(Err("a tuning worker panicked".into()));
-                        }
-                    }
-                }
-            }
-        });
-        slots
-            .into_iter()
-            .map(|s| s.unwrap_or_else(|| Err("a tuning run did not finish".into())))
-            .collect()
-    };
+    let results: Vec<Result<Summary, String>> = map_in_order(scenarios, jobs, run, &|_| {});
     let summaries = results
         .into_iter()
         .collect::<Result<Vec<_>, _>>()
@@ -543,11 +507,9 @@ pub fn main(args: TuneArgs) -> Result<(), AppError> {
         .iter()
         .map(|f| {
             load(
-                Some(f),
-                None,
-                100.0,
-                args.platform.as_deref(),
-                args.config.as_deref(),
+                &MotionSource::scenario(f),
+                args.files.platform(),
+                args.files.config(),
             )
             .map_err(|e| AppError::from(format!("{}: {e}", f.display())))
         })

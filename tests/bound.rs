@@ -2,13 +2,13 @@
 //! a real controller or the still platform reaches on the same scenario.
 use std::path::Path;
 
-use washout::bound_cmd::bound_trace;
-use washout::run::load;
-use washout::sim::{simulate, SimOptions};
 use washout_cueing::Mode;
+use washout_sim::bound::bound_trace;
+use washout_sim::{load, Loaded, MotionSource};
+use washout_sim::{simulate, SimOptions};
 
 fn check(scenario: &str) {
-    let l = load(Some(Path::new(scenario)), None, 100.0, None, None).unwrap();
+    let l = load(&MotionSource::scenario(Path::new(scenario)), None, None).unwrap();
     let b = bound_trace(&l.trace, &l.platform, &l.config, false).unwrap();
     // The platform may move from the first tick with vehicle motion: none before, some at it.
     let k_on = (b.rest_until_s / l.trace.dt).round() as usize;
@@ -53,11 +53,9 @@ fn check(scenario: &str) {
     }
 }
 
-fn load_step() -> washout::run::Loaded {
+fn load_step() -> Loaded {
     load(
-        Some(Path::new("problems/scenarios/accel-step.toml")),
-        None,
-        100.0,
+        &MotionSource::scenario(Path::new("problems/scenarios/accel-step.toml")),
         None,
         None,
     )

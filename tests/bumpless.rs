@@ -9,12 +9,12 @@
 //! the same switch without the bumpless reset (the new algorithm continuing from its own
 //! neutral start) shows a step far beyond those limits, so the checks can fail.
 use nalgebra::{Vector3, Vector6};
-use washout::drive::pipeline::Pipeline;
-use washout::run::DEFAULT_CONFIG_TOML;
+use washout_cueing::BASELINE_CONFIG_TOML as DEFAULT_CONFIG_TOML;
 use washout_cueing::{build, CueInput, CueingConfig, Mode, PlatformMotion, VehicleMotion};
 use washout_kinematics::Platform;
 use washout_rig::{Actuator, RigState, SimRig, SupervisorConfig};
 use washout_scenario::Scenario;
+use washout_sim::live::Pipeline;
 
 const DT: f64 = 0.01;
 

@@ -2,7 +2,7 @@
 //! platform; the embedded default equals `problems/configs/default.toml`.
 use std::path::Path;
 
-use washout::run::DEFAULT_CONFIG_TOML;
+use washout_cueing::BASELINE_CONFIG_TOML as DEFAULT_CONFIG_TOML;
 use washout_cueing::{build, CueingConfig, Mode};
 use washout_kinematics::Platform;
 

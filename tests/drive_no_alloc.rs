@@ -11,12 +11,12 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 use washout::drive::control::{Command, ControlServer};
 use washout::drive::input::{MotionPacket, UdpInput};
-use washout::drive::pipeline::Pipeline;
 use washout::drive::timing::{Histogram, Pacer};
-use washout::run::DEFAULT_CONFIG_TOML;
+use washout_cueing::BASELINE_CONFIG_TOML as DEFAULT_CONFIG_TOML;
 use washout_cueing::{CueingConfig, Mode, VehicleMotion};
 use washout_kinematics::Platform;
 use washout_rig::SupervisorConfig;
+use washout_sim::live::Pipeline;
 
 struct Counting;
 

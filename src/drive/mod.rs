@@ -4,7 +4,7 @@
 //! 1. handles signals and at most a few control commands ([`control`]),
 //! 2. takes the vehicle motion ([`input`]: a scenario replayed in real time or a live UDP
 //!    stream; stale input → the vehicle at rest),
-//! 3. runs the [`pipeline`] (cueing → inverse kinematics → supervisor → feed-forward),
+//! 3. runs the [`washout_sim::live`] pipeline (cueing → inverse kinematics → supervisor → feed-forward),
 //! 4. sends the setpoint and polls the rig ([`rig_url`] selects the backend).
 //!
 //! Lifecycle: engage at start, holding neutral until the base reports Engaged (timeout
@@ -18,7 +18,6 @@
 //! and a status line every `--status-every-s` (default 1 s) at info.
 pub mod control;
 pub mod input;
-pub mod pipeline;
 pub mod rig_url;
 pub mod timing;
 
@@ -30,12 +29,15 @@ use std::time::{Duration, Instant};
 
 use washout_cueing::{CueStatus, Mode, VehicleMotion};
 use washout_kinematics::Platform;
-use washout_rig::{Actuator, RigError, RigState, SupervisorConfig};
+use washout_rig::{Actuator, Feedback, RigError, RigState, Setpoint, SupervisorConfig};
 
-use crate::run::{load, AppError};
+use washout_sim::live::{Pipeline, TickOutput};
+use washout_sim::{load, MotionSource};
+
+use crate::args::FileArgs;
+use crate::run::AppError;
 use control::{Command, ControlServer};
 use input::{Input, InputCounters, InputSample, Replay, UdpInput};
-use pipeline::Pipeline;
 use rig_url::RigUrl;
 use timing::{Histogram, Pacer, LATE_FRACTION};
 
@@ -62,12 +64,9 @@ pub struct DriveArgs {
     /// Cueing algorithm at start (switch while running with `mode ...` on the control port).
     #[arg(long, default_value = "classical")]
     pub mode: Mode,
-    /// Platform file (TOML); default: the scenario's, else the embedded IFV base.
-    #[arg(long)]
-    pub platform: Option<PathBuf>,
-    /// Controller configuration (TOML); default: the scenario's, else the embedded default.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// `--platform`, `--config`.
+    #[command(flatten)]
+    pub files: FileArgs,
     /// Motion base: `sim`, `moog://HOST:PORT`, `record:FILE` or `record:FILE,<sim|moog://...>`.
     #[arg(long, default_value = "sim")]
     pub rig: RigUrl,
@@ -195,6 +194,59 @@ impl DriveStats {
     }
 }
 
+impl DriveStats {
+    /// Count a tick and its lateness.
+    fn record_tick(&mut self, lateness: Duration, late_limit: Duration, skipped: u64) {
+        self.ticks += 1;
+        self.lateness.record(lateness);
+        self.window_lateness.record(lateness);
+        self.window_ticks += 1;
+        if lateness > late_limit {
+            self.late += 1;
+        }
+        self.skipped = skipped;
+    }
+
+    /// Count a driving tick's cueing step: solve time, fallback, error, supervisor clamps.
+    fn record_cue(&mut self, out: &TickOutput) {
+        self.drive_ticks += 1;
+        self.solve.record(out.solve);
+        self.window_solve.record(out.solve);
+        if let CueStatus::Fallback(reason) = out.status {
+            self.fallbacks += 1;
+            self.window_fallbacks += 1;
+            tracing::debug!(?reason, "cueing fallback");
+        }
+        if let Some(e) = &out.error {
+            self.cue_errors += 1;
+            tracing::warn!(error = %e, "cueing step failed: washing to neutral this tick, restarting the algorithm");
+        }
+        let f = out.flags;
+        if f.stroke || f.speed || f.accel || f.braking || f.rejected || f.stale {
+            self.window_clamped += 1;
+        }
+    }
+
+    /// The stroke used by a setpoint (window and whole drive).
+    fn record_stroke(&mut self, platform: &Platform, setpoint: &Setpoint) {
+        for i in 0..washout_kinematics::LEGS {
+            let f = platform.stroke_fraction(setpoint.displacement[i]);
+            self.window_stroke = self.window_stroke.max(f);
+            self.max_stroke = self.max_stroke.max(f);
+        }
+    }
+}
+
+/// The loop's state between ticks.
+struct LoopState {
+    phase: Phase,
+    rig_state: RigState,
+    signals_seen: usize,
+    sample: InputSample,
+    quit_now: bool,
+    next_status: Instant,
+}
+
 impl Drive {
     /// Load the scenario/platform/config, build both algorithms and open the rig, the input and
     /// the control port (everything that allocates happens here).
@@ -226,11 +278,9 @@ impl Drive {
         }
         let dt = 1.0 / args.rate;
         let l = load(
-            args.scenario.as_deref(),
-            None,
-            args.rate,
-            args.platform.as_deref(),
-            args.config.as_deref(),
+            &MotionSource::Scenario(args.scenario.clone()),
+            args.files.platform(),
+            args.files.config(),
         )?;
         let input = match args.udp_input {
             Some(addr) => Input::Udp(UdpInput::bind(
@@ -290,191 +340,199 @@ impl Drive {
         let mut pacer = Pacer::new(start, self.period);
         self.rig.engage()?;
         tracing::info!(rig = %self.rig_url, mode = %self.pipeline.mode(), rate_hz = 1.0 / dt, "engaging the motion base");
-        let mut phase = Phase::Engaging { since: start };
-        let mut rig_state = self.rig.state();
-        let mut signals_seen = 0usize;
-        let mut sample = InputSample {
-            motion: VehicleMotion::at_rest(),
-            stale: false,
-            finished: false,
+        let mut st = LoopState {
+            phase: Phase::Engaging { since: start },
+            rig_state: self.rig.state(),
+            signals_seen: 0,
+            sample: InputSample {
+                motion: VehicleMotion::at_rest(),
+                stale: false,
+                finished: false,
+            },
+            quit_now: false,
+            next_status: start + self.status_every,
         };
-        let mut quit_now = false;
-        let mut next_status = start + self.status_every;
         loop {
             let lateness = pacer.wait();
             let now = Instant::now();
             let _span = tracing::debug_span!("tick", k = stats.ticks).entered();
-            stats.ticks += 1;
-            stats.lateness.record(lateness);
-            stats.window_lateness.record(lateness);
-            stats.window_ticks += 1;
-            if lateness > late_limit {
-                stats.late += 1;
-            }
-            stats.skipped = pacer.skipped();
-
-            // Signals.
-            let signals = self.signals.load(Ordering::Relaxed);
-            if signals != signals_seen {
-                signals_seen = signals;
-                if signals >= 2 {
-                    tracing::error!("interrupted twice: parking at once and stopping");
-                    self.emergency_park();
-                    return Err("interrupted twice: parked at once without washing out".into());
-                }
-                tracing::warn!("interrupted: washing out, parking and stopping");
-                phase = self.request_end(phase, now, After::Exit, &mut quit_now);
-            }
-
-            // Control commands (a few per tick at most).
-            for _ in 0..4 {
-                let Some(cmd) = self.control.as_mut().and_then(ControlServer::poll) else {
-                    break;
-                };
-                phase = self.command(cmd, phase, now, stats, &mut quit_now);
-            }
-            if quit_now {
+            stats.record_tick(lateness, late_limit, pacer.skipped());
+            self.handle_signals(&mut st, now)?;
+            self.handle_commands(&mut st, now, stats);
+            if st.quit_now {
                 return Ok(());
             }
-
-            // This tick's setpoint.
-            let drive_t = stats.drive_ticks as f64 * dt;
-            let setpoint = match phase {
-                Phase::Driving => {
-                    sample = self.input.sample(drive_t, now);
-                    let done =
-                        sample.finished || self.duration_s.is_some_and(|d| drive_t >= d - 0.5 * dt);
-                    if done {
-                        tracing::info!(
-                            driving_s = drive_t,
-                            "drive finished: washing out to neutral"
-                        );
-                        phase = Phase::Washing {
-                            since: now,
-                            then: After::Exit,
-                        };
-                        self.pipeline.hold_neutral()
-                    } else {
-                        let out = self.pipeline.step(&sample.motion);
-                        stats.drive_ticks += 1;
-                        stats.solve.record(out.solve);
-                        stats.window_solve.record(out.solve);
-                        if let CueStatus::Fallback(reason) = out.status {
-                            stats.fallbacks += 1;
-                            stats.window_fallbacks += 1;
-                            tracing::debug!(?reason, "cueing fallback");
-                        }
-                        if let Some(e) = &out.error {
-                            stats.cue_errors += 1;
-                            tracing::warn!(error = %e, "cueing step failed: washing to neutral this tick, restarting the algorithm");
-                        }
-                        let f = out.flags;
-                        if f.stroke || f.speed || f.accel || f.braking || f.rejected || f.stale {
-                            stats.window_clamped += 1;
-                        }
-                        out.setpoint
-                    }
-                }
-                Phase::Washing { since, then } => {
-                    let sp = self.pipeline.hold_neutral();
-                    if self.pipeline.at_neutral(NEUTRAL_TOL) || now - since > WASH_TIMEOUT {
-                        tracing::info!("at neutral: parking");
-                        self.rig.park()?;
-                        phase = Phase::Parking { since: now, then };
-                    }
-                    sp
-                }
-                Phase::Engaging { .. } | Phase::Parking { .. } | Phase::Parked => {
-                    // Keep the input drained and its staleness current.
-                    sample = self.input.sample(0.0, now);
-                    self.pipeline.hold_neutral()
-                }
-            };
-            for i in 0..washout_kinematics::LEGS {
-                let f = self.platform.stroke_fraction(setpoint.displacement[i]);
-                stats.window_stroke = stats.window_stroke.max(f);
-                stats.max_stroke = stats.max_stroke.max(f);
+            let setpoint = self.phase_setpoint(&mut st, now, stats)?;
+            stats.record_stroke(&self.platform, &setpoint);
+            let fb = self.exchange(&setpoint)?;
+            if self.follow_rig(&mut st, &fb, now)? {
+                return Ok(());
             }
-
-            // Out to the rig, feedback back.
-            let fb = match self.rig.send(&setpoint).and_then(|_| self.rig.poll(dt)) {
-                Ok(fb) => fb,
-                Err(e @ RigError::FeedbackLost { .. }) => {
-                    tracing::error!(error = %e, "motion base feedback lost: requesting park and stopping");
-                    self.emergency_park();
-                    return Err(format!("motion base feedback lost: {e}").into());
-                }
-                Err(e) => {
-                    tracing::error!(error = %e, "motion base error: requesting park and stopping");
-                    self.emergency_park();
-                    return Err(format!("motion base error: {e}").into());
-                }
-            };
-            if fb.state != rig_state {
-                tracing::info!(from = %rig_state, to = %fb.state, "rig state");
-                rig_state = fb.state;
+            stats.work.record(now.elapsed());
+            if now >= st.next_status {
+                st.next_status += self.status_every;
+                self.status_line(stats, now, st.phase);
             }
-            if fb.state == RigState::Fault || !fb.faults.is_empty() {
-                tracing::error!(faults = %fb.faults, state = %fb.state, "motion base fault: the base parks itself; stopping");
+        }
+    }
+
+    /// Signals: the first washes out, parks and ends; the second parks at once (an error).
+    fn handle_signals(&mut self, st: &mut LoopState, now: Instant) -> Result<(), AppError> {
+        let signals = self.signals.load(Ordering::Relaxed);
+        if signals == st.signals_seen {
+            return Ok(());
+        }
+        st.signals_seen = signals;
+        if signals >= 2 {
+            tracing::error!("interrupted twice: parking at once and stopping");
+            self.emergency_park();
+            return Err("interrupted twice: parked at once without washing out".into());
+        }
+        tracing::warn!("interrupted: washing out, parking and stopping");
+        st.phase = self.request_end(st.phase, now, After::Exit, &mut st.quit_now);
+        Ok(())
+    }
+
+    /// Control commands: a few per tick at most.
+    fn handle_commands(&mut self, st: &mut LoopState, now: Instant, stats: &DriveStats) {
+        for _ in 0..4 {
+            let Some(cmd) = self.control.as_mut().and_then(ControlServer::poll) else {
+                break;
+            };
+            st.phase = self.command(cmd, st.phase, now, stats, &mut st.quit_now);
+        }
+    }
+
+    /// This tick's setpoint for the phase: the cueing pipeline while driving, neutral otherwise
+    /// (the phase moves on when the drive ends or the wash-out reaches neutral).
+    fn phase_setpoint(
+        &mut self,
+        st: &mut LoopState,
+        now: Instant,
+        stats: &mut DriveStats,
+    ) -> Result<Setpoint, AppError> {
+        let dt = self.period.as_secs_f64();
+        let drive_t = stats.drive_ticks as f64 * dt;
+        match st.phase {
+            Phase::Driving => {
+                st.sample = self.input.sample(drive_t, now);
+                let done =
+                    st.sample.finished || self.duration_s.is_some_and(|d| drive_t >= d - 0.5 * dt);
+                if done {
+                    tracing::info!(
+                        driving_s = drive_t,
+                        "drive finished: washing out to neutral"
+                    );
+                    st.phase = Phase::Washing {
+                        since: now,
+                        then: After::Exit,
+                    };
+                    return Ok(self.pipeline.hold_neutral());
+                }
+                let out = self.pipeline.step(&st.sample.motion);
+                stats.record_cue(&out);
+                Ok(out.setpoint)
+            }
+            Phase::Washing { since, then } => {
+                let sp = self.pipeline.hold_neutral();
+                if self.pipeline.at_neutral(NEUTRAL_TOL) || now - since > WASH_TIMEOUT {
+                    tracing::info!("at neutral: parking");
+                    self.rig.park()?;
+                    st.phase = Phase::Parking { since: now, then };
+                }
+                Ok(sp)
+            }
+            Phase::Engaging { .. } | Phase::Parking { .. } | Phase::Parked => {
+                // Keep the input drained and its staleness current.
+                st.sample = self.input.sample(0.0, now);
+                Ok(self.pipeline.hold_neutral())
+            }
+        }
+    }
+
+    /// Send the setpoint and poll the feedback; lost feedback or a base fault parks and ends.
+    fn exchange(&mut self, setpoint: &Setpoint) -> Result<Feedback, AppError> {
+        let dt = self.period.as_secs_f64();
+        let fb = match self.rig.send(setpoint).and_then(|_| self.rig.poll(dt)) {
+            Ok(fb) => fb,
+            Err(e @ RigError::FeedbackLost { .. }) => {
+                tracing::error!(error = %e, "motion base feedback lost: requesting park and stopping");
                 self.emergency_park();
-                return Err(format!(
-                    "motion base fault {} (state {}): stopped",
-                    fb.faults, fb.state
-                )
-                .into());
+                return Err(format!("motion base feedback lost: {e}").into());
             }
+            Err(e) => {
+                tracing::error!(error = %e, "motion base error: requesting park and stopping");
+                self.emergency_park();
+                return Err(format!("motion base error: {e}").into());
+            }
+        };
+        if fb.state == RigState::Fault || !fb.faults.is_empty() {
+            tracing::error!(faults = %fb.faults, state = %fb.state, "motion base fault: the base parks itself; stopping");
+            self.emergency_park();
+            return Err(format!(
+                "motion base fault {} (state {}): stopped",
+                fb.faults, fb.state
+            )
+            .into());
+        }
+        Ok(fb)
+    }
 
-            // Phase changes driven by the rig's state.
-            match phase {
-                Phase::Engaging { since } => {
-                    if fb.state == RigState::Engaged {
-                        self.pipeline.start(&sample.motion)?;
-                        tracing::info!(mode = %self.pipeline.mode(), "engaged: driving");
-                        phase = Phase::Driving;
-                    } else if now - since > self.engage_timeout {
-                        self.emergency_park();
-                        return Err(format!(
-                            "the motion base did not engage within {:.0} s (state {})",
-                            self.engage_timeout.as_secs_f64(),
-                            fb.state
-                        )
-                        .into());
-                    }
-                }
-                Phase::Driving | Phase::Washing { .. } if fb.state != RigState::Engaged => {
-                    tracing::error!(state = %fb.state, "the motion base left the engaged state on its own: stopping");
+    /// Phase changes driven by the rig's state; `Ok(true)` when the drive is over.
+    fn follow_rig(
+        &mut self,
+        st: &mut LoopState,
+        fb: &Feedback,
+        now: Instant,
+    ) -> Result<bool, AppError> {
+        if fb.state != st.rig_state {
+            tracing::info!(from = %st.rig_state, to = %fb.state, "rig state");
+            st.rig_state = fb.state;
+        }
+        match st.phase {
+            Phase::Engaging { since } => {
+                if fb.state == RigState::Engaged {
+                    self.pipeline.start(&st.sample.motion)?;
+                    tracing::info!(mode = %self.pipeline.mode(), "engaged: driving");
+                    st.phase = Phase::Driving;
+                } else if now - since > self.engage_timeout {
                     self.emergency_park();
                     return Err(format!(
-                        "the motion base left the engaged state on its own (now {})",
+                        "the motion base did not engage within {:.0} s (state {})",
+                        self.engage_timeout.as_secs_f64(),
                         fb.state
                     )
                     .into());
                 }
-                Phase::Parking { since, then } => {
-                    if fb.state == RigState::Parked {
-                        tracing::info!("parked");
-                        match then {
-                            After::Exit => return Ok(()),
-                            After::Hold => phase = Phase::Parked,
-                        }
-                    } else if now - since > PARK_TIMEOUT {
-                        return Err(format!(
-                            "the motion base did not park within {:.0} s (state {})",
-                            PARK_TIMEOUT.as_secs_f64(),
-                            fb.state
-                        )
-                        .into());
+            }
+            Phase::Driving | Phase::Washing { .. } if fb.state != RigState::Engaged => {
+                tracing::error!(state = %fb.state, "the motion base left the engaged state on its own: stopping");
+                self.emergency_park();
+                return Err(format!(
+                    "the motion base left the engaged state on its own (now {})",
+                    fb.state
+                )
+                .into());
+            }
+            Phase::Parking { since, then } => {
+                if fb.state == RigState::Parked {
+                    tracing::info!("parked");
+                    match then {
+                        After::Exit => return Ok(true),
+                        After::Hold => st.phase = Phase::Parked,
                     }
+                } else if now - since > PARK_TIMEOUT {
+                    return Err(format!(
+                        "the motion base did not park within {:.0} s (state {})",
+                        PARK_TIMEOUT.as_secs_f64(),
+                        fb.state
+                    )
+                    .into());
                 }
-                _ => {}
             }
-
-            stats.work.record(now.elapsed());
-            if now >= next_status {
-                next_status += self.status_every;
-                self.status_line(stats, now, phase);
-            }
+            _ => {}
         }
+        Ok(false)
     }
 
     /// Stop as well as possible after a failure: ask for a park and send one keep-alive so a

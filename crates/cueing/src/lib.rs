@@ -257,8 +257,16 @@ impl std::str::FromStr for Mode {
     }
 }
 
+/// The tuned baseline configuration (`problems/configs/default.toml`), embedded: the classical
+/// washout tuned for the default platform by `washout tune`, the MPC and perception defaults.
+pub const BASELINE_CONFIG_TOML: &str = include_str!("../../../problems/configs/default.toml");
+
 /// The controller configuration file: one table per algorithm, every key optional (defaults
 /// documented on each field).
+///
+/// Two starting points, not to be confused: [`CueingConfig::baseline`] is the tuned baseline every
+/// command uses (`problems/configs/default.toml`); [`CueingConfig::paper`] (= `Default`) holds the
+/// published values (the paper's 0.5 Hz split, gains 0.6), which are *not* tuned for any platform.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CueingConfig {
@@ -271,6 +279,18 @@ pub struct CueingConfig {
 }
 
 impl CueingConfig {
+    /// The tuned baseline: [`BASELINE_CONFIG_TOML`] (what `washout run` uses without `--config`).
+    pub fn baseline() -> Self {
+        Self::from_toml_str(BASELINE_CONFIG_TOML, "<embedded default.toml>")
+            .expect("the embedded baseline config is valid (checked by the test suite)")
+    }
+
+    /// The published values of every table (the paper's classical washout, the MPC and
+    /// perception defaults); the same as `CueingConfig::default()`.
+    pub fn paper() -> Self {
+        Self::default()
+    }
+
     /// Parse a TOML config; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, CueingError> {
         toml::from_str(text).map_err(|e| CueingError::Parse {

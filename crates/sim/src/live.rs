@@ -1,4 +1,4 @@
-//! One control tick of `washout drive`, independent of timing and I/O: the cueing algorithm
+//! One control tick of the live loop (`washout drive`), independent of timing and I/O: the cueing algorithm
 //! (both built at start-up, one active), inverse kinematics and the safety supervisor.
 //!
 //! Per tick ([`Pipeline::step`]):
@@ -47,6 +47,17 @@ pub struct TickOutput {
     pub error: Option<CueingError>,
 }
 
+/// Why a pipeline could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// A cueing algorithm.
+    #[error(transparent)]
+    Cueing(#[from] CueingError),
+    /// The supervisor.
+    #[error(transparent)]
+    Supervisor(#[from] washout_rig::RigError),
+}
+
 /// Both cueing algorithms and the supervisor (see the module documentation).
 pub struct Pipeline {
     platform: Platform,
@@ -78,7 +89,7 @@ impl Pipeline {
         mode: Mode,
         dt: f64,
         supervisor: SupervisorConfig,
-    ) -> Result<Pipeline, crate::run::AppError> {
+    ) -> Result<Pipeline, PipelineError> {
         let classical = build(Mode::Classical, config, platform, dt)?;
         let mpc = build(Mode::Mpc, config, platform, dt)?;
         Ok(Pipeline {

@@ -1,0 +1,329 @@
+//! The offline closed loop (`washout run`): vehicle motion in, cueing algorithm, true inverse
+//! kinematics, the motion felt in the cab (full nonlinear kinematics), the perceived motion of
+//! vehicle and simulator through the same vestibular model, and the metrics.
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use washout_cueing::{
+    build, CueInput, CueStatus, CueingAlgorithm, CueingConfig, Mode, PlatformMotion, VehicleMotion,
+};
+use washout_kinematics::{Platform, Pose};
+use washout_perception::{PerceptionTracker, TrackedPerception};
+use washout_scenario::VehicleTrace;
+
+use crate::metrics::{false_rotation_rate, PairStats, Summary, TickTimes};
+use crate::record::TickRecord;
+
+/// Options of an offline run.
+#[derive(Debug, Clone, Default)]
+pub struct SimOptions {
+    /// Give the controller a preview of the future vehicle motion (oracle; MPC with
+    /// `mpc.preview = true` uses it).
+    pub preview: bool,
+    /// Write the QP of every `export_every`-th tick into this folder.
+    pub export_qp: Option<PathBuf>,
+    /// Tick interval of the QP export (default 100).
+    pub export_every: usize,
+    /// Keep the rows (for the time-series file and plots).
+    pub keep_rows: bool,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    /// Figures of merit.
+    pub summary: Summary,
+    /// The time series (empty unless `keep_rows`).
+    pub rows: Vec<TickRecord>,
+    /// QP files written.
+    pub exported: Vec<PathBuf>,
+    /// Controller compute time of every tick, µs, sorted ascending (for deadline counts).
+    pub tick_samples_us: Vec<f64>,
+}
+
+/// Errors of an offline run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// Building or stepping the cueing algorithm failed.
+    #[error(transparent)]
+    Cueing(#[from] washout_cueing::CueingError),
+    /// The vestibular model could not be built.
+    #[error(transparent)]
+    Perception(#[from] washout_perception::PerceptionError),
+    /// Writing an exported QP failed.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The trace is empty.
+    #[error("the vehicle motion has no samples")]
+    Empty,
+}
+
+/// Running figures of merit of a run (see [`Summary`]).
+#[derive(Debug, Default)]
+struct Tally {
+    pf: [PairStats; 3],
+    pw: [PairStats; 3],
+    max_frac: f64,
+    max_false: f64,
+    max_speed: f64,
+    stroke_viol: usize,
+    pose_viol: usize,
+    non_finite: usize,
+    fallbacks: usize,
+}
+
+/// What one tick's command did on the platform, by the true kinematics.
+struct OnPlatform {
+    displacements: [f64; 6],
+    stroke_fraction: f64,
+    piston_speed: f64,
+}
+
+impl Tally {
+    /// Check the command against the workspace (true IK) and count its violations.
+    fn platform(&mut self, platform: &Platform, c: &PlatformMotion) -> OnPlatform {
+        let report = platform.check_workspace(&c.pose);
+        if report.leg_violations().next().is_some() {
+            self.stroke_viol += 1;
+        }
+        if report
+            .violations()
+            .any(|v| matches!(v.kind, washout_kinematics::ViolationKind::Axis(_)))
+        {
+            self.pose_viol += 1;
+        }
+        let d = report.displacements;
+        let frac = d
+            .iter()
+            .map(|v| platform.stroke_fraction(*v))
+            .fold(0.0, f64::max);
+        self.max_frac = self.max_frac.max(frac);
+        let speed = (platform.jacobian_pose(&c.pose) * c.velocity).amax();
+        self.max_speed = self.max_speed.max(speed);
+        OnPlatform {
+            displacements: [d[0], d[1], d[2], d[3], d[4], d[5]],
+            stroke_fraction: frac,
+            piston_speed: speed,
+        }
+    }
+
+    /// Count the perceived motion of one tick; returns the false rotation rate, deg/s.
+    fn perception(&mut self, p: &TrackedPerception, vehicle: &VehicleMotion) -> f64 {
+        for a in 0..3 {
+            self.pf[a].push(p.vehicle.f[a], p.simulator.f[a]);
+            self.pw[a].push(p.vehicle.w[a], p.simulator.w[a]);
+        }
+        let fr =
+            false_rotation_rate(&p.felt.w.into(), &vehicle.angular_velocity.into()).to_degrees();
+        self.max_false = self.max_false.max(fr);
+        fr
+    }
+
+    fn summary(self, name: &str, mode: Mode, n: usize, dt: f64, ticks: &mut [f64]) -> Summary {
+        let pf = &self.pf;
+        Summary {
+            scenario: name.to_string(),
+            mode: mode.to_string(),
+            duration_s: n as f64 * dt,
+            rate_hz: 1.0 / dt,
+            rmse_perceived_f: [pf[0].rmse(), pf[1].rmse(), pf[2].rmse()],
+            corr_perceived_f: [
+                pf[0].correlation(),
+                pf[1].correlation(),
+                pf[2].correlation(),
+            ],
+            rmse_perceived_w: [self.pw[0].rmse(), self.pw[1].rmse(), self.pw[2].rmse()],
+            max_stroke_fraction: self.max_frac,
+            stroke_violations: self.stroke_viol,
+            pose_limit_violations: self.pose_viol,
+            max_false_rotation_rate_deg_s: self.max_false,
+            max_piston_speed: self.max_speed,
+            non_finite_outputs: self.non_finite,
+            fallbacks: self.fallbacks,
+            tick_us: TickTimes::from_samples(ticks),
+        }
+    }
+}
+
+/// The row of one tick.
+#[allow(clippy::too_many_arguments)] // one row gathers everything a tick computed
+fn record(
+    t: f64,
+    (a, w): ([f64; 3], [f64; 3]),
+    now: &VehicleMotion,
+    c: &PlatformMotion,
+    on: &OnPlatform,
+    p: &TrackedPerception,
+    tick_us: f64,
+    fallback: bool,
+    false_rate_deg_s: f64,
+) -> TickRecord {
+    let f = now.specific_force;
+    let (pose, d) = (c.pose, on.displacements);
+    TickRecord {
+        t,
+        in_ax: a[0],
+        in_ay: a[1],
+        in_az: a[2],
+        in_wx: w[0],
+        in_wy: w[1],
+        in_wz: w[2],
+        x: pose.x,
+        y: pose.y,
+        z: pose.z,
+        roll: pose.roll,
+        pitch: pose.pitch,
+        yaw: pose.yaw,
+        v1: d[0],
+        v2: d[1],
+        v3: d[2],
+        v4: d[3],
+        v5: d[4],
+        v6: d[5],
+        sim_fx: p.felt.f.x,
+        sim_fy: p.felt.f.y,
+        sim_fz: p.felt.f.z,
+        sim_wx: p.felt.w.x,
+        sim_wy: p.felt.w.y,
+        sim_wz: p.felt.w.z,
+        ref_fx: f.x,
+        ref_fy: f.y,
+        ref_fz: f.z,
+        pref_fx: p.vehicle.f.x,
+        pref_fy: p.vehicle.f.y,
+        pref_fz: p.vehicle.f.z,
+        psim_fx: p.simulator.f.x,
+        psim_fy: p.simulator.f.y,
+        psim_fz: p.simulator.f.z,
+        pref_wx: p.vehicle.w.x,
+        pref_wy: p.vehicle.w.y,
+        pref_wz: p.vehicle.w.z,
+        psim_wx: p.simulator.w.x,
+        psim_wy: p.simulator.w.y,
+        psim_wz: p.simulator.w.z,
+        tick_us,
+        fallback: fallback as u8 as f64,
+        max_stroke_fraction: on.stroke_fraction,
+        false_rate_deg_s,
+        piston_speed_max: on.piston_speed,
+    }
+}
+
+/// The vehicle motion of every tick of `trace`.
+pub fn vehicle_motions(trace: &VehicleTrace) -> Vec<VehicleMotion> {
+    (0..trace.t.len())
+        .map(|k| {
+            VehicleMotion::from_acceleration(
+                Vector3::from(trace.accel[k]),
+                Vector3::from(trace.omega[k]),
+            )
+        })
+        .collect()
+}
+
+/// Run `trace` through the `mode` washout on `platform`.
+pub fn simulate(
+    name: &str,
+    trace: &VehicleTrace,
+    platform: &Platform,
+    config: &CueingConfig,
+    mode: Mode,
+    opts: &SimOptions,
+) -> Result<SimResult, SimError> {
+    let n = trace.t.len();
+    if n == 0 {
+        return Err(SimError::Empty);
+    }
+    let dt = trace.dt;
+    let motions = vehicle_motions(trace);
+    let mut alg = build(mode, config, platform, dt)?;
+    alg.reset(&PlatformMotion::neutral(), &motions[0])?;
+    let mut tracker = PerceptionTracker::new(&config.perception, dt, platform.head)?;
+    let rest = VehicleMotion::at_rest();
+    tracker.reset_steady(rest.specific_force, rest.angular_velocity, &Pose::default())?;
+
+    let mut rows = Vec::with_capacity(if opts.keep_rows { n } else { 0 });
+    let mut ticks = Vec::with_capacity(n);
+    let mut exported = Vec::new();
+    let mut tally = Tally::default();
+    let horizon = (PREVIEW_S / dt).ceil() as usize;
+    let every = opts.export_every.max(1);
+    for k in 0..n {
+        let now = motions[k];
+        let preview: &[VehicleMotion] = if opts.preview {
+            &motions[(k + 1).min(n)..(k + 1 + horizon).min(n)]
+        } else {
+            &[]
+        };
+        let t0 = Instant::now();
+        let out = alg.step(&CueInput { now, dt, preview })?;
+        let tick_us = t0.elapsed().as_secs_f64() * 1e6;
+        ticks.push(tick_us);
+        let fb = matches!(out.status, CueStatus::Fallback(_));
+        tally.fallbacks += fb as usize;
+        if let Some(dir) = opts.export_qp.as_ref().filter(|_| k % every == 0) {
+            export(alg.as_ref(), dir, k, &mut exported)?;
+        }
+        let c = out.command;
+        if !c.is_finite() {
+            tally.non_finite += 1;
+            continue;
+        }
+        let on = tally.platform(platform, &c);
+        let p = tracker.step(
+            now.specific_force,
+            now.angular_velocity,
+            &c.pose,
+            &c.velocity,
+            &c.acceleration,
+        );
+        let fr = tally.perception(&p, &now);
+        if opts.keep_rows {
+            rows.push(record(
+                trace.t[k],
+                (trace.accel[k], trace.omega[k]),
+                &now,
+                &c,
+                &on,
+                &p,
+                tick_us,
+                fb,
+                fr,
+            ));
+        }
+    }
+    let summary = tally.summary(name, mode, n, dt, &mut ticks);
+    Ok(SimResult {
+        summary,
+        rows,
+        exported,
+        tick_samples_us: ticks,
+    })
+}
+
+/// How far ahead the oracle preview reaches, s.
+pub const PREVIEW_S: f64 = 5.0;
+
+/// Write the QP of tick `k` into `dir` (when the algorithm has one).
+fn export(
+    alg: &dyn CueingAlgorithm,
+    dir: &Path,
+    k: usize,
+    exported: &mut Vec<PathBuf>,
+) -> Result<(), SimError> {
+    let path = dir.join(format!("qp_{k:06}.json"));
+    let wrote = alg.export_problem(&path).map_err(|source| SimError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    if wrote {
+        exported.push(path);
+    }
+    Ok(())
+}

@@ -1,0 +1,102 @@
+//! Everything a run needs, resolved from files: the vehicle motion (a scenario, or a recorded
+//! drive at a given rate), the platform and the controller configuration, with explicit files
+//! taking precedence over the scenario's and the embedded defaults last.
+use std::path::{Path, PathBuf};
+
+use washout_cueing::{CueingConfig, CueingError};
+use washout_kinematics::{Platform, PlatformError};
+use washout_scenario::{read_csv, Scenario, ScenarioError, VehicleTrace};
+
+/// Where the vehicle motion comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MotionSource {
+    /// A scenario file, or the embedded default scenario (`None`); its own `rate_hz` applies.
+    Scenario(Option<PathBuf>),
+    /// A recorded drive (`t,ax,ay,az,wx,wy,wz`) resampled to `rate_hz`.
+    Csv {
+        /// The CSV file.
+        path: PathBuf,
+        /// Control rate, Hz.
+        rate_hz: f64,
+    },
+}
+
+impl MotionSource {
+    /// A scenario file.
+    pub fn scenario(path: &Path) -> Self {
+        MotionSource::Scenario(Some(path.to_path_buf()))
+    }
+}
+
+/// A scenario resolved to everything a run needs.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// Scenario name.
+    pub name: String,
+    /// The vehicle motion at the tick rate.
+    pub trace: VehicleTrace,
+    /// The platform.
+    pub platform: Platform,
+    /// The controller configuration.
+    pub config: CueingConfig,
+}
+
+/// Why loading failed; every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// The scenario or recording.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The platform file.
+    #[error(transparent)]
+    Platform(#[from] PlatformError),
+    /// The controller configuration.
+    #[error(transparent)]
+    Config(#[from] CueingError),
+}
+
+/// Load the motion, platform and config, with `platform` / `config` (files) taking precedence
+/// over the scenario's, and the embedded defaults ([`Platform::default_ifv`],
+/// [`CueingConfig::baseline`]) last.
+pub fn load(
+    source: &MotionSource,
+    platform: Option<&Path>,
+    config: Option<&Path>,
+) -> Result<Loaded, LoadError> {
+    let (name, trace, sc_platform, sc_config) = match source {
+        MotionSource::Csv { path, rate_hz } => {
+            let name = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "input".into());
+            (name, read_csv(path, *rate_hz)?, None, None)
+        }
+        MotionSource::Scenario(file) => {
+            let sc = match file {
+                Some(p) => Scenario::from_file(p)?,
+                None => Scenario::default_embedded(),
+            };
+            let trace = sc.sample()?;
+            (
+                sc.name.clone(),
+                trace,
+                sc.platform.clone(),
+                sc.config.clone(),
+            )
+        }
+    };
+    let platform = match platform.map(Path::to_path_buf).or(sc_platform) {
+        Some(p) => Platform::from_file(&p)?,
+        None => Platform::default_ifv(),
+    };
+    let config = match config.map(Path::to_path_buf).or(sc_config) {
+        Some(p) => CueingConfig::from_file(&p)?,
+        None => CueingConfig::baseline(),
+    };
+    Ok(Loaded {
+        name,
+        trace,
+        platform,
+        config,
+    })
+}
