@@ -132,8 +132,13 @@ pub fn format_table(rows: &[BoundRow]) -> String {
         .map(|r| r.bound.stroke_fraction)
         .fold(0.0, f64::max);
     lines.push(cells("mean", still, bound, stroke, &runs));
+    render(&header, &lines)
+}
+
+/// The table text: header, a rule, the scenario lines, a rule, the mean line, the legend.
+fn render(header: &[String], lines: &[Vec<String>]) -> String {
     let mut width: Vec<usize> = header.iter().map(|h| h.len()).collect();
-    for l in &lines {
+    for l in lines {
         for (i, c) in l.iter().enumerate() {
             width[i] = width[i].max(c.len());
         }
@@ -149,7 +154,7 @@ pub fn format_table(rows: &[BoundRow]) -> String {
         }
         out.push('\n');
     };
-    row(&mut out, &header);
+    row(&mut out, header);
     let total = width.iter().sum::<usize>() + 2 * (width.len() - 1);
     let rule = "-".repeat(total);
     out.push_str(&rule);

@@ -212,7 +212,15 @@ pub fn format_table(rows: &[CompareRow]) -> String {
             change,
         ));
     }
-    // Mean rows, one per mode in order of first appearance.
+    let n_runs = lines.len();
+    lines.extend(mean_lines(rows));
+    render(&lines, n_runs)
+}
+
+/// The `mean` rows, one per mode in order of first appearance.
+fn mean_lines(rows: &[CompareRow]) -> Vec<Line> {
+    let mpc_name = Mode::Mpc.to_string();
+    let mut lines = Vec::new();
     let mut modes: Vec<&str> = Vec::new();
     for r in rows {
         if !modes.contains(&r.summary.mode.as_str()) {
@@ -253,9 +261,13 @@ pub fn format_table(rows: &[CompareRow]) -> String {
             change,
         ));
     }
-    let n_runs = rows.len();
+    lines
+}
+
+/// The table text: header, run lines, a rule, the mean lines, the legend.
+fn render(lines: &[Line], n_runs: usize) -> String {
     let mut width = HEADER.map(str::len);
-    for l in &lines {
+    for l in lines {
         for (i, c) in l.cells.iter().enumerate() {
             width[i] = width[i].max(c.chars().count());
         }

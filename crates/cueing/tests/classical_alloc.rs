@@ -1,32 +1,13 @@
 //! The classical washout's `step` allocates nothing after construction (counting allocator).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use washout_test_support::alloc::{allocations_on_this_thread, CountingAlloc};
 
 use washout_cueing::classical::{ClassicalConfig, ClassicalWashout};
 use washout_cueing::{CueInput, CueingAlgorithm, VehicleMotion};
 use washout_kinematics::{Platform, Vector3};
 
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static ALLOC: CountingAlloc = CountingAlloc;
 
 #[test]
 fn step_does_not_allocate() {
@@ -46,7 +27,7 @@ fn step_does_not_allocate() {
                 )
             })
             .collect();
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = allocations_on_this_thread();
         let mut acc = 0.0;
         for v in &inputs {
             let out = cw
@@ -58,7 +39,7 @@ fn step_does_not_allocate() {
                 .unwrap();
             acc += out.command.pose.pitch;
         }
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = allocations_on_this_thread();
         assert!(acc.is_finite());
         assert_eq!(after - before, 0, "step allocated {} times", after - before);
     }

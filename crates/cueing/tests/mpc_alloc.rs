@@ -1,8 +1,7 @@
 //! The MPC tick allocates nothing of its own: per tick it allocates exactly what one bare
 //! Clarabel `solve()` allocates internally (its timers), measured on a tiny problem.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use washout_test_support::alloc::{allocations_on_this_thread, CountingAlloc};
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
@@ -10,29 +9,11 @@ use washout_cueing::mpc::{MpcConfig, MpcWashout};
 use washout_cueing::{CueInput, CueingAlgorithm, VehicleMotion};
 use washout_kinematics::{Platform, Vector3};
 
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static ALLOC: CountingAlloc = CountingAlloc;
 
 /// Allocations of one `solve()` of a reused Clarabel solver (min x² s.t. x ≥ 1).
-fn clarabel_solve_allocs() -> usize {
+fn clarabel_solve_allocs() -> u64 {
     let p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![2.0]);
     let a = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![-1.0]);
     let settings = DefaultSettingsBuilder::default()
@@ -43,11 +24,11 @@ fn clarabel_solve_allocs() -> usize {
     let cones = [SupportedConeT::NonnegativeConeT(1)];
     let mut s = DefaultSolver::new(&p, &[0.0], &a, &[-1.0], &cones, settings).unwrap();
     s.solve();
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations_on_this_thread();
     for _ in 0..10 {
         s.solve();
     }
-    (ALLOCS.load(Ordering::SeqCst) - before) / 10
+    (allocations_on_this_thread() - before) / 10
 }
 
 #[test]
@@ -77,7 +58,7 @@ fn mpc_tick_allocates_only_inside_the_solver() {
             })
             .unwrap();
     }
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations_on_this_thread();
     for v in &inputs[20..] {
         let _ = m
             .step(&CueInput {
@@ -87,8 +68,8 @@ fn mpc_tick_allocates_only_inside_the_solver() {
             })
             .unwrap();
     }
-    let ticks = inputs.len() - 20;
-    let n = ALLOCS.load(Ordering::SeqCst) - before;
+    let ticks = (inputs.len() - 20) as u64;
+    let n = allocations_on_this_thread() - before;
     assert_eq!(m.stats().solves as usize, inputs.len());
     assert!(
         n <= ticks * per_solve,

@@ -1,9 +1,9 @@
 //! After start-up the per-tick calls allocate nothing: counted with a wrapping global allocator
 //! (per thread, so the emulator's thread is not counted).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::time::Duration;
+
+use washout_test_support::alloc::{allocations_on_this_thread, CountingAlloc};
 
 use nalgebra::Vector6;
 use washout_kinematics::{Platform, Pose};
@@ -12,32 +12,9 @@ use washout_rig::{
     SupervisorConfig,
 };
 
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static ALLOC: CountingAlloc = CountingAlloc;
 
-fn allocs() -> u64 {
-    ALLOCS.with(|c| c.get())
-}
 
 #[test]
 fn ticks_do_not_allocate() {
@@ -88,15 +65,15 @@ fn ticks_do_not_allocate() {
     };
     tick(0, &mut sup, &mut sim, &mut rec, &mut link);
     // The counter works: a Vec allocates.
-    let probe = allocs();
+    let probe = allocations_on_this_thread();
     let v = std::hint::black_box(vec![1u8; 16]);
-    assert!(allocs() > probe && v.len() == 16);
-    let before = allocs();
+    assert!(allocations_on_this_thread() > probe && v.len() == 16);
+    let before = allocations_on_this_thread();
     for k in 1..150 {
         tick(k, &mut sup, &mut sim, &mut rec, &mut link);
         std::thread::sleep(Duration::from_millis(2));
     }
-    assert_eq!(allocs() - before, 0, "allocations in 149 ticks");
+    assert_eq!(allocations_on_this_thread() - before, 0, "allocations in 149 ticks");
     assert_eq!(
         link.state(),
         washout_rig::RigState::Engaged,
