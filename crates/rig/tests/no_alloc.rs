@@ -15,7 +15,6 @@ use washout_rig::{
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
 
-
 #[test]
 fn ticks_do_not_allocate() {
     let mut p = Platform::default_ifv();
@@ -73,7 +72,11 @@ fn ticks_do_not_allocate() {
         tick(k, &mut sup, &mut sim, &mut rec, &mut link);
         std::thread::sleep(Duration::from_millis(2));
     }
-    assert_eq!(allocations_on_this_thread() - before, 0, "allocations in 149 ticks");
+    assert_eq!(
+        allocations_on_this_thread() - before,
+        0,
+        "allocations in 149 ticks"
+    );
     assert_eq!(
         link.state(),
         washout_rig::RigState::Engaged,
