@@ -116,7 +116,10 @@ pub fn main(args: BenchArgs) -> Result<(), AppError> {
             args.files.platform(),
             args.files.config(),
         )?;
-        let opts = SimOptions::default();
+        let opts = SimOptions {
+            realtime_budget: true,
+            ..SimOptions::default()
+        };
         let mut res = simulate(&l.name, &l.trace, &l.platform, &l.config, args.mode, &opts)?;
         let period_ms = l.trace.dt * 1e3;
         let budget = (args.mode == Mode::Mpc).then_some(l.config.mpc.budget_ms);

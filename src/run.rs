@@ -43,6 +43,10 @@ pub struct RunArgs {
     /// Skip the plots.
     #[arg(long)]
     pub no_plots: bool,
+    /// Enforce the MPC's wall-clock budget (`[mpc] budget_ms`) as the live loop does, so that a
+    /// slow solve is a fallback; by default offline runs do not depend on the machine's load.
+    #[arg(long)]
+    pub realtime_budget: bool,
 }
 
 impl RunArgs {
@@ -78,6 +82,7 @@ pub fn main(args: RunArgs) -> Result<(), AppError> {
         export_qp: args.export_qp.clone(),
         export_every: args.export_every,
         keep_rows: true,
+        realtime_budget: args.realtime_budget,
     };
     let res = simulate(&l.name, &l.trace, &l.platform, &l.config, args.mode, &opts)?;
     write_outputs(&out, &res, &l.platform, !args.no_plots)?;

@@ -70,3 +70,44 @@ fn mpc_solver_has_no_clarabel_time_limit() {
     let limit = json["settings"]["time_limit"].as_f64().unwrap();
     assert!(limit > 1e300, "Clarabel time_limit = {limit} s");
 }
+
+/// A config file layers over the embedded baseline key by key: a file without `[classical]`
+/// runs the tuned baseline (not the paper's values), a file setting one key changes that key
+/// only, nested tables merge, and unknown keys are still errors naming the key.
+#[test]
+fn config_files_layer_over_the_baseline() {
+    let baseline = CueingConfig::baseline();
+    let paper = CueingConfig::paper();
+    assert_ne!(baseline.classical, paper.classical, "the baseline is tuned");
+
+    let only_mpc = CueingConfig::from_toml_str("[mpc]\nhorizon_s = 3.0\n", "only-mpc").unwrap();
+    assert_eq!(only_mpc.classical, baseline.classical);
+    assert_eq!(only_mpc.perception, baseline.perception);
+    assert_eq!(only_mpc.mpc.horizon_s, 3.0);
+    let mut expected = baseline.mpc.clone();
+    expected.horizon_s = 3.0;
+    assert_eq!(only_mpc.mpc, expected);
+
+    let one_key = CueingConfig::from_toml_str("[classical]\nsplit_hz = 0.7\n", "one").unwrap();
+    let mut expected = baseline.classical.clone();
+    expected.split_hz = 0.7;
+    assert_eq!(one_key.classical, expected);
+
+    let nested =
+        CueingConfig::from_toml_str("[mpc.weights]\nperceived_f = [7.0, 7.0, 1.0]\n", "nested")
+            .unwrap();
+    let mut expected = baseline.mpc.weights.clone();
+    expected.perceived_f = [7.0, 7.0, 1.0];
+    assert_eq!(nested.mpc.weights, expected);
+
+    assert_eq!(CueingConfig::from_toml_str("", "empty").unwrap(), baseline);
+    let e = CueingConfig::from_toml_str("[mpc]\nhorizon = 3.0\n", "typo.toml").unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("typo.toml") && msg.contains("horizon"),
+        "{msg}"
+    );
+    // On its own, a file keeps the published values.
+    let alone = CueingConfig::from_toml_str_alone("[mpc]\nhorizon_s = 3.0\n", "alone").unwrap();
+    assert_eq!(alone.classical, paper.classical);
+}

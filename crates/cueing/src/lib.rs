@@ -281,7 +281,7 @@ pub struct CueingConfig {
 impl CueingConfig {
     /// The tuned baseline: [`BASELINE_CONFIG_TOML`] (what `washout run` uses without `--config`).
     pub fn baseline() -> Self {
-        Self::from_toml_str(BASELINE_CONFIG_TOML, "<embedded default.toml>")
+        Self::from_toml_str_alone(BASELINE_CONFIG_TOML, "<embedded default.toml>")
             .expect("the embedded baseline config is valid (checked by the test suite)")
     }
 
@@ -291,21 +291,54 @@ impl CueingConfig {
         Self::default()
     }
 
-    /// Parse a TOML config; `origin` names the source in errors.
+    /// Parse a TOML config **layered over the baseline**: every key the text sets replaces the
+    /// baseline's ([`BASELINE_CONFIG_TOML`]), key by key and table by table (arrays and values
+    /// whole), every other key keeps the baseline's value. So a file that only sets
+    /// `[mpc] horizon_s = 3` runs the tuned classical baseline and the default MPC with a 3 s
+    /// horizon. `origin` names the source in errors; unknown keys and wrong types are errors
+    /// naming the key and line.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, CueingError> {
+        let err = |message: String| CueingError::Parse {
+            origin: origin.to_string(),
+            message,
+        };
+        // Checked alone first, so that errors carry the file's own lines and keys.
+        Self::from_toml_str_alone(text, origin)?;
+        let mut merged: toml::Table = toml::from_str(BASELINE_CONFIG_TOML)
+            .expect("the embedded baseline config is valid TOML");
+        let layer: toml::Table = toml::from_str(text).map_err(|e| err(e.to_string()))?;
+        merge_tables(&mut merged, layer);
+        CueingConfig::deserialize(toml::Value::Table(merged)).map_err(|e| err(e.to_string()))
+    }
+
+    /// Parse a TOML config on its own: keys it does not set take the published values
+    /// ([`CueingConfig::paper`]), not the baseline's.
+    pub fn from_toml_str_alone(text: &str, origin: &str) -> Result<Self, CueingError> {
         toml::from_str(text).map_err(|e| CueingError::Parse {
             origin: origin.to_string(),
             message: e.to_string(),
         })
     }
 
-    /// Read a TOML config file.
+    /// Read a TOML config file, layered over the baseline ([`CueingConfig::from_toml_str`]).
     pub fn from_file(path: &std::path::Path) -> Result<Self, CueingError> {
         let text = std::fs::read_to_string(path).map_err(|e| CueingError::Parse {
             origin: path.display().to_string(),
             message: e.to_string(),
         })?;
         Self::from_toml_str(&text, &path.display().to_string())
+    }
+}
+
+/// `layer` over `base`: tables merge key by key (recursively), any other value replaces.
+fn merge_tables(base: &mut toml::Table, layer: toml::Table) {
+    for (key, value) in layer {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(l)) => merge_tables(b, l),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
     }
 }
 

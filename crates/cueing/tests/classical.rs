@@ -635,9 +635,9 @@ fn step_rejects_wrong_tick_and_non_finite_input() {
 
 #[test]
 fn defaults_parse_from_empty_toml() {
-    let cfg = CueingConfig::from_toml_str("", "empty").unwrap();
+    let cfg = CueingConfig::from_toml_str_alone("", "empty").unwrap();
     assert_eq!(cfg.classical, ClassicalConfig::default());
-    let cfg = CueingConfig::from_toml_str("[classical]\n", "empty table").unwrap();
+    let cfg = CueingConfig::from_toml_str_alone("[classical]\n", "empty table").unwrap();
     let c = cfg.classical;
     assert_eq!(c.split_hz, 0.5);
     assert_eq!(c.tilt_rate_limit_deg_s, 3.0);
@@ -652,7 +652,7 @@ fn defaults_parse_from_empty_toml() {
 
 #[test]
 fn partial_toml_keeps_other_defaults() {
-    let cfg = CueingConfig::from_toml_str(
+    let cfg = CueingConfig::from_toml_str_alone(
         "[classical]\nsplit_hz = 0.3\nlambda = [-1.0, -2.0, -3.0]\nmax_tilt_deg = 15.0\n",
         "partial",
     )

@@ -27,7 +27,15 @@ pub struct SimOptions {
     pub export_every: usize,
     /// Keep the rows (for the time-series file and plots).
     pub keep_rows: bool,
+    /// Enforce the MPC's wall-clock budget (`mpc.budget_ms`) as the live loop does: a solve over
+    /// budget is a fallback, so the result depends on the machine's speed and load. Off by
+    /// default: offline runs give the same trajectory on an idle and on a busy machine (the
+    /// budget is lifted to [`OFFLINE_BUDGET_MS`]).
+    pub realtime_budget: bool,
 }
+
+/// The MPC budget of an offline run without `realtime_budget`, ms (no solve takes that long).
+pub const OFFLINE_BUDGET_MS: f64 = 1e9;
 
 /// What a run produced.
 #[derive(Debug, Clone)]
@@ -242,7 +250,13 @@ pub fn simulate(
     }
     let dt = trace.dt;
     let motions = vehicle_motions(trace);
-    let mut alg = build(mode, config, platform, dt)?;
+    let mut alg = if opts.realtime_budget {
+        build(mode, config, platform, dt)?
+    } else {
+        let mut offline = config.clone();
+        offline.mpc.budget_ms = OFFLINE_BUDGET_MS;
+        build(mode, &offline, platform, dt)?
+    };
     alg.reset(&PlatformMotion::neutral(), &motions[0])?;
     let mut tracker = PerceptionTracker::new(&config.perception, dt, platform.head)?;
     let rest = VehicleMotion::at_rest();
@@ -326,4 +340,72 @@ fn export(
         exported.push(path);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    fn step_trace(ticks: usize) -> (VehicleTrace, Platform, CueingConfig) {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios");
+        let l = crate::load(
+            &crate::MotionSource::scenario(&dir.join("accel-step.toml")),
+            None,
+            None,
+        )
+        .unwrap();
+        let mut trace = l.trace;
+        trace.t.truncate(ticks);
+        trace.accel.truncate(ticks);
+        trace.omega.truncate(ticks);
+        (trace, l.platform, l.config)
+    }
+
+    fn without_timing(rows: &[TickRecord]) -> Vec<TickRecord> {
+        rows.iter()
+            .map(|r| TickRecord { tick_us: 0.0, ..*r })
+            .collect()
+    }
+
+    /// Issue 10 item 6: the same MPC trajectory with and without two CPU hogs beside it (the
+    /// budget of 4 ms is lifted offline), while the real-time budget, when asked for, does make
+    /// a slow solve a fallback.
+    #[test]
+    fn offline_mpc_does_not_depend_on_machine_load() {
+        let (trace, platform, config) = step_trace(400);
+        let opts = SimOptions {
+            keep_rows: true,
+            ..SimOptions::default()
+        };
+        let quiet = simulate("step", &trace, &platform, &config, Mode::Mpc, &opts).unwrap();
+        let stop = AtomicBool::new(false);
+        let loaded = std::thread::scope(|sc| {
+            for _ in 0..2 {
+                sc.spawn(|| {
+                    let mut x = 0u64;
+                    while !stop.load(Ordering::Relaxed) {
+                        x = std::hint::black_box(
+                            x.wrapping_mul(6364136223846793005).wrapping_add(1),
+                        );
+                    }
+                });
+            }
+            let r = simulate("step", &trace, &platform, &config, Mode::Mpc, &opts);
+            stop.store(true, Ordering::Relaxed);
+            r
+        })
+        .unwrap();
+        assert_eq!(quiet.summary.fallbacks, 0);
+        assert_eq!(without_timing(&quiet.rows), without_timing(&loaded.rows));
+        // With the real-time budget and a budget no solve meets, every tick falls back.
+        let mut tight = config.clone();
+        tight.mpc.budget_ms = 1e-6;
+        let rt = SimOptions {
+            realtime_budget: true,
+            ..opts
+        };
+        let r = simulate("step", &trace, &platform, &tight, Mode::Mpc, &rt).unwrap();
+        assert_eq!(r.summary.fallbacks, trace.t.len());
+    }
 }
