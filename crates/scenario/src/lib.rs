@@ -69,6 +69,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod dbd;
 mod error;
 pub mod profile;
 pub mod recording;

@@ -1,0 +1,472 @@
+//! Converter of the public Driver Behavior Dataset (trips of a 2011 Honda Civic recorded by a
+//! phone on the windscreen) to scenario recordings `t,ax,ay,az,wx,wy,wz` in the vehicle frame.
+//!
+//! DOC_PLACEHOLDER
+
+mod filter;
+mod heading;
+mod read;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+pub use filter::{resample_uniform, Butterworth2};
+pub use heading::{
+    global_offset, integrate, local_correction, to_vehicle, yaw_rate_bias, LocalSettings,
+};
+pub use read::{
+    parse_events, parse_sensor, read_events, read_first_uptime, read_sensor, Event, EventKind,
+    SensorSeries, Trip, EVENTS_FILE, GYRO_FILE, LINEAR_ACCEL_FILE, MAX_SENSOR_GAP_S,
+    MAX_SENSOR_VALUE, TRIP_FILE,
+};
+
+use crate::trace::VehicleTrace;
+
+/// Errors of reading and converting a trip.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DbdError {
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating-system error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The header line is not the expected one.
+    #[error("{}:1: header `{found}`, expected `{expected}`", path.display())]
+    Header {
+        /// The file.
+        path: PathBuf,
+        /// The header found.
+        found: String,
+        /// The header expected.
+        expected: String,
+    },
+    /// A row has too few or too many fields.
+    #[error("{}:{line}: {found} fields, expected {expected}", path.display())]
+    FieldCount {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// Fields found.
+        found: usize,
+        /// Fields expected.
+        expected: usize,
+    },
+    /// A field is not a number.
+    #[error("{}:{line}: column {column} (`{name}`): `{value}` is not a number", path.display())]
+    NotNumber {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// Column name.
+        name: String,
+        /// The field as written.
+        value: String,
+    },
+    /// A sensor value is NaN, infinite or beyond the plausibility limit.
+    #[error(
+        "{}:{line}: column {column} (`{name}`): `{value}` is not finite or exceeds |{limit}|",
+        path.display()
+    )]
+    OutOfRange {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// Column name.
+        name: String,
+        /// The field as written.
+        value: String,
+        /// The limit on its magnitude ([`MAX_SENSOR_VALUE`]).
+        limit: f64,
+    },
+    /// Two consecutive samples (after sorting) are further apart than the gap limit.
+    #[error(
+        "{}:{line}: t = {t} s after t = {previous} s: gap exceeds the limit {limit} s",
+        path.display()
+    )]
+    Gap {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the later sample.
+        line: usize,
+        /// Its trip time, s.
+        t: f64,
+        /// The previous sample's trip time, s.
+        previous: f64,
+        /// [`MAX_SENSOR_GAP_S`].
+        limit: f64,
+    },
+    /// Fewer samples than needed.
+    #[error("{}: {rows} samples, at least {limit} needed", path.display())]
+    TooShort {
+        /// The file.
+        path: PathBuf,
+        /// Samples found.
+        rows: usize,
+        /// Minimum.
+        limit: usize,
+    },
+    /// `viagem.json` is not valid JSON or lacks `firstCollectionUptimeNanos`.
+    #[error("{}: {message}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message (names line and column).
+        message: String,
+    },
+    /// An event label that is not one of the data set's seven.
+    #[error("{}:{line}: column 1 (`evento`): unknown event `{value}`", path.display())]
+    UnknownEvent {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// The label found.
+        value: String,
+    },
+    /// An event whose times are not `0 <= inicio < fim`.
+    #[error("{}:{line}: event from {start_s} s to {end_s} s: must satisfy 0 <= inicio < fim", path.display())]
+    EventTimes {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// `inicio`, s.
+        start_s: f64,
+        /// `fim`, s.
+        end_s: f64,
+    },
+    /// A conversion option is out of its range.
+    #[error("option `{name}` = {value}: {reason}")]
+    Option {
+        /// The option.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// Why it is rejected (names the limit).
+        reason: String,
+    },
+    /// The trip has no yaw motion to align the heading on.
+    #[error("{}: no yaw motion: the heading cannot be estimated", path.display())]
+    NoYawMotion {
+        /// The trip folder.
+        path: PathBuf,
+    },
+}
+
+/// Conversion settings; [`Options::default`] is what the committed drives use (chosen on
+/// trip 17 only, see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Output rate, Hz (50: the phone's own rate is about 51 Hz).
+    pub rate_hz: f64,
+    /// Cut-off of the zero-phase low-pass, Hz (the -6 dB point of the forward-backward
+    /// second-order Butterworth).
+    pub cutoff_hz: f64,
+    /// Half width of the band around the yaw-rate bias inside which samples count as
+    /// straight driving, rad/s.
+    pub bias_band: f64,
+    /// Cut-off of the high-pass on the yaw rate used as the lateral-acceleration template,
+    /// Hz (the phone's attitude filter high-passes the accelerations, so the template is
+    /// high-passed too).
+    pub template_highpass_hz: f64,
+    /// Local heading correction; `None` keeps the global offset alone.
+    pub local: Option<LocalSettings>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            rate_hz: 50.0,
+            cutoff_hz: 3.0,
+            bias_band: 0.03,
+            template_highpass_hz: 0.3,
+            local: Some(LocalSettings {
+                half_window_s: 20.0,
+                step_s: 1.0,
+                drift: 0.05,
+                noise: 0.15,
+            }),
+        }
+    }
+}
+
+impl Options {
+    fn check(&self) -> Result<(), DbdError> {
+        let bad = |name, value, reason: &str| {
+            Err(DbdError::Option {
+                name,
+                value,
+                reason: reason.to_string(),
+            })
+        };
+        if !(self.rate_hz.is_finite() && (1.0..=1000.0).contains(&self.rate_hz)) {
+            return bad("rate_hz", self.rate_hz, "must be in [1, 1000] Hz");
+        }
+        let nyquist = 0.5 * self.rate_hz;
+        for (name, v) in [
+            ("cutoff_hz", self.cutoff_hz),
+            ("template_highpass_hz", self.template_highpass_hz),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v < nyquist) {
+                return bad(name, v, &format!("must be in (0, {nyquist}) Hz (Nyquist)"));
+            }
+        }
+        if !(self.bias_band.is_finite() && self.bias_band > 0.0 && self.bias_band <= 1.0) {
+            return bad("bias_band", self.bias_band, "must be in (0, 1] rad/s");
+        }
+        if let Some(l) = self.local {
+            if !(l.half_window_s.is_finite() && l.half_window_s > 0.0) {
+                return bad("local.half_window_s", l.half_window_s, "must be > 0 s");
+            }
+            if !(l.step_s.is_finite() && l.step_s > 0.0 && l.step_s <= l.half_window_s) {
+                return bad("local.step_s", l.step_s, "must be in (0, half_window_s]");
+            }
+            if !(l.drift.is_finite() && l.drift > 0.0) {
+                return bad("local.drift", l.drift, "must be > 0 rad/sqrt(s)");
+            }
+            if !(l.noise.is_finite() && l.noise > 0.0) {
+                return bad("local.noise", l.noise, "must be > 0 m/s^2");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the converter estimated and removed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnostics {
+    /// Yaw-rate bias removed (earth z), rad/s.
+    pub yaw_rate_bias: f64,
+    /// Fraction of samples inside the straight-driving band of the bias estimate.
+    pub straight_fraction: f64,
+    /// Heading of the car's x axis from east at t = 0 (global offset), rad.
+    pub heading_offset: f64,
+    /// RMS and largest magnitude of the local correction, rad.
+    pub correction_rms: f64,
+    /// Largest magnitude of the local correction, rad.
+    pub correction_max: f64,
+    /// Means removed from `ax ay az wx wy` (vehicle frame), m/s^2 and rad/s.
+    pub offsets: [f64; 5],
+    /// Rows sorted back into place / merged as duplicates: accelerometer, gyroscope.
+    pub reordered: [usize; 2],
+    /// Rows merged because they shared an uptime: accelerometer, gyroscope.
+    pub merged: [usize; 2],
+}
+
+/// A converted trip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conversion {
+    /// The drive in the vehicle frame at `rate_hz`, t = 0 at the trip start.
+    pub trace: VehicleTrace,
+    /// The heading used per sample (car x axis from east), rad.
+    pub heading: Vec<f64>,
+    /// What was estimated and removed.
+    pub diagnostics: Diagnostics,
+}
+
+/// Reads the trip in `dir` and converts it.
+///
+/// # Errors
+/// As [`Trip::read`] and [`convert`].
+pub fn convert_dir(dir: &Path, options: &Options) -> Result<(Trip, Conversion), DbdError> {
+    let trip = Trip::read(dir)?;
+    let conversion = convert(&trip, options)?;
+    Ok((trip, conversion))
+}
+
+fn column(x: &[[f64; 3]], c: usize) -> Vec<f64> {
+    x.iter().map(|v| v[c]).collect()
+}
+
+fn mean(x: &[f64]) -> f64 {
+    if x.is_empty() {
+        0.0
+    } else {
+        x.iter().sum::<f64>() / x.len() as f64
+    }
+}
+
+/// Converts a trip (method in the module docs).
+///
+/// # Errors
+/// [`DbdError::Option`] for a bad option, [`DbdError::NoYawMotion`] when the heading cannot be
+/// estimated.
+pub fn convert(trip: &Trip, options: &Options) -> Result<Conversion, DbdError> {
+    convert_holding_out(trip, options, &[])
+}
+
+/// As [`convert`], but the samples inside the intervals `held_out` (trip time, s) take no part
+/// in the heading estimate (global offset and local correction): the heading there is what the
+/// rest of the drive says. For validating the heading on labelled events that did not shape it.
+///
+/// # Errors
+/// As [`convert`].
+pub fn convert_holding_out(
+    trip: &Trip,
+    options: &Options,
+    held_out: &[(f64, f64)],
+) -> Result<Conversion, DbdError> {
+    options.check()?;
+    let dt = 1.0 / options.rate_hz;
+    let t_end = trip.accel.t[trip.accel.t.len() - 1].min(trip.gyro.t[trip.gyro.t.len() - 1]);
+    if t_end <= dt {
+        return Err(DbdError::TooShort {
+            path: trip.dir.clone(),
+            rows: 1,
+            limit: 2,
+        });
+    }
+    let n = (t_end / dt + 1e-9).floor() as usize + 1;
+    let acc = resample_uniform(&trip.accel.t, &trip.accel.v, dt, n);
+    let gyr = resample_uniform(&trip.gyro.t, &trip.gyro.v, dt, n);
+    let lp = Butterworth2::low_pass(options.cutoff_hz, options.rate_hz);
+    let mut a = [column(&acc, 0), column(&acc, 1), column(&acc, 2)];
+    let mut w = [column(&gyr, 0), column(&gyr, 1), column(&gyr, 2)];
+    for x in a.iter_mut().chain(w.iter_mut()) {
+        lp.filtfilt(x);
+    }
+
+    // Yaw: bias, integrated heading change, the high-passed template.
+    let bias = yaw_rate_bias(&w[2], options.bias_band);
+    let straight = w[2]
+        .iter()
+        .filter(|&&x| (x - bias).abs() <= options.bias_band)
+        .count();
+    let theta = integrate(&w[2], bias, dt);
+    let wz: Vec<f64> = w[2].iter().map(|x| x - bias).collect();
+    let mut slow = wz.clone();
+    Butterworth2::low_pass(options.template_highpass_hz, options.rate_hz).filtfilt(&mut slow);
+    let template: Vec<f64> = wz.iter().zip(&slow).map(|(x, s)| x - s).collect();
+
+    let horizontal: Vec<[f64; 2]> = (0..n).map(|k| [a[0][k], a[1][k]]).collect();
+    let weight: Vec<f64> = (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            if held_out.iter().any(|&(a, b)| t >= a && t <= b) {
+                0.0
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let psi0 = global_offset(&horizontal, &theta, &template, &weight).ok_or_else(|| {
+        DbdError::NoYawMotion {
+            path: trip.dir.clone(),
+        }
+    })?;
+    let mut heading: Vec<f64> = theta.iter().map(|th| psi0 + th).collect();
+    let (mut correction_rms, mut correction_max) = (0.0, 0.0);
+    if let Some(local) = &options.local {
+        let body: Vec<[f64; 2]> = (0..n)
+            .map(|k| to_vehicle(horizontal[k][0], horizontal[k][1], heading[k]))
+            .collect();
+        // Straight driving: no sample within +-1 s outside the yaw-rate band.
+        let reach = (1.0 / dt).round() as usize;
+        let turning: Vec<usize> = (0..n)
+            .filter(|&k| wz[k].abs() > options.bias_band)
+            .collect();
+        let mut straight_w = weight.clone();
+        for &k in &turning {
+            for g in &mut straight_w[k.saturating_sub(reach)..(k + reach + 1).min(n)] {
+                *g = 0.0;
+            }
+        }
+        let phi = local_correction(&body, &straight_w, &template, &weight, dt, local);
+        correction_rms = (phi.iter().map(|p| p * p).sum::<f64>() / n as f64).sqrt();
+        correction_max = phi.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+        for (h, p) in heading.iter_mut().zip(&phi) {
+            *h += p;
+        }
+    }
+
+    let mut trace = VehicleTrace::zeros(dt, n);
+    for k in 0..n {
+        let [ax, ay] = to_vehicle(a[0][k], a[1][k], heading[k]);
+        let [wx, wy] = to_vehicle(w[0][k], w[1][k], heading[k]);
+        trace.accel[k] = [ax, ay, a[2][k]];
+        trace.omega[k] = [wx, wy, wz[k]];
+    }
+    let mut offsets = [0.0; 5];
+    for (c, o) in offsets.iter_mut().enumerate() {
+        let x: Vec<f64> = (0..n).map(|k| trace.channels(k)[c]).collect();
+        *o = mean(&x);
+    }
+    for k in 0..n {
+        for c in 0..3 {
+            trace.accel[k][c] -= offsets[c];
+        }
+        for c in 0..2 {
+            trace.omega[k][c] -= offsets[3 + c];
+        }
+    }
+    Ok(Conversion {
+        trace,
+        heading,
+        diagnostics: Diagnostics {
+            yaw_rate_bias: bias,
+            straight_fraction: straight as f64 / n as f64,
+            heading_offset: psi0,
+            correction_rms,
+            correction_max,
+            offsets,
+            reordered: [trip.accel.reordered, trip.gyro.reordered],
+            merged: [trip.accel.merged, trip.gyro.merged],
+        },
+    })
+}
+
+/// Mean of the six channels `[ax, ay, az, wx, wy, wz]` over the samples with
+/// `from_s <= t <= to_s` (`None` when no sample lies there).
+pub fn window_mean(trace: &VehicleTrace, from_s: f64, to_s: f64) -> Option<[f64; 6]> {
+    let mut sum = [0.0; 6];
+    let mut count = 0usize;
+    for k in 0..trace.len() {
+        if trace.t[k] >= from_s - 1e-9 && trace.t[k] <= to_s + 1e-9 {
+            for (s, v) in sum.iter_mut().zip(trace.channels(k)) {
+                *s += v;
+            }
+            count += 1;
+        }
+    }
+    (count > 0).then(|| sum.map(|s| s / count as f64))
+}
+
+/// The provenance lines written before the CSV header of a converted trip.
+pub fn provenance(trip_name: &str, options: &Options, d: &Diagnostics) -> Vec<String> {
+    let mut lines = vec![
+        format!(
+            "Driver Behavior Dataset (jair-jr/driverBehaviorDataset), trip {trip_name}: 2011 Honda Civic, phone on the windscreen."
+        ),
+        "Converted by washout_scenario::dbd (cargo run --release -- convert-dbd); see problems/drives/real-dbd.SOURCE.md.".to_string(),
+        "Vehicle frame x forward, y left, z up; a without gravity m/s^2, w rad/s; t = 0 at firstCollectionUptimeNanos.".to_string(),
+    ];
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "rate {} Hz, zero-phase low-pass {} Hz; yaw-rate bias {:.5} rad/s; heading at t=0 {:.2} deg from east; local correction rms {:.2} deg, max {:.2} deg",
+        options.rate_hz,
+        options.cutoff_hz,
+        d.yaw_rate_bias,
+        d.heading_offset.to_degrees(),
+        d.correction_rms.to_degrees(),
+        d.correction_max.to_degrees()
+    );
+    lines.push(s);
+    lines.push(format!(
+        "means removed: ax {:.4} ay {:.4} az {:.4} m/s^2, wx {:.5} wy {:.5} rad/s",
+        d.offsets[0], d.offsets[1], d.offsets[2], d.offsets[3], d.offsets[4]
+    ));
+    lines
+}
