@@ -1,11 +1,106 @@
 //! Converter of the public Driver Behavior Dataset (trips of a 2011 Honda Civic recorded by a
 //! phone on the windscreen) to scenario recordings `t,ax,ay,az,wx,wy,wz` in the vehicle frame.
 //!
-//! DOC_PLACEHOLDER
+//! # Input (one trip folder)
+//! * `aceleracaoLinear_terra.csv`, `giroscopio_terra.csv`: `timestamp,uptimeNanos,x,y,z`, the
+//!   phone's linear acceleration (gravity removed, m/s^2) and angular velocity (rad/s) in the
+//!   phone's *earth* frame (x east, y north, z up), about 51 Hz with jitter (steps 6-34 ms),
+//!   the two sensors on different timestamps. `acelerometro_terra.csv` is not read: it is the
+//!   linear acceleration plus `(0, 0, 9.80665)` exactly (checked on trip 17: difference
+//!   within 1e-9 m/s^2), no further information.
+//! * `groundTruth.csv`: `evento, inicio, fim` (event label, start and end in s since the
+//!   trip start): [`EventKind`].
+//! * `viagem.json`: `firstCollectionUptimeNanos`, the trip's time 0.
+//!
+//! # Method ([`convert`])
+//! 1. **Time.** `t = (uptimeNanos - firstCollectionUptimeNanos) 1e-9` s, so that the label
+//!    times line up; the wall-clock `timestamp` (whole seconds) is ignored. Rows are sorted by
+//!    uptime, rows sharing an uptime are averaged (both counted in [`Diagnostics`]; the three
+//!    trips have none), a step above [`MAX_SENSOR_GAP_S`] (0.5 s) is an error.
+//! 2. **Resampling.** Each sensor is interpolated linearly onto `t_k = k / rate_hz` (50 Hz,
+//!    the phone's own rate) from `t = 0` to the last time both sensors cover; before a
+//!    sensor's first sample (0.32 s into each trip) its first value is held.
+//! 3. **Low-pass.** Every channel goes through a second-order Butterworth low-pass run
+//!    forward and backward (zero phase, gain `1 / (1 + (f/fc)^4)` with prewarping, -6 dB at
+//!    `fc`, -24 dB per octave), `fc = 3 Hz`: driving manoeuvres and the body's pitch, roll and
+//!    heave modes (1-2 Hz) pass, braking onsets keep a 0.2 s rise; the phone mount's
+//!    vibration (horizontal 0.5-0.9 m/s^2 rms in steady driving) is sensor noise to a
+//!    washout and to the vestibular models and beyond what the platform renders. On trip 17
+//!    cut-offs of 1.5-3 Hz gave the same heading residual (below), 5 Hz a slightly worse one
+//!    and 8 Hz lost the heading (the yaw-rate noise then hides straight driving).
+//! 4. **Yaw-rate bias.** The vertical (earth z) rate has a bias (trip 17: -0.0102 rad/s,
+//!    4 rad over the trip). Removing it is right because the earth frame is fixed (north
+//!    referenced): on trip 17's straight-line events the lateral residual of the aligned
+//!    heading falls from 0.57 m/s^2 without the removal to 0.20 with it. Estimated without
+//!    labels by [`yaw_rate_bias`]: the mean of the samples within 0.03 rad/s of the estimate,
+//!    iterated from the median (straight driving; turns do not pull it). A fit of the bias
+//!    to trip 17's labelled straight events gives -0.0114 rad/s, the same to 1e-3 rad/s.
+//! 5. **Heading.** `psi(t) = psi0 + theta(t) + phi(t)`, the angle of the car's x axis from
+//!    east: `theta` the integrated bias-free yaw rate; `psi0` the offset that correlates the
+//!    lateral acceleration best with the yaw rate high-passed at 0.3 Hz ([`global_offset`],
+//!    closed form; the high-pass because the phone's data are high-passed, see below; with
+//!    the raw yaw rate the offset is 34 deg off on trip 17); `phi` a slowly varying
+//!    correction tracked over the whole drive ([`local_correction`], dynamic programming):
+//!    on a straight road the acceleration lies along x, in turns the lateral acceleration
+//!    has the sign of the yaw rate, and the correction is a random walk (0.05 rad/sqrt(s))
+//!    between 40 s windows. It absorbs the earth frame's heading errors (on trip 17 it takes
+//!    plateaus of about +19 deg and -6 to -18 deg alternating with the driving direction
+//!    between the U-turns: the compass-referenced frame's error depends on the car's heading)
+//!    and the residual yaw-rate drift (on trip 21 the correction grows past 90 deg over the
+//!    second half: a drift of 2e-3 rad/s, within what the bias estimate can tell apart from
+//!    curved roads). No label is used: the labels are the independent check.
+//! 6. **Vehicle frame.** `ax = cos psi a_e + sin psi a_n`, `ay = -sin psi a_e + cos psi a_n`,
+//!    `az = a_z`; the same rotation takes the earth-frame horizontal rates to the roll and
+//!    pitch rates `wx, wy` (the car's own tilt, a few degrees, is neglected); `wz` is the
+//!    bias-free vertical rate.
+//! 7. **Offsets.** The trip means of `ax, ay, az, wx, wy` are removed (a car that starts and
+//!    ends at rest on a level road has zero mean acceleration and zero mean roll and pitch
+//!    rate; a phone-frame sensor bias is constant in the vehicle frame), listed in
+//!    [`Diagnostics::offsets`] and in the CSV's comment lines.
+//!
+//! # What the phone's data cannot give: sustained accelerations
+//! The data set's earth-frame acceleration is the phone's accelerometer rotated by the phone's
+//! own attitude estimate, and that estimate follows the specific force within about a second:
+//! a sustained horizontal acceleration is taken for a tilt and vanishes from the horizontal
+//! channels. Measured on trip 17: an aggressive braking reads -4 m/s^2 at its onset and
+//! -1.3 m/s^2 one second later while the vertical channel rises by 1.1 m/s^2 (the magnitude
+//! of the specific force, invariant under the rotation, says about 5 m/s^2 of deceleration);
+//! the release shows as +3 m/s^2 decaying over 2-3 s; in a U-turn at 0.5 rad/s for 7 s the
+//! lateral acceleration reads about 0.5 m/s^2 at the entry, then near 0. The drives are
+//! therefore faithful in their onsets (the first second of every cue, the part a washout
+//! renders by translation) and high-passed beyond: sustained parts of braking, acceleration
+//! and cornering are missing (with a negative undershoot after the onset), and `az` carries
+//! the tilt error's `|f| - G` (up to about 1 m/s^2 during hard braking). Inverting the
+//! phone's filter was tried (a first-order complementary model, time constants 0.3-3 s) and
+//! did not reproduce the vertical channel well enough (correlation 0.6) to be trusted.
+//!
+//! # Checks (figures of trip 17; `cargo run --release -p washout-scenario --example
+//! # dbd_measure`)
+//! * Heading, held out: each of the 12 braking and acceleration events is converted with its
+//!   own samples (+-3 s) held out of the heading estimate ([`convert_holding_out`]); over the
+//!   onset windows `[start - 1, start + 1]` s the rms lateral acceleration is 0.061 m/s^2
+//!   against a mean longitudinal 1.27 m/s^2 (ratio 0.048, about 3 deg; 0.30 with `psi0`
+//!   alone, without the local correction).
+//! * Labels (tests in `crates/scenario/tests/dbd.rs`, all three trips): braking `ax < 0`,
+//!   acceleration `ax > 0` over the onset window (the labels start up to 1 s after the
+//!   onset, and the high-pass turns the later part of an acceleration negative); left turns
+//!   `ay > 0, wz > 0`, right turns `ay < 0, wz < 0`; lane changes both signs of `ay` in the
+//!   right order.
+//!
+//! # Parameters
+//! [`Options::default`] (50 Hz, 3 Hz, bias band 0.03 rad/s, template high-pass 0.3 Hz,
+//! windows +-20 s every 1 s, drift 0.05 rad/sqrt(s), noise 0.15 m/s^2) was chosen on trip 17
+//! only (the training trip) with `dbd_measure`; held-out residuals within 0.047-0.054 for
+//! window half widths 15-30 s and drifts 0.01-0.2. Trips 20 and 21 are validation data: they
+//! were looked at only for the label sign checks. Those checks made one change: the first
+//! local correction (independent windows, limited to +-45 deg) failed trip 21's acceleration
+//! signs where the heading drift exceeded 45 deg, and became the tracked correction above.
 
 mod filter;
 mod heading;
 mod read;
+#[cfg(test)]
+mod tests;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
