@@ -2,6 +2,7 @@
 pub mod bench;
 pub mod bound_cmd;
 pub mod compare;
+pub mod convert_cmd;
 pub mod drive;
 pub mod emulator_cmd;
 pub mod metrics;

@@ -30,6 +30,8 @@ enum Command {
     Drive(washout::drive::DriveArgs),
     /// Run an emulated Moog-compatible motion base on a UDP port.
     RigEmulator(washout::emulator_cmd::EmulatorArgs),
+    /// Convert a trip of the Driver Behavior Dataset to a vehicle-frame drive (CSV).
+    ConvertDbd(washout::convert_cmd::ConvertArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -43,6 +45,7 @@ fn main() -> std::process::ExitCode {
         Command::Bench(args) => washout::bench::main(args),
         Command::Drive(args) => washout::drive::main(args),
         Command::RigEmulator(args) => washout::emulator_cmd::main(args),
+        Command::ConvertDbd(args) => washout::convert_cmd::main(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

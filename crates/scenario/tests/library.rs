@@ -6,7 +6,7 @@ mod common;
 use common::{drives_dir, scenarios_dir};
 use washout_scenario::{library, read_csv, Motion, Scenario, DEFAULT_SCENARIO_TOML};
 
-const REQUIRED: [&str; 8] = [
+const REQUIRED: [&str; 11] = [
     "accel-0-50.toml",
     "accel-step.toml",
     "braking-60.toml",
@@ -14,6 +14,9 @@ const REQUIRED: [&str; 8] = [
     "mixed-drive.toml",
     "multisine.toml",
     "offroad-heave.toml",
+    "real-dbd-17.toml",
+    "real-dbd-20.toml",
+    "real-dbd-21.toml",
     "slalom.toml",
 ];
 

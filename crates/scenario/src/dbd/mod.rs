@@ -538,6 +538,38 @@ pub fn window_mean(trace: &VehicleTrace, from_s: f64, to_s: f64) -> Option<[f64;
     (count > 0).then(|| sum.map(|s| s / count as f64))
 }
 
+/// Reads the trip folder `dir`, converts it and writes the drive to `out` as a scenario CSV
+/// (4 decimals, the provenance lines of [`provenance`] as comments). Returns the conversion.
+///
+/// # Errors
+/// As [`convert_dir`]; [`DbdError::Io`] when `out` cannot be written.
+pub fn write_drive(dir: &Path, out: &Path, options: &Options) -> Result<Conversion, DbdError> {
+    let (_, conversion) = convert_dir(dir, options)?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| dir.display().to_string());
+    let lines = provenance(&name, options, &conversion.diagnostics);
+    let mut text = String::new();
+    for l in &lines {
+        text.push_str("# ");
+        text.push_str(l);
+        text.push('\n');
+    }
+    text.push_str(&crate::recording::to_csv_string(
+        &conversion.trace,
+        Some(DECIMALS),
+    ));
+    std::fs::write(out, text).map_err(|source| DbdError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    Ok(conversion)
+}
+
+/// Decimals of the written drives (error at most 0.5e-4 in every channel).
+pub const DECIMALS: usize = 4;
+
 /// The provenance lines written before the CSV header of a converted trip.
 pub fn provenance(trip_name: &str, options: &Options, d: &Diagnostics) -> Vec<String> {
     let mut lines = vec![
