@@ -191,9 +191,9 @@ pub fn local_correction(
                 continue;
             }
             let mut best = (f64::INFINITY, 0usize);
-            for d in 0..=MAX_JUMP {
+            for (d, jump) in jump_cost.iter().enumerate() {
                 for p in [(i + d) % GRID, (i + GRID - d) % GRID] {
-                    let v = cost[p] + jump_cost[d];
+                    let v = cost[p] + jump;
                     if v < best.0 {
                         best = (v, p);
                     }

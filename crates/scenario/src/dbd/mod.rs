@@ -24,8 +24,9 @@
 //!    forward and backward (zero phase, gain `1 / (1 + (f/fc)^4)` with prewarping, -6 dB at
 //!    `fc`, -24 dB per octave), `fc = 3 Hz`: driving manoeuvres and the body's pitch, roll and
 //!    heave modes (1-2 Hz) pass, braking onsets keep a 0.2 s rise; the phone mount's
-//!    vibration (horizontal 0.5-0.9 m/s^2 rms in steady driving) is sensor noise to a
-//!    washout and to the vestibular models and beyond what the platform renders. On trip 17
+//!    vibration (steady driving on trip 17: 0.6-0.9 m/s^2 rms horizontal, 0.5-0.8 of it above
+//!    about 3 Hz) is sensor noise to a washout and to the vestibular models and beyond what
+//!    the platform renders. On trip 17
 //!    cut-offs of 1.5-3 Hz gave the same heading residual (below), 5 Hz a slightly worse one
 //!    and 8 Hz lost the heading (the yaw-rate noise then hides straight driving).
 //! 4. **Yaw-rate bias.** The vertical (earth z) rate has a bias (trip 17: -0.0102 rad/s,
@@ -348,13 +349,13 @@ pub struct Diagnostics {
     pub straight_fraction: f64,
     /// Heading of the car's x axis from east at t = 0 (global offset), rad.
     pub heading_offset: f64,
-    /// RMS and largest magnitude of the local correction, rad.
+    /// RMS of the local correction, rad.
     pub correction_rms: f64,
     /// Largest magnitude of the local correction, rad.
     pub correction_max: f64,
     /// Means removed from `ax ay az wx wy` (vehicle frame), m/s^2 and rad/s.
     pub offsets: [f64; 5],
-    /// Rows sorted back into place / merged as duplicates: accelerometer, gyroscope.
+    /// Rows sorted back into place: accelerometer, gyroscope.
     pub reordered: [usize; 2],
     /// Rows merged because they shared an uptime: accelerometer, gyroscope.
     pub merged: [usize; 2],
@@ -498,12 +499,12 @@ pub fn convert_holding_out(
         let x: Vec<f64> = (0..n).map(|k| trace.channels(k)[c]).collect();
         *o = mean(&x);
     }
-    for k in 0..n {
-        for c in 0..3 {
-            trace.accel[k][c] -= offsets[c];
+    for (a, w) in trace.accel.iter_mut().zip(trace.omega.iter_mut()) {
+        for (v, o) in a.iter_mut().zip(&offsets[..3]) {
+            *v -= o;
         }
-        for c in 0..2 {
-            trace.omega[k][c] -= offsets[3 + c];
+        for (v, o) in w.iter_mut().zip(&offsets[3..]) {
+            *v -= o;
         }
     }
     Ok(Conversion {

@@ -295,8 +295,8 @@ pub fn parse_sensor(
         let count = (j - i) as f64;
         let mut mean = [0.0; 3];
         for s in &samples[i..j] {
-            for c in 0..3 {
-                mean[c] += s.2[c] / count;
+            for (m, v) in mean.iter_mut().zip(s.2) {
+                *m += v / count;
             }
         }
         if j - i > 1 {

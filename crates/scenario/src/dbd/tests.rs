@@ -313,13 +313,13 @@ fn a_rotated_known_motion_comes_back_in_the_vehicle_frame() {
     for (c_idx, want, tol) in channels {
         let mean_want = want.iter().sum::<f64>() / want.len() as f64;
         let mut err = 0.0f64;
-        for k in 250..tr.len() - 250 {
+        for (k, &want_k) in want.iter().enumerate().take(tr.len() - 250).skip(250) {
             let got = tr.channels(k)[c_idx];
             // The converter removes the trip mean of every channel but wz.
             let w = if c_idx == 5 {
-                want[k]
+                want_k
             } else {
-                want[k] - mean_want
+                want_k - mean_want
             };
             err = err.max((got - w).abs());
         }
