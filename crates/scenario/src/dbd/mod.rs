@@ -47,9 +47,9 @@
 //!    between 40 s windows. It absorbs the earth frame's heading errors (on trip 17 it takes
 //!    plateaus of about +19 deg and -6 to -18 deg alternating with the driving direction
 //!    between the U-turns: the compass-referenced frame's error depends on the car's heading)
-//!    and the residual yaw-rate drift (on trip 21 the correction grows past 90 deg over the
-//!    second half: a drift of 2e-3 rad/s, within what the bias estimate can tell apart from
-//!    curved roads). No label is used: the labels are the independent check.
+//!    and the residual yaw-rate drift (on trip 21 the correction reaches 108 deg in the second
+//!    half: a bias change the straight-driving estimate cannot tell apart from gently curved
+//!    roads). No label is used: the labels are the independent check.
 //! 6. **Vehicle frame.** `ax = cos psi a_e + sin psi a_n`, `ay = -sin psi a_e + cos psi a_n`,
 //!    `az = a_z`; the same rotation takes the earth-frame horizontal rates to the roll and
 //!    pitch rates `wx, wy` (the car's own tilt, a few degrees, is neglected); `wz` is the
