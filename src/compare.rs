@@ -13,6 +13,7 @@ use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use washout_cueing::Mode;
+use washout_scenario::ScenarioSet;
 pub use washout_sim::compare::{compare_runs, stem, CompareRow, CompareSetup};
 use washout_sim::Summary;
 
@@ -47,6 +48,92 @@ pub struct CompareArgs {
     /// `mpc.preview = true` as `washout run --preview` does).
     #[arg(long)]
     pub preview: bool,
+    /// Which scenarios of the protocol: `training`, `validation` or `all` (scenario key `set`).
+    #[arg(long, default_value = "all")]
+    pub set: SetFilter,
+    /// Also run the MPC with the oracle preview and print, per scenario and axis, the share of
+    /// the oracle's gain the causal MPC reaches: `(classical - mpc) / (classical - mpc_oracle)`
+    /// of the perceived specific-force RMSE.
+    #[arg(long)]
+    pub preview_share: bool,
+}
+
+/// `--set` of `washout compare`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SetFilter {
+    /// The training set only.
+    Training,
+    /// The validation set only.
+    Validation,
+    /// Every scenario.
+    All,
+}
+
+impl SetFilter {
+    fn keeps(self, set: ScenarioSet) -> bool {
+        match self {
+            SetFilter::All => true,
+            SetFilter::Training => set == ScenarioSet::Training,
+            SetFilter::Validation => set == ScenarioSet::Validation,
+        }
+    }
+}
+
+/// The files of `files` in the `filter` set (each scenario file's `set` key).
+pub fn select_set(files: Vec<PathBuf>, filter: SetFilter) -> Result<Vec<PathBuf>, AppError> {
+    let mut kept = Vec::with_capacity(files.len());
+    for f in files {
+        if filter.keeps(washout_scenario::Scenario::from_file(&f)?.set) {
+            kept.push(f);
+        }
+    }
+    if kept.is_empty() {
+        return Err(format!("no scenario in the {filter:?} set among the files given").into());
+    }
+    Ok(kept)
+}
+
+/// Share of the oracle preview's gain reached by the causal MPC, per axis x, y:
+/// `(classical - mpc) / (classical - oracle)`; `None` where the oracle gains less than
+/// [`CHANGE_FLOOR`] over the classical washout.
+pub fn preview_share(classical: &Summary, mpc: &Summary, oracle: &Summary) -> [Option<f64>; 2] {
+    [0, 1].map(|a| {
+        let (c, m, o) = (
+            classical.rmse_perceived_f[a],
+            mpc.rmse_perceived_f[a],
+            oracle.rmse_perceived_f[a],
+        );
+        (c - o >= CHANGE_FLOOR).then(|| (c - m) / (c - o))
+    })
+}
+
+/// The preview-share table of `--preview-share`.
+fn format_preview_share(rows: &[CompareRow], oracle: &[CompareRow]) -> String {
+    let find = |file: &str, mode: Mode| {
+        rows.iter()
+            .find(|r| r.file == file && r.summary.mode == mode.to_string())
+    };
+    let mut out =
+        String::from("scenario                set         oracle_fx oracle_fy share_x share_y\n");
+    let f = |v: Option<f64>| v.map(|x| format!("{x:.2}")).unwrap_or_else(|| "-".into());
+    for o in oracle {
+        let (Some(c), Some(m)) = (find(&o.file, Mode::Classical), find(&o.file, Mode::Mpc)) else {
+            continue;
+        };
+        let share = preview_share(&c.summary, &m.summary, &o.summary);
+        let _ = writeln!(
+            out,
+            "{:<23} {:<11} {:>9.3} {:>9.3} {:>7} {:>7}",
+            o.file,
+            o.set.to_string(),
+            o.summary.rmse_perceived_f[0],
+            o.summary.rmse_perceived_f[1],
+            f(share[0]),
+            f(share[1])
+        );
+    }
+    out.push_str("share: (classical - mpc) / (classical - mpc with the oracle preview) of the perceived f RMSE; 1 = all of the oracle's gain, - = the oracle gains nothing.\n");
+    out
 }
 
 /// The library folder: `problems/scenarios` under the current directory if it exists, else
@@ -126,9 +213,10 @@ pub fn change_percent(new: f64, base: f64) -> Option<f64> {
 /// Smallest base RMSE for a percent change, m/s² (1 mm/s², far below perception thresholds).
 pub const CHANGE_FLOOR: f64 = 1e-3;
 
-const HEADER: [&str; 17] = [
-    "scenario", "mode", "rmse_fx", "rmse_fy", "rmse_fz", "corr_x", "corr_y", "rmse_wr", "rmse_wp",
-    "rmse_wy", "stroke%", "viol", "false_w", "fallbk", "p99_us", "dfx%", "dfy%",
+const HEADER: [&str; 21] = [
+    "scenario", "mode", "rmse_fx", "rmse_fy", "rmse_fz", "corr_x", "corr_y", "lag_x", "lag_y",
+    "exc_x%", "exc_y%", "rmse_wr", "rmse_wp", "rmse_wy", "stroke%", "viol", "false_w", "fallbk",
+    "p99_us", "dfx%", "dfy%",
 ];
 
 /// One table line's figures (strings), from a summary or a mean.
@@ -136,21 +224,58 @@ struct Line {
     cells: Vec<String>,
 }
 
-#[allow(clippy::too_many_arguments)]
-fn line(
-    name: &str,
-    mode: &str,
+/// The figures of one line: a run's, or the means of several.
+struct Figures {
     f: [f64; 3],
     corr: [Option<f64>; 2],
+    lag: [Option<f64>; 2],
+    exceed: [f64; 2],
     w: [f64; 3],
     stroke: f64,
     viol: usize,
     false_w: f64,
     fallbacks: usize,
     p99: f64,
-    change: Option<[Option<f64>; 2]>,
-) -> Line {
+}
+
+impl Figures {
+    fn of(s: &Summary) -> Figures {
+        Figures {
+            f: s.rmse_perceived_f,
+            corr: [s.corr_perceived_f[0], s.corr_perceived_f[1]],
+            lag: [s.lag_perceived_f_s[0], s.lag_perceived_f_s[1]],
+            exceed: [s.exceed_perceived_f[0], s.exceed_perceived_f[1]],
+            w: s.rmse_perceived_w,
+            stroke: s.max_stroke_fraction,
+            viol: s.stroke_violations,
+            false_w: s.max_false_rotation_rate_deg_s,
+            fallbacks: s.fallbacks,
+            p99: s.tick_us.p99,
+        }
+    }
+
+    /// Means (sums for the counts) over `sel`.
+    fn mean(sel: &[&Summary]) -> Figures {
+        let m = |g: &dyn Fn(&Summary) -> f64| mean(sel.iter().map(|s| g(s)));
+        let mo = |g: &dyn Fn(&Summary) -> Option<f64>| mean_opt(sel.iter().map(|s| g(s)));
+        Figures {
+            f: [0, 1, 2].map(|a| m(&|s| s.rmse_perceived_f[a])),
+            corr: [0, 1].map(|a| mo(&|s| s.corr_perceived_f[a])),
+            lag: [0, 1].map(|a| mo(&|s| s.lag_perceived_f_s[a])),
+            exceed: [0, 1].map(|a| m(&|s| s.exceed_perceived_f[a])),
+            w: [0, 1, 2].map(|a| m(&|s| s.rmse_perceived_w[a])),
+            stroke: m(&|s| s.max_stroke_fraction),
+            viol: sel.iter().map(|s| s.stroke_violations).sum(),
+            false_w: m(&|s| s.max_false_rotation_rate_deg_s),
+            fallbacks: sel.iter().map(|s| s.fallbacks).sum(),
+            p99: m(&|s| s.tick_us.p99),
+        }
+    }
+}
+
+fn line(name: &str, mode: &str, g: &Figures, change: Option<[Option<f64>; 2]>) -> Line {
     let c = |x: Option<f64>| x.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
+    let l = |x: Option<f64>| x.map(|v| format!("{v:.2}")).unwrap_or_else(|| "-".into());
     // Empty on rows without a comparison; `-` where the classical RMSE is below CHANGE_FLOOR.
     let pc = |i: usize| match change {
         None => String::new(),
@@ -162,19 +287,23 @@ fn line(
         cells: vec![
             name.to_string(),
             mode.to_string(),
-            format!("{:.3}", f[0]),
-            format!("{:.3}", f[1]),
-            format!("{:.3}", f[2]),
-            c(corr[0]),
-            c(corr[1]),
-            format!("{:.2}", w[0].to_degrees()),
-            format!("{:.2}", w[1].to_degrees()),
-            format!("{:.2}", w[2].to_degrees()),
-            format!("{:.1}", 100.0 * stroke),
-            viol.to_string(),
-            format!("{false_w:.2}"),
-            fallbacks.to_string(),
-            format!("{p99:.1}"),
+            format!("{:.3}", g.f[0]),
+            format!("{:.3}", g.f[1]),
+            format!("{:.3}", g.f[2]),
+            c(g.corr[0]),
+            c(g.corr[1]),
+            l(g.lag[0]),
+            l(g.lag[1]),
+            format!("{:.1}", 100.0 * g.exceed[0]),
+            format!("{:.1}", 100.0 * g.exceed[1]),
+            format!("{:.2}", g.w[0].to_degrees()),
+            format!("{:.2}", g.w[1].to_degrees()),
+            format!("{:.2}", g.w[2].to_degrees()),
+            format!("{:.1}", 100.0 * g.stroke),
+            g.viol.to_string(),
+            format!("{:.2}", g.false_w),
+            g.fallbacks.to_string(),
+            format!("{:.1}", g.p99),
             pc(0),
             pc(1),
         ],
@@ -198,68 +327,54 @@ pub fn format_table(rows: &[CompareRow]) -> String {
             ]),
             _ => None,
         };
-        lines.push(line(
-            &r.file,
-            &s.mode,
-            s.rmse_perceived_f,
-            [s.corr_perceived_f[0], s.corr_perceived_f[1]],
-            s.rmse_perceived_w,
-            s.max_stroke_fraction,
-            s.stroke_violations,
-            s.max_false_rotation_rate_deg_s,
-            s.fallbacks,
-            s.tick_us.p99,
-            change,
-        ));
+        lines.push(line(&r.file, &s.mode, &Figures::of(s), change));
     }
     let n_runs = lines.len();
     lines.extend(mean_lines(rows));
     render(&lines, n_runs)
 }
 
-/// The `mean` rows, one per mode in order of first appearance.
+/// The mean rows: per set (`mean` alone when every run is in one set, else `mean-training` and
+/// `mean-validation`), one per mode in order of first appearance.
 fn mean_lines(rows: &[CompareRow]) -> Vec<Line> {
     let mpc_name = Mode::Mpc.to_string();
-    let mut lines = Vec::new();
+    let mut sets: Vec<ScenarioSet> = Vec::new();
     let mut modes: Vec<&str> = Vec::new();
     for r in rows {
+        if !sets.contains(&r.set) {
+            sets.push(r.set);
+        }
         if !modes.contains(&r.summary.mode.as_str()) {
             modes.push(&r.summary.mode);
         }
     }
-    let mut mean_f = Vec::new();
-    for m in &modes {
-        let sel: Vec<&Summary> = rows
-            .iter()
-            .map(|r| &r.summary)
-            .filter(|s| s.mode == *m)
-            .collect();
-        let f = [0, 1, 2].map(|a| mean(sel.iter().map(|s| s.rmse_perceived_f[a])));
-        let w = [0, 1, 2].map(|a| mean(sel.iter().map(|s| s.rmse_perceived_w[a])));
-        let corr = [0, 1].map(|a| mean_opt(sel.iter().map(|s| s.corr_perceived_f[a])));
-        mean_f.push((*m, f));
-        let change = match mean_f
-            .iter()
-            .find(|(mm, _)| *mm == Mode::Classical.to_string())
-        {
-            Some((_, cf)) if *m == mpc_name => {
-                Some([change_percent(f[0], cf[0]), change_percent(f[1], cf[1])])
-            }
-            _ => None,
+    sets.sort_by_key(|s| *s != ScenarioSet::Training);
+    let mut lines = Vec::new();
+    for set in &sets {
+        let label = if sets.len() == 1 {
+            "mean".to_string()
+        } else {
+            format!("mean-{set}")
         };
-        lines.push(line(
-            "mean",
-            m,
-            f,
-            corr,
-            w,
-            mean(sel.iter().map(|s| s.max_stroke_fraction)),
-            sel.iter().map(|s| s.stroke_violations).sum(),
-            mean(sel.iter().map(|s| s.max_false_rotation_rate_deg_s)),
-            sel.iter().map(|s| s.fallbacks).sum(),
-            mean(sel.iter().map(|s| s.tick_us.p99)),
-            change,
-        ));
+        let mut classical_f = None;
+        for m in &modes {
+            let sel: Vec<&Summary> = rows
+                .iter()
+                .filter(|r| r.set == *set && r.summary.mode == *m)
+                .map(|r| &r.summary)
+                .collect();
+            let g = Figures::mean(&sel);
+            if *m == Mode::Classical.to_string() {
+                classical_f = Some(g.f);
+            }
+            let change = match classical_f {
+                Some(cf) if *m == mpc_name => {
+                    Some([change_percent(g.f[0], cf[0]), change_percent(g.f[1], cf[1])])
+                }
+                _ => None,
+            };
+            lines.push(line(&label, m, &g, change));
+        }
     }
     lines
 }
@@ -303,8 +418,10 @@ fn render(lines: &[Line], n_runs: usize) -> String {
          (- = a constant signal); rmse_w: perceived angular velocity RMSE roll/pitch/yaw, deg/s;\n\
          stroke%: largest stroke fraction used; viol: ticks outside the stroke; false_w: largest \
          false rotation rate, deg/s; fallbk: MPC fallback ticks; p99_us: 99th percentile tick time;\n\
-         dfx%/dfy%: MPC rmse_f change vs classical (negative = better; - = no classical cue). mean rows: means, counts \
-         (viol, fallbk) summed.\n",
+         lag: cross-correlation lag of the simulator's perceived f behind the vehicle's, s; exc%: share of ticks \
+         with a perceived f error above [perception] error_threshold;\n\
+         dfx%/dfy%: MPC rmse_f change vs classical (negative = better; - = no classical cue). mean rows: means per set \
+         (training, validation), counts (viol, fallbk) summed.\n",
     );
     out
 }
@@ -357,7 +474,10 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
     if args.modes.is_empty() {
         return Err("--modes: give at least one of classical, mpc".into());
     }
-    let files = scenario_files(&args.scenarios, args.library.as_deref())?;
+    let files = select_set(
+        scenario_files(&args.scenarios, args.library.as_deref())?,
+        args.set,
+    )?;
     let setup = CompareSetup {
         platform: args.files.platform(),
         config: args.files.config(),
@@ -366,6 +486,14 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
     };
     let rows = run_all(&files, &args.modes, &setup, true)?;
     print!("{}", format_table(&rows));
+    if args.preview_share {
+        let oracle_setup = CompareSetup {
+            preview: true,
+            ..setup.clone()
+        };
+        let oracle = run_all(&files, &[Mode::Mpc], &oracle_setup, true)?;
+        print!("{}", format_preview_share(&rows, &oracle));
+    }
     if let Some(p) = &args.json {
         let json = serde_json::to_string_pretty(&rows).map_err(|source| AppError::Json {
             path: p.clone(),
@@ -379,4 +507,35 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
         println!("wrote {}", p.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn summary(fx: f64, fy: f64) -> Summary {
+        let mut s: Summary = serde_json::from_str(
+            r#"{"scenario":"s","mode":"mpc","duration_s":1,"rate_hz":100,
+            "rmse_perceived_f":[0,0,0],"corr_perceived_f":[null,null,null],
+            "lag_perceived_f_s":[null,null,null],"exceed_perceived_f":[0,0,0],
+            "rmse_perceived_w":[0,0,0],"max_stroke_fraction":0,"stroke_violations":0,
+            "pose_limit_violations":0,"max_false_rotation_rate_deg_s":0,"max_piston_speed":0,
+            "non_finite_outputs":0,"fallbacks":0,"tick_us":{"p50":0,"p99":0,"max":0}}"#,
+        )
+        .unwrap();
+        s.rmse_perceived_f = [fx, fy, 0.0];
+        s
+    }
+
+    #[test]
+    fn preview_share_hand_worked() {
+        // x: classical 1.0, mpc 0.8, oracle 0.5 -> 0.2 / 0.5 = 0.4; y: the oracle gains nothing.
+        let share = preview_share(&summary(1.0, 0.3), &summary(0.8, 0.2), &summary(0.5, 0.3));
+        assert!((share[0].unwrap() - 0.4).abs() < 1e-12);
+        assert_eq!(share[1], None);
+        // An MPC worse than the classical has a negative share.
+        let share = preview_share(&summary(1.0, 1.0), &summary(1.2, 0.5), &summary(0.6, 0.0));
+        assert!((share[0].unwrap() + 0.5).abs() < 1e-12);
+        assert!((share[1].unwrap() - 0.5).abs() < 1e-12);
+    }
 }

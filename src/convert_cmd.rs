@@ -30,7 +30,7 @@ pub struct ConvertArgs {
 }
 
 /// `washout convert-dbd`.
-pub fn main(args: ConvertArgs) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+pub fn main(args: ConvertArgs) -> Result<(), crate::error::AppError> {
     let options = Options {
         rate_hz: args.rate_hz,
         cutoff_hz: args.cutoff_hz,

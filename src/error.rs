@@ -26,6 +26,9 @@ pub enum AppError {
     /// A scenario or recording.
     #[error(transparent)]
     Scenario(#[from] washout_scenario::ScenarioError),
+    /// Converting a Driver Behavior Dataset trip.
+    #[error(transparent)]
+    Dbd(#[from] washout_scenario::dbd::DbdError),
     /// A platform file.
     #[error(transparent)]
     Platform(#[from] washout_kinematics::PlatformError),

@@ -34,6 +34,7 @@ use washout_cueing::classical::ClassicalConfig;
 use washout_cueing::Mode;
 
 use crate::compare::{format_table, scenario_files, CompareRow};
+use washout_scenario::ScenarioSet;
 use washout_sim::parallel::map_in_order;
 use washout_sim::Summary;
 use washout_sim::{load, Loaded, MotionSource};
@@ -514,6 +515,23 @@ pub fn main(args: TuneArgs) -> Result<(), AppError> {
             .map_err(|e| AppError::from(format!("{}: {e}", f.display())))
         })
         .collect::<Result<Vec<_>, _>>()?;
+    // The protocol: every tuning choice on the training set only.
+    let (scenarios, files): (Vec<Loaded>, Vec<PathBuf>) = scenarios
+        .into_iter()
+        .zip(files)
+        .filter(|(l, f)| {
+            let training = l.set == ScenarioSet::Training;
+            if !training {
+                eprintln!("skipping {} (validation set: never tuned on)", f.display());
+            }
+            training
+        })
+        .unzip();
+    if scenarios.is_empty() {
+        return Err(
+            "no training scenarios to tune on (every file given is in the validation set)".into(),
+        );
+    }
     let start = start_point();
     let t0 = std::time::Instant::now();
     let res = search(&scenarios, &start, args.jobs, args.sweeps, |l| {
@@ -535,6 +553,7 @@ pub fn main(args: TuneArgs) -> Result<(), AppError> {
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default(),
+            set: ScenarioSet::Training,
             summary: s.clone(),
         })
         .collect();

@@ -238,7 +238,16 @@ pub struct VestibularConfig {
     pub canal_neural_lag: Option<bool>,
     /// Explicit parameters, required with `model = "custom"` and refused otherwise.
     pub custom: Option<CustomVestibular>,
+    /// Evaluation only (the `[perception]` table; ignored in `[mpc] vestibular`): a perceived
+    /// specific-force error larger than this (otolith-output units, m/s² for Telban & Cardullo's
+    /// unit-gain otolith) counts as noticed in the metric `exceed_perceived_f`. Default
+    /// [`DEFAULT_ERROR_THRESHOLD`].
+    pub error_threshold: Option<f64>,
 }
+
+/// Default of [`VestibularConfig::error_threshold`]: 0.17, the surge/sway specific-force
+/// perception threshold of about 0.17 m/s² used in the motion-cueing literature, in model units.
+pub const DEFAULT_ERROR_THRESHOLD: f64 = 0.17;
 
 impl VestibularConfig {
     /// A configuration for one of the published models with default options.
@@ -249,6 +258,11 @@ impl VestibularConfig {
         }
     }
 
+    /// The perceived-error threshold of the evaluation ([`VestibularConfig::error_threshold`]).
+    pub fn error_threshold(&self) -> f64 {
+        self.error_threshold.unwrap_or(DEFAULT_ERROR_THRESHOLD)
+    }
+
     /// Check the configuration (same checks as [`VestibularConfig::params`]).
     pub fn validate(&self) -> Result<(), PerceptionError> {
         self.params().map(|_| ())
@@ -257,6 +271,14 @@ impl VestibularConfig {
     /// Resolve to validated parameters and their transfer functions.
     pub fn params(&self) -> Result<VestibularParams, PerceptionError> {
         use VestibularModelKind as M;
+        if let Some(v) = self.error_threshold {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(PerceptionError::InvalidParameter {
+                    field: "error_threshold".into(),
+                    value: v,
+                });
+            }
+        }
         if self.model != M::Custom && self.custom.is_some() {
             return Err(PerceptionError::UnexpectedCustom { model: self.model });
         }

@@ -46,7 +46,7 @@ mod tracker;
 
 pub use config::{
     CanalParams, CustomVestibular, OtolithParams, VestibularConfig, VestibularModelKind,
-    VestibularParams,
+    VestibularParams, DEFAULT_ERROR_THRESHOLD,
 };
 pub use model::{Perceived, VestibularModel};
 pub use tracker::{PerceptionTracker, TrackedPerception};

@@ -15,6 +15,8 @@
 //!                                                  # absent = the default platform
 //! config = "../configs/classical.toml"             # optional controller config, relative
 //! rate_hz = 100                                    # optional, default 100, [1, 10000]
+//! set = "validation"                               # optional: "training" (default) or
+//!                                                  # "validation" (never used for tuning)
 //! duration_s = 9.0                                 # required for [[profile]]; for csv
 //!                                                  # optional (absent = the recording's length)
 //! # the motion: EITHER a recording ...
@@ -80,6 +82,6 @@ pub use error::ScenarioError;
 pub use profile::{Axis, Component};
 pub use recording::{parse_csv, read_csv, to_csv_string, write_csv, write_csv_with};
 pub use scenario::{
-    library, Motion, Scenario, DEFAULT_RATE_HZ, DEFAULT_SCENARIO_TOML, MAX_DURATION_S,
+    library, Motion, Scenario, ScenarioSet, DEFAULT_RATE_HZ, DEFAULT_SCENARIO_TOML, MAX_DURATION_S,
 };
 pub use trace::{VehicleTrace, CHANNELS, MAX_ACCEL, MAX_OMEGA};

@@ -29,6 +29,27 @@ pub enum Motion {
     Profile(Vec<Component>),
 }
 
+/// Which side of the evaluation protocol a scenario is on (README, "Real drives"): every tuning
+/// choice is made on the training set; the validation set is only reported on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScenarioSet {
+    /// Used for tuning and choices (the default).
+    #[default]
+    Training,
+    /// Never used for any tuning choice; reported on.
+    Validation,
+}
+
+impl std::fmt::Display for ScenarioSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ScenarioSet::Training => "training",
+            ScenarioSet::Validation => "validation",
+        })
+    }
+}
+
 /// A parsed scenario. Paths are resolved against the scenario file's directory; the platform
 /// and controller config files are not read here.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,6 +71,8 @@ pub struct Scenario {
     pub duration_s: Option<f64>,
     /// The vehicle motion.
     pub motion: Motion,
+    /// Training or validation (key `set`, default training).
+    pub set: ScenarioSet,
 }
 
 #[derive(Deserialize)]
@@ -69,6 +92,8 @@ struct RawScenario {
     csv: Option<String>,
     #[serde(default)]
     profile: Option<Vec<Component>>,
+    #[serde(default)]
+    set: ScenarioSet,
 }
 
 impl Scenario {
@@ -167,6 +192,7 @@ impl Scenario {
             config: raw.config.as_deref().map(resolve),
             rate_hz,
             duration_s: raw.duration_s,
+            set: raw.set,
             motion,
         })
     }

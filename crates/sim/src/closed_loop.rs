@@ -12,7 +12,7 @@ use washout_kinematics::{Platform, Pose};
 use washout_perception::{PerceptionTracker, TrackedPerception};
 use washout_scenario::VehicleTrace;
 
-use crate::metrics::{false_rotation_rate, PairStats, Summary, TickTimes};
+use crate::metrics::{cross_correlation_lag, false_rotation_rate, PairStats, Summary, TickTimes};
 use crate::record::TickRecord;
 
 /// Options of an offline run.
@@ -75,6 +75,12 @@ pub enum SimError {
 /// Running figures of merit of a run (see [`Summary`]).
 #[derive(Debug, Default)]
 struct Tally {
+    /// Perceived specific force per axis, vehicle and simulator (for the lag).
+    series_f: [(Vec<f64>, Vec<f64>); 3],
+    /// `[perception] error_threshold`.
+    threshold: f64,
+    /// Ticks whose perceived error exceeds the threshold, per axis.
+    exceed: [usize; 3],
     pf: [PairStats; 3],
     pw: [PairStats; 3],
     max_frac: f64,
@@ -124,6 +130,11 @@ impl Tally {
     /// Count the perceived motion of one tick; returns the false rotation rate, deg/s.
     fn perception(&mut self, p: &TrackedPerception, vehicle: &VehicleMotion) -> f64 {
         for a in 0..3 {
+            self.series_f[a].0.push(p.vehicle.f[a]);
+            self.series_f[a].1.push(p.simulator.f[a]);
+            if (p.simulator.f[a] - p.vehicle.f[a]).abs() > self.threshold {
+                self.exceed[a] += 1;
+            }
             self.pf[a].push(p.vehicle.f[a], p.simulator.f[a]);
             self.pw[a].push(p.vehicle.w[a], p.simulator.w[a]);
         }
@@ -135,6 +146,8 @@ impl Tally {
 
     fn summary(self, name: &str, mode: Mode, n: usize, dt: f64, ticks: &mut [f64]) -> Summary {
         let pf = &self.pf;
+        let lag = |a: usize| cross_correlation_lag(&self.series_f[a].0, &self.series_f[a].1, dt);
+        let counted = self.series_f[0].0.len().max(1) as f64;
         Summary {
             scenario: name.to_string(),
             mode: mode.to_string(),
@@ -146,6 +159,8 @@ impl Tally {
                 pf[1].correlation(),
                 pf[2].correlation(),
             ],
+            lag_perceived_f_s: [lag(0), lag(1), lag(2)],
+            exceed_perceived_f: self.exceed.map(|e| e as f64 / counted),
             rmse_perceived_w: [self.pw[0].rmse(), self.pw[1].rmse(), self.pw[2].rmse()],
             max_stroke_fraction: self.max_frac,
             stroke_violations: self.stroke_viol,
@@ -265,7 +280,15 @@ pub fn simulate(
     let mut rows = Vec::with_capacity(if opts.keep_rows { n } else { 0 });
     let mut ticks = Vec::with_capacity(n);
     let mut exported = Vec::new();
-    let mut tally = Tally::default();
+    let mut tally = Tally {
+        threshold: config.perception.error_threshold(),
+        series_f: Default::default(),
+        ..Tally::default()
+    };
+    for (r, s) in &mut tally.series_f {
+        r.reserve(n);
+        s.reserve(n);
+    }
     let horizon = (PREVIEW_S / dt).ceil() as usize;
     let every = opts.export_every.max(1);
     for k in 0..n {
@@ -407,5 +430,34 @@ mod tests {
         };
         let r = simulate("step", &trace, &platform, &tight, Mode::Mpc, &rt).unwrap();
         assert_eq!(r.summary.fallbacks, trace.t.len());
+    }
+
+    /// The exceedance fraction counts exactly the ticks whose perceived error (from the written
+    /// rows) is above the threshold, and the lag is within the searched window.
+    #[test]
+    fn exceedance_counts_the_rows_above_the_threshold() {
+        let (trace, platform, mut config) = step_trace(600);
+        let opts = SimOptions {
+            keep_rows: true,
+            ..SimOptions::default()
+        };
+        for threshold in [0.05, 0.17, 1e9] {
+            config.perception.error_threshold = Some(threshold);
+            let r = simulate("step", &trace, &platform, &config, Mode::Classical, &opts).unwrap();
+            let above = r
+                .rows
+                .iter()
+                .filter(|x| (x.psim_fx - x.pref_fx).abs() > threshold)
+                .count();
+            let expected = above as f64 / r.rows.len() as f64;
+            assert!((r.summary.exceed_perceived_f[0] - expected).abs() < 1e-12);
+            if threshold > 1e6 {
+                assert_eq!(r.summary.exceed_perceived_f, [0.0; 3]);
+            } else {
+                assert!(expected > 0.0, "the step is noticed at {threshold}");
+            }
+            let lag = r.summary.lag_perceived_f_s[0].unwrap();
+            assert!((-crate::metrics::MAX_LEAD_S..=crate::metrics::MAX_LAG_S).contains(&lag));
+        }
     }
 }

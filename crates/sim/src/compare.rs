@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use washout_cueing::Mode;
+use washout_scenario::ScenarioSet;
 
 use crate::closed_loop::{simulate, SimError, SimOptions};
 use crate::load::{load, LoadError, MotionSource};
@@ -14,6 +15,8 @@ use crate::parallel::map_in_order;
 pub struct CompareRow {
     /// Short label: the scenario file's stem.
     pub file: String,
+    /// Training or validation.
+    pub set: ScenarioSet,
     /// The run's summary.
     #[serde(flatten)]
     pub summary: Summary,
@@ -98,6 +101,7 @@ pub fn compare_runs(
             })?;
         Ok(CompareRow {
             file: stem(file),
+            set: l.set,
             summary: res.summary,
         })
     };

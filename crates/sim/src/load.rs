@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use washout_cueing::{CueingConfig, CueingError};
 use washout_kinematics::{Platform, PlatformError};
-use washout_scenario::{read_csv, Scenario, ScenarioError, VehicleTrace};
+use washout_scenario::{read_csv, Scenario, ScenarioError, ScenarioSet, VehicleTrace};
 
 /// Where the vehicle motion comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,6 +39,8 @@ pub struct Loaded {
     pub platform: Platform,
     /// The controller configuration.
     pub config: CueingConfig,
+    /// Training or validation (a recording given by itself counts as training).
+    pub set: ScenarioSet,
 }
 
 /// Why loading failed; every variant names the file.
@@ -63,13 +65,19 @@ pub fn load(
     platform: Option<&Path>,
     config: Option<&Path>,
 ) -> Result<Loaded, LoadError> {
-    let (name, trace, sc_platform, sc_config) = match source {
+    let (name, trace, sc_platform, sc_config, set) = match source {
         MotionSource::Csv { path, rate_hz } => {
             let name = path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "input".into());
-            (name, read_csv(path, *rate_hz)?, None, None)
+            (
+                name,
+                read_csv(path, *rate_hz)?,
+                None,
+                None,
+                ScenarioSet::Training,
+            )
         }
         MotionSource::Scenario(file) => {
             let sc = match file {
@@ -82,6 +90,7 @@ pub fn load(
                 trace,
                 sc.platform.clone(),
                 sc.config.clone(),
+                sc.set,
             )
         }
     };
@@ -98,5 +107,6 @@ pub fn load(
         trace,
         platform,
         config,
+        set,
     })
 }

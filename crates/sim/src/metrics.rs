@@ -1,6 +1,6 @@
 //! Figures of merit of a run: perceived-motion errors and shape correlation, stroke usage, false
 //! cues and compute time.
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Running sums for the root-mean-square error and Pearson correlation of two signals.
 #[derive(Debug, Clone, Copy, Default)]
@@ -49,7 +49,7 @@ impl PairStats {
 }
 
 /// Percentiles of compute time, µs.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct TickTimes {
     /// Median.
     pub p50: f64,
@@ -90,8 +90,41 @@ pub fn false_rotation_rate(w_sim: &[f64; 3], w_veh: &[f64; 3]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Largest lag searched by [`cross_correlation_lag`], s: the simulator behind the vehicle.
+pub const MAX_LAG_S: f64 = 3.0;
+/// Largest lead searched by [`cross_correlation_lag`], s: the simulator ahead (with a preview).
+pub const MAX_LEAD_S: f64 = 2.0;
+
+/// The lag (s) at which the simulator's signal best matches the vehicle's: the shift `L` in
+/// `[-MAX_LEAD_S, MAX_LAG_S]` maximising the Pearson correlation of `reference(t)` with
+/// `sim(t + L)` over their overlap (positive = the simulator lags). `None` when either signal is
+/// constant or the overlap has fewer than two samples at every shift.
+pub fn cross_correlation_lag(reference: &[f64], sim: &[f64], dt: f64) -> Option<f64> {
+    let n = reference.len().min(sim.len()) as isize;
+    let max_lag = (MAX_LAG_S / dt).round() as isize;
+    let max_lead = (MAX_LEAD_S / dt).round() as isize;
+    let mut best: Option<(f64, isize)> = None;
+    for lag in -max_lead..=max_lag {
+        let (r0, s0) = if lag >= 0 { (0, lag) } else { (-lag, 0) };
+        let len = n - lag.abs();
+        if len < 2 {
+            continue;
+        }
+        let mut stats = PairStats::default();
+        for k in 0..len {
+            stats.push(reference[(r0 + k) as usize], sim[(s0 + k) as usize]);
+        }
+        if let Some(c) = stats.correlation() {
+            if best.is_none_or(|(b, _)| c > b) {
+                best = Some((c, lag));
+            }
+        }
+    }
+    best.map(|(_, lag)| lag as f64 * dt)
+}
+
 /// `summary.json` of a run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,
@@ -105,6 +138,12 @@ pub struct Summary {
     pub rmse_perceived_f: [f64; 3],
     /// Pearson correlation of perceived specific force (null where a signal is constant).
     pub corr_perceived_f: [Option<f64>; 3],
+    /// Cross-correlation lag of the simulator's perceived specific force behind the vehicle's,
+    /// per axis, s ([`cross_correlation_lag`]; null where a signal is constant).
+    pub lag_perceived_f_s: [Option<f64>; 3],
+    /// Fraction of ticks whose perceived specific-force error exceeds `[perception]
+    /// error_threshold` in magnitude, per axis.
+    pub exceed_perceived_f: [f64; 3],
     /// RMSE of perceived angular velocity, roll pitch yaw, rad/s.
     pub rmse_perceived_w: [f64; 3],
     /// Largest fraction of a piston's stroke used (1 = at a limit).
@@ -149,6 +188,29 @@ mod tests {
             a.push(r, y);
         }
         assert!((a.correlation().unwrap() + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn lag_of_a_shifted_signal_is_the_shift() {
+        let dt = 0.01;
+        let r: Vec<f64> = (0..3000)
+            .map(|k| {
+                let t = k as f64 * dt;
+                (0.7 * t).sin() + 0.5 * (2.3 * t).sin() + 0.2 * (5.1 * t).cos()
+            })
+            .collect();
+        for shift in [-120isize, -1, 0, 37, 250] {
+            // sim(t) = r(t - shift dt): the simulator lags by shift ticks.
+            let sim: Vec<f64> = (0..r.len() as isize)
+                .map(|k| r[(k - shift).clamp(0, r.len() as isize - 1) as usize])
+                .collect();
+            let lag = cross_correlation_lag(&r, &sim, dt).unwrap();
+            assert!(
+                (lag - shift as f64 * dt).abs() < 1e-9,
+                "shift {shift}: {lag}"
+            );
+        }
+        assert_eq!(cross_correlation_lag(&r, &vec![1.0; r.len()], dt), None);
     }
 
     #[test]
