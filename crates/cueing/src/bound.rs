@@ -48,6 +48,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use washout_lti::{LtiError, TransferFunction};
+use washout_perception::false_rotation_band;
 
 /// The axis of a bound problem.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -221,6 +222,54 @@ pub fn solve_bound(
     limits: &BoundLimits,
     otolith: &TransferFunction,
 ) -> Result<BoundSolution, BoundError> {
+    check_input(input)?;
+    check_limits(limits, axis)?;
+    let dss = otolith.to_state_space().discretize_zoh(input.dt)?;
+    let n = input.reference.len();
+    let lay = Layout::new(n, dss.ad.nrows());
+    let mut rows = equality_rows(axis, input, &lay, &dss);
+    let n_eq = rows.len();
+    inequality_rows(axis, input, limits, &lay, &mut rows);
+    let m = rows.len();
+    let a = CscMatrix::new_from_triplets(m, lay.nv, rows.i, rows.j, rows.v);
+    let diag: Vec<usize> = (lay.ie..lay.ie + n).collect();
+    let p = CscMatrix::new_from_triplets(lay.nv, lay.nv, diag.clone(), diag, vec![1.0; n]);
+    let q = vec![0.0; lay.nv];
+    let cones = [
+        SupportedConeT::ZeroConeT(n_eq),
+        SupportedConeT::NonnegativeConeT(m - n_eq),
+    ];
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(std::env::var("BOUND_VERBOSE").is_ok())
+        .max_iter(300)
+        .build()
+        .map_err(|e| BoundError::Input(format!("solver settings: {e:?}")))?;
+    let mut solver = DefaultSolver::new(&p, &q, &a, &rows.b, &cones, settings)
+        .map_err(|e| BoundError::Input(format!("solver setup: {e:?}")))?;
+    solver.solve();
+    let sol = &solver.solution;
+    if !matches!(
+        sol.status,
+        SolverStatus::Solved | SolverStatus::AlmostSolved
+    ) {
+        return Err(BoundError::Solver(sol.status));
+    }
+    let nf = n as f64;
+    let objective = sol.obj_val.min(sol.obj_val_dual).max(0.0);
+    let x = &sol.x;
+    let perceived_error = x[lay.ie..lay.ie + n].to_vec();
+    let rmse_primal = (perceived_error.iter().map(|e| e * e).sum::<f64>() / nf).sqrt();
+    Ok(BoundSolution {
+        rmse: (2.0 * objective / nf).sqrt(),
+        rmse_primal,
+        perceived_error,
+        position: x[lay.ip..lay.ip + n].to_vec(),
+        tilt: x[lay.it..lay.it + n].to_vec(),
+        status: sol.status,
+    })
+}
+
+fn check_input(input: &BoundInput<'_>) -> Result<(), BoundError> {
     let n = input.reference.len();
     if n == 0 {
         return Err(BoundError::Input("no samples".into()));
@@ -246,28 +295,73 @@ pub fn solve_bound(
             input.head_height
         )));
     }
-    check_limits(limits, axis)?;
-    let dss = otolith.to_state_space().discretize_zoh(input.dt)?;
-    let ns = dss.ad.nrows();
-    let dt = input.dt;
+    Ok(())
+}
+
+/// Variables: a (n), α (n), p (n+1), v (n+1), θ (n+1), q (n+1), w (ns (n+1)), e (n):
+/// translational and tilt acceleration held over each tick, position, velocity, tilt, tilt
+/// rate at the ticks, otolith states, perceived error. The fields are the first columns.
+struct Layout {
+    ia: usize,
+    il: usize,
+    ip: usize,
+    iv: usize,
+    it: usize,
+    iq: usize,
+    iw: usize,
+    ie: usize,
+    /// Number of variables.
+    nv: usize,
+    /// Otolith states.
+    ns: usize,
+}
+
+impl Layout {
+    fn new(n: usize, ns: usize) -> Layout {
+        let ip = 2 * n;
+        let iv = ip + n + 1;
+        let it = iv + n + 1;
+        let iq = it + n + 1;
+        let iw = iq + n + 1;
+        let ie = iw + ns * (n + 1);
+        Layout {
+            ia: 0,
+            il: n,
+            ip,
+            iv,
+            it,
+            iq,
+            iw,
+            ie,
+            nv: ie + n,
+            ns,
+        }
+    }
+}
+
+/// The equalities: start at rest, exact double integrals over each tick, the otolith model
+/// driven by the felt-minus-vehicle force and its output, rest before the vehicle moves.
+fn equality_rows(
+    axis: BoundAxis,
+    input: &BoundInput<'_>,
+    lay: &Layout,
+    dss: &washout_lti::DiscreteStateSpace,
+) -> Rows {
+    let Layout {
+        ia,
+        il,
+        ip,
+        iv,
+        it,
+        iq,
+        iw,
+        ie,
+        ns,
+        ..
+    } = *lay;
+    let (n, dt) = (input.reference.len(), input.dt);
     let (sh, sg) = axis.signs();
-    let h = input.head_height;
-    let g = washout_kinematics::G;
-    let tilted = axis != BoundAxis::Z;
-
-    // Variables: a (n), α (n), p (n+1), v (n+1), θ (n+1), q (n+1), w (ns (n+1)), e (n):
-    // translational and tilt acceleration held over each tick, position, velocity, tilt, tilt
-    // rate at the ticks, otolith states, perceived error.
-    let ia = 0;
-    let il = n;
-    let ip = 2 * n;
-    let iv = ip + n + 1;
-    let it = iv + n + 1;
-    let iq = it + n + 1;
-    let iw = iq + n + 1;
-    let ie = iw + ns * (n + 1);
-    let nv = ie + n;
-
+    let (h, g) = (input.head_height, washout_kinematics::G);
     let mut eq = Rows::default();
     for start in [ip, iv, it, iq] {
         eq.push(&[(start, 1.0)], 0.0);
@@ -328,78 +422,54 @@ pub fn solve_bound(
         if k < input.rest_until {
             eq.push(&[(ia + k, 1.0)], 0.0);
         }
-        if k < input.rest_until || !tilted {
+        if k < input.rest_until || axis == BoundAxis::Z {
             eq.push(&[(il + k, 1.0)], 0.0);
         }
     }
-    let n_eq = eq.len();
-    // Inequalities `A x <= b`, appended to the same triplets.
-    let mut ineq = eq;
+    eq
+}
+
+/// The inequalities `A x <= b`, appended: position box, and for a tilted axis the tilt box, the
+/// false-rotation band on the tilt rate and the acceleration interval.
+fn inequality_rows(
+    axis: BoundAxis,
+    input: &BoundInput<'_>,
+    limits: &BoundLimits,
+    lay: &Layout,
+    ineq: &mut Rows,
+) {
+    let (n, dt) = (input.reference.len(), input.dt);
+    let Layout { il, ip, it, iq, .. } = *lay;
     for k in 1..=n {
         ineq.push(&[(ip + k, 1.0)], limits.position[1]);
         ineq.push(&[(ip + k, -1.0)], -limits.position[0]);
     }
-    if tilted {
-        let w = input.vehicle_rate;
-        for k in 1..=n {
-            ineq.push(&[(it + k, 1.0)], limits.tilt[1]);
-            ineq.push(&[(it + k, -1.0)], -limits.tilt[0]);
-        }
-        for k in 0..n {
-            // The false-rotation interval of the metric: [min(0, w) - r, max(0, w) + r].
-            ineq.push(&[(iq + k, 1.0)], w[k].max(0.0) + limits.rate_limit);
-            ineq.push(&[(iq + k, -1.0)], -(w[k].min(0.0) - limits.rate_limit));
-            if let Some(acc) = limits.accel_limit {
-                // The same interval on the tilt acceleration around the vehicle's own (its
-                // backward and forward differences: both conventions of a controller fit).
-                let back = (w[k] - if k > 0 { w[k - 1] } else { 0.0 }) / dt;
-                let fwd = if k + 1 < n {
-                    (w[k + 1] - w[k]) / dt
-                } else {
-                    0.0
-                };
-                let hi = back.max(fwd).max(0.0) + acc;
-                let lo = back.min(fwd).min(0.0) - acc;
-                ineq.push(&[(il + k, 1.0)], hi);
-                ineq.push(&[(il + k, -1.0)], -lo);
-            }
+    if axis == BoundAxis::Z {
+        return;
+    }
+    let w = input.vehicle_rate;
+    for k in 1..=n {
+        ineq.push(&[(it + k, 1.0)], limits.tilt[1]);
+        ineq.push(&[(it + k, -1.0)], -limits.tilt[0]);
+    }
+    for k in 0..n {
+        // The false-rotation band of the metric: [min(0, w) - r, max(0, w) + r].
+        let (lo, hi) = false_rotation_band(w[k], limits.rate_limit);
+        ineq.push(&[(iq + k, 1.0)], hi);
+        ineq.push(&[(iq + k, -1.0)], -lo);
+        if let Some(acc) = limits.accel_limit {
+            // The same interval on the tilt acceleration around the vehicle's own (its
+            // backward and forward differences: both conventions of a controller fit).
+            let back = (w[k] - if k > 0 { w[k - 1] } else { 0.0 }) / dt;
+            let fwd = if k + 1 < n {
+                (w[k + 1] - w[k]) / dt
+            } else {
+                0.0
+            };
+            let hi = back.max(fwd).max(0.0) + acc;
+            let lo = back.min(fwd).min(0.0) - acc;
+            ineq.push(&[(il + k, 1.0)], hi);
+            ineq.push(&[(il + k, -1.0)], -lo);
         }
     }
-    let m = ineq.len();
-    let a = CscMatrix::new_from_triplets(m, nv, ineq.i, ineq.j, ineq.v);
-    let diag: Vec<usize> = (ie..ie + n).collect();
-    let p = CscMatrix::new_from_triplets(nv, nv, diag.clone(), diag, vec![1.0; n]);
-    let q = vec![0.0; nv];
-    let cones = [
-        SupportedConeT::ZeroConeT(n_eq),
-        SupportedConeT::NonnegativeConeT(m - n_eq),
-    ];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(std::env::var("BOUND_VERBOSE").is_ok())
-        .max_iter(300)
-        .build()
-        .map_err(|e| BoundError::Input(format!("solver settings: {e:?}")))?;
-    let mut solver = DefaultSolver::new(&p, &q, &a, &ineq.b, &cones, settings)
-        .map_err(|e| BoundError::Input(format!("solver setup: {e:?}")))?;
-    solver.solve();
-    let sol = &solver.solution;
-    if !matches!(
-        sol.status,
-        SolverStatus::Solved | SolverStatus::AlmostSolved
-    ) {
-        return Err(BoundError::Solver(sol.status));
-    }
-    let nf = n as f64;
-    let objective = sol.obj_val.min(sol.obj_val_dual).max(0.0);
-    let x = &sol.x;
-    let perceived_error = x[ie..ie + n].to_vec();
-    let rmse_primal = (perceived_error.iter().map(|e| e * e).sum::<f64>() / nf).sqrt();
-    Ok(BoundSolution {
-        rmse: (2.0 * objective / nf).sqrt(),
-        rmse_primal,
-        perceived_error,
-        position: x[ip..ip + n].to_vec(),
-        tilt: x[it..it + n].to_vec(),
-        status: sol.status,
-    })
 }

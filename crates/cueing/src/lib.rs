@@ -199,6 +199,11 @@ pub enum CueingError {
     /// Setting up the optimiser failed.
     #[error("MPC setup failed: {0}")]
     Setup(String),
+    /// Clarabel refused this tick's QP data (`update_A`, `update_b`, `update_q`): the data's
+    /// dimensions differ from those the solver was built with. A programming error in the
+    /// controller, not a solver outcome: no fallback can be trusted after it.
+    #[error("MPC solver data rejected (internal error, please report): {0}")]
+    SolverData(String),
 }
 
 /// A cueing (washout) algorithm.

@@ -683,122 +683,46 @@ fn config_error(cfg: ClassicalConfig) -> (String, String) {
 
 #[test]
 fn bad_values_are_rejected_with_field_named() {
-    let d = ClassicalConfig::default;
-    let cases: Vec<(ClassicalConfig, &str)> = vec![
+    type Edit = fn(&mut ClassicalConfig);
+    let cases: [(Edit, &str); 16] = [
+        (|c| c.split_hz = f64::NAN, "classical.split_hz"),
+        (|c| c.split_hz = 0.0, "classical.split_hz"),
+        (|c| c.split_hz = 60.0, "classical.split_hz"), // above Nyquist
+        (|c| c.split_order = 3, "classical.split_order"),
+        (|c| c.split_zeta = -1.0, "classical.split_zeta"),
+        (|c| c.lambda = [-1.0, 0.0, -1.0], "classical.lambda[1]"),
+        (|c| c.lambda = [-1.0, -1.0, 0.5], "classical.lambda[2]"),
+        (|c| c.lambda = [f64::NAN, -1.0, -1.0], "classical.lambda[0]"),
         (
-            ClassicalConfig {
-                split_hz: f64::NAN,
-                ..d()
-            },
-            "classical.split_hz",
-        ),
-        (
-            ClassicalConfig {
-                split_hz: 0.0,
-                ..d()
-            },
-            "classical.split_hz",
-        ),
-        (
-            ClassicalConfig {
-                split_hz: 60.0,
-                ..d()
-            },
-            "classical.split_hz",
-        ), // above Nyquist
-        (
-            ClassicalConfig {
-                split_order: 3,
-                ..d()
-            },
-            "classical.split_order",
-        ),
-        (
-            ClassicalConfig {
-                split_zeta: -1.0,
-                ..d()
-            },
-            "classical.split_zeta",
-        ),
-        (
-            ClassicalConfig {
-                lambda: [-1.0, 0.0, -1.0],
-                ..d()
-            },
-            "classical.lambda[1]",
-        ),
-        (
-            ClassicalConfig {
-                lambda: [-1.0, -1.0, 0.5],
-                ..d()
-            },
-            "classical.lambda[2]",
-        ),
-        (
-            ClassicalConfig {
-                lambda: [f64::NAN, -1.0, -1.0],
-                ..d()
-            },
-            "classical.lambda[0]",
-        ),
-        (
-            ClassicalConfig {
-                translation_gain: [0.6, -0.1, 0.5],
-                ..d()
-            },
+            |c| c.translation_gain = [0.6, -0.1, 0.5],
             "classical.translation_gain[1]",
         ),
+        (|c| c.tilt_gain = f64::INFINITY, "classical.tilt_gain"),
         (
-            ClassicalConfig {
-                tilt_gain: f64::INFINITY,
-                ..d()
-            },
-            "classical.tilt_gain",
-        ),
-        (
-            ClassicalConfig {
-                tilt_rate_limit_deg_s: 0.0,
-                ..d()
-            },
+            |c| c.tilt_rate_limit_deg_s = 0.0,
             "classical.tilt_rate_limit_deg_s",
         ),
         (
-            ClassicalConfig {
-                tilt_accel_limit_deg_s2: -5.0,
-                ..d()
-            },
+            |c| c.tilt_accel_limit_deg_s2 = -5.0,
             "classical.tilt_accel_limit_deg_s2",
         ),
+        (|c| c.max_tilt_deg = Some(95.0), "classical.max_tilt_deg"),
         (
-            ClassicalConfig {
-                max_tilt_deg: Some(95.0),
-                ..d()
-            },
-            "classical.max_tilt_deg",
-        ),
-        (
-            ClassicalConfig {
-                rotation_gain: [0.6, 0.6, f64::NAN],
-                ..d()
-            },
+            |c| c.rotation_gain = [0.6, 0.6, f64::NAN],
             "classical.rotation_gain[2]",
         ),
         (
-            ClassicalConfig {
-                rotation_hp_wn: [0.0, 1.0, 1.0],
-                ..d()
-            },
+            |c| c.rotation_hp_wn = [0.0, 1.0, 1.0],
             "classical.rotation_hp_wn[0]",
         ),
         (
-            ClassicalConfig {
-                rotation_hp_zeta: [1.0, 0.0, 1.0],
-                ..d()
-            },
+            |c| c.rotation_hp_zeta = [1.0, 0.0, 1.0],
             "classical.rotation_hp_zeta[1]",
         ),
     ];
-    for (cfg, field) in cases {
+    for (edit, field) in cases {
+        let mut cfg = ClassicalConfig::default();
+        edit(&mut cfg);
         let (got, value) = config_error(cfg);
         assert_eq!(got, field);
         assert!(!value.is_empty());

@@ -43,8 +43,8 @@ fn tiny_qp_equals_hand_derived() {
     let j0 = platform.jacobian_pose(&Pose::NEUTRAL);
     let mut qp = Qp::new(&model, vec![step], &w, &j0);
     // Variables z = [u (0..6), q (6..12), q' (12..18)].
-    assert_eq!(qp.n, 18);
-    let p = dense(&qp.p);
+    assert_eq!(qp.n(), 18);
+    let p = dense(qp.p());
     let (u, q, qd) = (0, 6, 12);
     // Perceived error (unit vestibular gain): e_fx = u_x - G pitch, e_fy = u_y + G roll,
     // e_fz = u_z, e_w = q'_ang. Cost h e' W e, Clarabel's P = 2 x Hessian part.
@@ -66,11 +66,11 @@ fn tiny_qp_equals_hand_derived() {
     let mut y = vec![nalgebra::DVector::zeros(6)];
     y[0][0] = 1.0;
     qp.set_linear_cost(&y, &[0.0; 6]);
-    assert!((qp.q[u] - (-2.0 * h * 1.0)).abs() < 1e-12);
-    assert!((qp.q[q + 4] - (-2.0 * h * 1.0 * -G)).abs() < 1e-12);
-    assert!(qp.q[u + 1].abs() < 1e-15);
+    assert!((qp.q()[u] - (-2.0 * h * 1.0)).abs() < 1e-12);
+    assert!((qp.q()[q + 4] - (-2.0 * h * 1.0 * -G)).abs() < 1e-12);
+    assert!(qp.q()[u + 1].abs() < 1e-15);
     // Dynamics: q1 = q0 + h q0' + h²/2 u, q1' = q0' + h u.
-    let a = dense(&qp.a);
+    let a = dense(qp.a());
     for c in 0..6 {
         assert!((a[(c, q + c)] - 1.0).abs() < 1e-12);
         assert!((a[(c, u + c)] + h * h / 2.0).abs() < 1e-12);
@@ -81,8 +81,8 @@ fn tiny_qp_equals_hand_derived() {
     x0[0] = 0.05;
     x0[6] = 0.2;
     qp.set_dynamics_rhs(&x0, &y);
-    assert!((qp.b[0] - (0.05 + h * 0.2)).abs() < 1e-12);
-    assert!((qp.b[6] - 0.2).abs() < 1e-12);
+    assert!((qp.b()[0] - (0.05 + h * 0.2)).abs() < 1e-12);
+    assert!((qp.b()[6] - 0.2).abs() < 1e-12);
     // Terminal rest rows, then leg rows with the Jacobian at neutral.
     for c in 0..6 {
         assert_eq!(a[(12 + c, qd + c)], 1.0);
@@ -94,6 +94,77 @@ fn tiny_qp_equals_hand_derived() {
             assert!((a[(r + 6 + leg, q + c)] + j0[(leg, c)]).abs() < 1e-15);
             assert!((a[(r + 12 + leg, qd + c)] - j0[(leg, c)]).abs() < 1e-15);
         }
+    }
+}
+
+/// The named setters write the limits they name: with every limit set to distinct values and an
+/// arbitrary point z, the inequality slacks `b - A z` are exactly the hand-formed slacks of each
+/// limit (as a multiset: the test does not know the row layout).
+#[test]
+fn qp_setters_write_the_limits_they_name() {
+    let unit: [TransferFunction; 6] = std::array::from_fn(|_| TransferFunction::gain(1.0));
+    let model = PredictionModel::new(&Vector3::zeros(), &unit);
+    let step = model.discretize(0.1).unwrap();
+    let platform = Platform::default_ifv();
+    let j0 = platform.jacobian_pose(&Pose::NEUTRAL);
+    let mut qp = Qp::new(&model, vec![step], &MpcConfig::default().weights, &j0);
+    let jac = platform.jacobian_pose(&Pose::from_array([0.01, -0.02, 0.03, 0.02, -0.01, 0.05]));
+    let eb = nalgebra::Matrix3::new(1.0, 0.1, 0.0, 0.0, 0.9, 0.2, 0.0, -0.1, 1.1);
+    qp.set_node_linearisation(1, &jac, &eb);
+    let f = |k: usize| 0.1 + 0.01 * k as f64;
+    let s_lo: [f64; 6] = std::array::from_fn(|i| -f(i));
+    let s_hi: [f64; 6] = std::array::from_fn(|i| f(i + 6));
+    let p_lo: [f64; 6] = std::array::from_fn(|i| -f(i + 12));
+    let p_hi: [f64; 6] = std::array::from_fn(|i| f(i + 18));
+    let u_lo: [f64; 6] = std::array::from_fn(|i| -f(i + 24));
+    let u_hi: [f64; 6] = std::array::from_fn(|i| f(i + 30));
+    let (smax, r_lo, r_hi) = (0.37, [-0.41, -0.42, -0.43], [0.44, 0.45, 0.46]);
+    qp.set_stroke_bounds(1, &s_lo, &s_hi);
+    qp.set_piston_speed_limit(1, smax);
+    qp.set_pose_box(1, &p_lo, &p_hi);
+    for a in 0..3 {
+        qp.set_rate_band(1, a, r_lo[a], r_hi[a]);
+    }
+    qp.set_input_box(0, &u_lo, &u_hi);
+    // z = [u, q, q'] (unit vestibular gains: no vestibular states).
+    let z: Vec<f64> = (0..qp.n())
+        .map(|i| 0.05 * ((i * 7 % 11) as f64 - 5.0))
+        .collect();
+    let (u, q, qd) = (&z[0..6], Vector6::from_column_slice(&z[6..12]), &z[12..18]);
+    let jq = jac * q;
+    let jqd = jac * Vector6::from_column_slice(qd);
+    let wb = eb * Vector3::new(qd[3], qd[4], qd[5]);
+    let mut hand = Vec::new();
+    for i in 0..6 {
+        hand.extend([
+            s_hi[i] - jq[i],
+            jq[i] - s_lo[i],
+            smax - jqd[i],
+            smax + jqd[i],
+        ]);
+        hand.extend([
+            p_hi[i] - q[i],
+            q[i] - p_lo[i],
+            u_hi[i] - u[i],
+            u[i] - u_lo[i],
+        ]);
+    }
+    for a in 0..3 {
+        hand.extend([r_hi[a] - wb[a], wb[a] - r_lo[a]]);
+    }
+    let n_eq = match qp.cones()[0] {
+        clarabel::solver::SupportedConeT::ZeroConeT(n) => n,
+        _ => unreachable!("equalities first"),
+    };
+    let a = dense(qp.a());
+    let zv = nalgebra::DVector::from_column_slice(&z);
+    let az = &a * &zv;
+    let mut slack: Vec<f64> = (n_eq..qp.rows()).map(|r| qp.b()[r] - az[r]).collect();
+    assert_eq!(slack.len(), hand.len());
+    slack.sort_by(f64::total_cmp);
+    hand.sort_by(f64::total_cmp);
+    for (s, h) in slack.iter().zip(&hand) {
+        assert!((s - h).abs() < 1e-12, "slack {s} vs hand {h}");
     }
 }
 

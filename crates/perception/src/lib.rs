@@ -5,7 +5,8 @@
 //! The app runs two [`VestibularModel`]s side by side: one on the vehicle's motion (what the
 //! driver would feel in the real vehicle) and one on the simulator's felt motion
 //! ([`cab::felt_in_cab`]); the difference of their outputs is the perception error
-//! ([`PerceptionTracker`] does both). The MPC
+//! ([`PerceptionTracker`] does both). The false-rotation band of the metric and of the MPC's
+//! constraint is defined once in [`false_rotation`]. The MPC
 //! builds its prediction model from the same continuous transfer functions
 //! ([`VestibularParams::otolith_tf`], [`VestibularParams::canal_tf`]).
 //!
@@ -41,6 +42,7 @@
 
 pub mod cab;
 mod config;
+pub mod false_rotation;
 mod model;
 mod tracker;
 
@@ -48,6 +50,7 @@ pub use config::{
     CanalParams, CustomVestibular, OtolithParams, VestibularConfig, VestibularModelKind,
     VestibularParams,
 };
+pub use false_rotation::{false_rotation_band, false_rotation_excess, false_rotation_rate};
 pub use model::{Perceived, VestibularModel};
 pub use tracker::{PerceptionTracker, TrackedPerception};
 

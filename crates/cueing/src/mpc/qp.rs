@@ -12,6 +12,7 @@
 //!   `±q_j` (12), false rotation rate `±E_b(q̄_j) q'_ang,j` (6);
 //! * per step k: acceleration box `±u_k` (12).
 use clarabel::algebra::CscMatrix;
+use clarabel::solver::SupportedConeT;
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6};
 
 use super::model::{PredictionModel, Step, NQ};
@@ -19,28 +20,31 @@ use super::model::{PredictionModel, Step, NQ};
 /// Cost weights (validated by [`super::MpcConfig::validate`]).
 pub type Weights = super::MpcWeights;
 
-/// The QP with its fixed pattern and the bookkeeping to update it.
+/// The QP with its fixed pattern and the bookkeeping to update it. The row layout above is
+/// private to this type: the controller writes the limits through the named setters
+/// ([`Qp::set_stroke_bounds`], [`Qp::set_rate_band`], ...) and hands the data to the solver
+/// through the read-only views ([`Qp::p`], [`Qp::a`], [`Qp::q`], [`Qp::b`], [`Qp::cones`]).
 pub struct Qp {
     /// Number of prediction steps N.
-    pub n_steps: usize,
+    n_steps: usize,
     /// State dimension.
-    pub nx: usize,
+    nx: usize,
     /// Variables per stage `6 + nx`.
-    pub nz: usize,
+    nz: usize,
     /// Number of variables.
-    pub n: usize,
+    n: usize,
     /// Equality rows.
-    pub n_eq: usize,
+    n_eq: usize,
     /// Inequality rows.
-    pub n_ineq: usize,
+    n_ineq: usize,
     /// Hessian (upper triangle), constant.
-    pub p: CscMatrix<f64>,
+    p: CscMatrix<f64>,
     /// Constraint matrix.
-    pub a: CscMatrix<f64>,
+    a: CscMatrix<f64>,
     /// Linear cost.
-    pub q: Vec<f64>,
+    q: Vec<f64>,
     /// Right-hand side.
-    pub b: Vec<f64>,
+    b: Vec<f64>,
     /// Per stage: `2 h_k Gᵀ W F` (nz x 6), multiplies `y_ref,k` into `q`.
     q_ref: Vec<DMatrix<f64>>,
     /// Jerk weight of the first step divided by its mean step (for the `u_prev` term).
@@ -50,15 +54,69 @@ pub struct Qp {
     /// nzval indices: rates `[(node*3 + axis)*3 + coord] -> [up, lo]`.
     rate_slots: Vec<[usize; 2]>,
     /// Discretised steps.
-    pub steps: Vec<Step>,
+    steps: Vec<Step>,
 }
 
-/// Row offsets of node j's inequality block (relative to the first inequality row).
-pub const NODE_ROWS: usize = 42;
-/// Rows per step of the input box.
-pub const INPUT_ROWS: usize = 12;
+/// Inequality rows of one node: strokes up/down (12), piston speeds up/down (12), pose box
+/// up/down (12), false-rotation band up/down (6).
+const NODE_ROWS: usize = 42;
+/// Offsets inside a node's block.
+const STROKE_UP: usize = 0;
+const STROKE_DOWN: usize = 6;
+const SPEED_UP: usize = 12;
+const SPEED_DOWN: usize = 18;
+const POSE_UP: usize = 24;
+const POSE_DOWN: usize = 30;
+const RATE_UP: usize = 36;
+const RATE_DOWN: usize = 39;
+/// Rows per step of the input box: up (6), down (6).
+const INPUT_ROWS: usize = 12;
+const INPUT_DOWN: usize = 6;
 
 impl Qp {
+    /// Number of prediction steps N.
+    pub fn n_steps(&self) -> usize {
+        self.n_steps
+    }
+    /// State dimension `nx` (pose, pose rate, vestibular states).
+    pub fn nx(&self) -> usize {
+        self.nx
+    }
+    /// Number of variables.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+    /// Number of constraint rows (equalities and inequalities).
+    pub fn rows(&self) -> usize {
+        self.n_eq + self.n_ineq
+    }
+    /// The discretised prediction steps.
+    pub fn steps(&self) -> &[Step] {
+        &self.steps
+    }
+    /// Hessian `P` (upper triangle).
+    pub fn p(&self) -> &CscMatrix<f64> {
+        &self.p
+    }
+    /// Constraint matrix `A`.
+    pub fn a(&self) -> &CscMatrix<f64> {
+        &self.a
+    }
+    /// Linear cost `q` (a `Vec`: Clarabel's data update takes sized vectors).
+    pub fn q(&self) -> &Vec<f64> {
+        &self.q
+    }
+    /// Right-hand side `b`.
+    pub fn b(&self) -> &Vec<f64> {
+        &self.b
+    }
+    /// The cones of Clarabel's form: the equality rows, then the inequality rows.
+    pub fn cones(&self) -> [SupportedConeT<f64>; 2] {
+        [
+            SupportedConeT::ZeroConeT(self.n_eq),
+            SupportedConeT::NonnegativeConeT(self.n_ineq),
+        ]
+    }
     /// Column of `u_k`.
     pub fn u_col(&self, k: usize) -> usize {
         k * self.nz
@@ -67,12 +125,13 @@ impl Qp {
     pub fn x_col(&self, j: usize) -> usize {
         (j - 1) * self.nz + NQ
     }
-    /// First inequality row of node j (1-based).
+    /// First inequality row of node j (1-based): the leg-stroke upper rows `J_j q_j <= hi`
+    /// (for inspection; the limits are written by the setters).
     pub fn node_row(&self, j: usize) -> usize {
         self.n_eq + (j - 1) * NODE_ROWS
     }
     /// First inequality row of the input box of step k.
-    pub fn input_row(&self, k: usize) -> usize {
+    fn input_row(&self, k: usize) -> usize {
         self.n_eq + self.n_steps * NODE_ROWS + k * INPUT_ROWS
     }
 
@@ -223,20 +282,20 @@ impl Qp {
                 for c in 0..6 {
                     let flat = ((j - 1) * 6 + leg) * 6 + c;
                     let v = j0[(leg, c)];
-                    t.push((xc + c, r + leg, v, Tag::Leg(flat, 0)));
-                    t.push((xc + c, r + 6 + leg, -v, Tag::Leg(flat, 1)));
-                    t.push((xc + 6 + c, r + 12 + leg, v, Tag::Leg(flat, 2)));
-                    t.push((xc + 6 + c, r + 18 + leg, -v, Tag::Leg(flat, 3)));
+                    t.push((xc + c, r + STROKE_UP + leg, v, Tag::Leg(flat, 0)));
+                    t.push((xc + c, r + STROKE_DOWN + leg, -v, Tag::Leg(flat, 1)));
+                    t.push((xc + 6 + c, r + SPEED_UP + leg, v, Tag::Leg(flat, 2)));
+                    t.push((xc + 6 + c, r + SPEED_DOWN + leg, -v, Tag::Leg(flat, 3)));
                 }
-                t.push((xc + leg, r + 24 + leg, 1.0, Tag::None));
-                t.push((xc + leg, r + 30 + leg, -1.0, Tag::None));
+                t.push((xc + leg, r + POSE_UP + leg, 1.0, Tag::None));
+                t.push((xc + leg, r + POSE_DOWN + leg, -1.0, Tag::None));
             }
             for a in 0..3 {
                 for c in 0..3 {
                     let flat = ((j - 1) * 3 + a) * 3 + c;
                     let v = eb0[(a, c)];
-                    t.push((xc + 9 + c, r + 36 + a, v, Tag::Rate(flat, 0)));
-                    t.push((xc + 9 + c, r + 39 + a, -v, Tag::Rate(flat, 1)));
+                    t.push((xc + 9 + c, r + RATE_UP + a, v, Tag::Rate(flat, 0)));
+                    t.push((xc + 9 + c, r + RATE_DOWN + a, -v, Tag::Rate(flat, 1)));
                 }
             }
         }
@@ -244,7 +303,7 @@ impl Qp {
             let r = self.input_row(k);
             for c in 0..NQ {
                 t.push((self.u_col(k) + c, r + c, 1.0, Tag::None));
-                t.push((self.u_col(k) + c, r + 6 + c, -1.0, Tag::None));
+                t.push((self.u_col(k) + c, r + INPUT_DOWN + c, -1.0, Tag::None));
             }
         }
         t.sort_by_key(|e| (e.0, e.1));
@@ -326,6 +385,52 @@ impl Qp {
         }
         for c in 0..NQ {
             self.b[self.n_steps * self.nx + c] = 0.0;
+        }
+    }
+
+    /// Leg strokes of node j (1-based), linearised: `lo[leg] <= (J_j q_j)[leg] <= hi[leg]`
+    /// with `J_j` written by [`Qp::set_node_linearisation`].
+    pub fn set_stroke_bounds(&mut self, j: usize, lo: &[f64; 6], hi: &[f64; 6]) {
+        let r = self.node_row(j);
+        for leg in 0..6 {
+            self.b[r + STROKE_UP + leg] = hi[leg];
+            self.b[r + STROKE_DOWN + leg] = -lo[leg];
+        }
+    }
+
+    /// Piston speeds of node j: `|(J_j q'_j)[leg]| <= max_speed` on every leg.
+    pub fn set_piston_speed_limit(&mut self, j: usize, max_speed: f64) {
+        let r = self.node_row(j);
+        for leg in 0..6 {
+            self.b[r + SPEED_UP + leg] = max_speed;
+            self.b[r + SPEED_DOWN + leg] = max_speed;
+        }
+    }
+
+    /// Pose box of node j: `lo[c] <= q_j[c] <= hi[c]` for the six pose coordinates.
+    pub fn set_pose_box(&mut self, j: usize, lo: &[f64; 6], hi: &[f64; 6]) {
+        let r = self.node_row(j);
+        for c in 0..6 {
+            self.b[r + POSE_UP + c] = hi[c];
+            self.b[r + POSE_DOWN + c] = -lo[c];
+        }
+    }
+
+    /// False-rotation band of node j on body axis `axis` (0 roll, 1 pitch, 2 yaw):
+    /// `lo <= (E_b,j q'_ang,j)[axis] <= hi`, with `E_b,j` written by
+    /// [`Qp::set_node_linearisation`] (see `washout_perception::false_rotation_band`).
+    pub fn set_rate_band(&mut self, j: usize, axis: usize, lo: f64, hi: f64) {
+        let r = self.node_row(j);
+        self.b[r + RATE_UP + axis] = hi;
+        self.b[r + RATE_DOWN + axis] = -lo;
+    }
+
+    /// Input box of step k (0-based): `lo[c] <= u_k[c] <= hi[c]` (pose accelerations).
+    pub fn set_input_box(&mut self, k: usize, lo: &[f64; 6], hi: &[f64; 6]) {
+        let r = self.input_row(k);
+        for c in 0..6 {
+            self.b[r + c] = hi[c];
+            self.b[r + INPUT_DOWN + c] = -lo[c];
         }
     }
 }

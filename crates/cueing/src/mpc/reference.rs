@@ -1,0 +1,318 @@
+//! Prediction of the vehicle's motion (the MPC's reference) over the horizon.
+//!
+//! Channels `y = [f_x, f_y, f_z - G, ω_roll, ω_pitch, ω_yaw]` (SI units, see
+//! [`super::model::reference_vector`]). Step k of the prediction grid (lengths `h_k`, first step
+//! the control tick) is referenced at its mid time measured from the emitted command (node 1),
+//! `t_k = max(0, t_{k-1} + h_k / 2 - dt)` with `t_{k-1}` the grid time at the step's start, so the
+//! first step keeps the current value. Per channel:
+//!
+//! `y(t) = y(now) exp(-t / τ_decay) + ẏ τ_trend (1 - exp(-t / τ_trend))`
+//!
+//! (`reference_decay_s`, `inf` holds; `reference_trend_s`, 0 switches the trend off), with `ẏ`
+//! the reference's rate of change per tick through the first-order filter
+//! `ẏ ← ẏ + g (Δy / dt - ẏ)`, `g = dt / (τ_filter + dt)` (`reference_slope_filter_s`). With
+//! `preview` (an oracle) step k is instead the vehicle's motion at the preview sample nearest to
+//! `t_k`.
+//!
+//! The predictor also gives the reference's angular acceleration per step
+//! ([`ReferencePredictor::alpha`]): `(ω_0 - ω_prev) / dt` for step 0 (ω_prev: step 0's rate at the
+//! last tick) and `(ω_k - ω_{k-1}) / h_k` after. The rate band at node k+1 moves by that much from
+//! node k, so allowing the platform this much beyond its tilt- and yaw-acceleration limits keeps
+//! the band reachable (the QP feasible) when the vehicle's own rate changes.
+use nalgebra::{DVector, Vector3};
+
+use super::model::reference_vector;
+use super::MpcConfig;
+use crate::{CueInput, VehicleMotion};
+
+/// The reference prediction and its state (the filtered slope). Allocation-free after
+/// [`ReferencePredictor::new`].
+pub struct ReferencePredictor {
+    dt: f64,
+    /// Grid step lengths `h_k`, s.
+    h: Vec<f64>,
+    decay_s: [f64; 6],
+    trend_s: [f64; 6],
+    slope_filter_s: f64,
+    preview: bool,
+    /// The reference now.
+    now: DVector<f64>,
+    /// The reference at the previous tick and its filtered rate of change.
+    last: [f64; 6],
+    slope: [f64; 6],
+    /// Predicted reference per step.
+    y: Vec<DVector<f64>>,
+    /// Angular-velocity reference of step 0 at the last tick.
+    w_prev: Vector3<f64>,
+    /// Angular acceleration of the reference per step.
+    alpha: Vec<Vector3<f64>>,
+}
+
+impl ReferencePredictor {
+    /// For tick `dt` and grid step lengths `h` (s), with the prediction keys of `cfg`; starts
+    /// with the vehicle at rest.
+    pub fn new(cfg: &MpcConfig, dt: f64, h: &[f64]) -> Self {
+        let n = h.len();
+        let mut me = ReferencePredictor {
+            dt,
+            h: h.to_vec(),
+            decay_s: cfg.reference_decay_s,
+            trend_s: cfg.reference_trend_s,
+            slope_filter_s: cfg.reference_slope_filter_s,
+            preview: cfg.preview,
+            now: DVector::zeros(6),
+            last: [0.0; 6],
+            slope: [0.0; 6],
+            y: vec![DVector::zeros(6); n],
+            w_prev: Vector3::zeros(),
+            alpha: vec![Vector3::zeros(); n],
+        };
+        me.reset(&VehicleMotion::at_rest());
+        me
+    }
+
+    /// Restart with `vehicle` as the steady input: no slope, no angular acceleration.
+    pub fn reset(&mut self, vehicle: &VehicleMotion) {
+        self.w_prev = vehicle.angular_velocity;
+        self.alpha.iter_mut().for_each(|a| *a = Vector3::zeros());
+        reference_vector(
+            &vehicle.specific_force,
+            &vehicle.angular_velocity,
+            &mut self.now,
+        );
+        for c in 0..6 {
+            self.last[c] = self.now[c];
+        }
+        self.slope = [0.0; 6];
+    }
+
+    /// One tick: take the vehicle's motion now (and the preview, when configured and given),
+    /// update the slope and predict every step and its angular acceleration.
+    pub fn update(&mut self, input: &CueInput<'_>) {
+        self.observe(&input.now);
+        if self.preview && !input.preview.is_empty() {
+            self.predict_from_preview(input.preview);
+        } else {
+            self.predict_closed_form();
+        }
+        self.update_alpha();
+    }
+
+    /// The predicted reference of each step.
+    pub fn steps(&self) -> &[DVector<f64>] {
+        &self.y
+    }
+
+    /// The reference now.
+    pub fn now(&self) -> &DVector<f64> {
+        &self.now
+    }
+
+    /// The reference's angular acceleration per step, rad/s².
+    pub fn alpha(&self) -> &[Vector3<f64>] {
+        &self.alpha
+    }
+
+    /// The filtered rate of change of each channel, per s.
+    pub fn slope(&self) -> &[f64; 6] {
+        &self.slope
+    }
+
+    /// The reference time of step k from the emitted command (see the module doc), s.
+    pub fn step_time(&self, k: usize) -> f64 {
+        let t0: f64 = self.h[..k].iter().sum();
+        (t0 + 0.5 * self.h[k] - self.dt).max(0.0)
+    }
+
+    /// The reference now and the filtered slope.
+    fn observe(&mut self, now: &VehicleMotion) {
+        reference_vector(&now.specific_force, &now.angular_velocity, &mut self.now);
+        let gain = self.dt / (self.slope_filter_s + self.dt);
+        for c in 0..6 {
+            let rate = (self.now[c] - self.last[c]) / self.dt;
+            self.slope[c] += gain * (rate - self.slope[c]);
+            self.last[c] = self.now[c];
+        }
+    }
+
+    /// `y(t) = y(now) exp(-t / τ_decay) + ẏ τ_trend (1 - exp(-t / τ_trend))` at each step's time.
+    fn predict_closed_form(&mut self) {
+        let mut t0 = 0.0;
+        for k in 0..self.h.len() {
+            let h = self.h[k];
+            let t = (t0 + 0.5 * h - self.dt).max(0.0);
+            for c in 0..6 {
+                self.y[k][c] = self.now[c] * (-t / self.decay_s[c]).exp();
+                let tt = self.trend_s[c];
+                if tt > 0.0 {
+                    self.y[k][c] += self.slope[c] * tt * (1.0 - (-t / tt).exp());
+                }
+            }
+            t0 += h;
+        }
+    }
+
+    /// The oracle: `preview[i]` is the vehicle i + 1 ticks ahead; step k takes the sample nearest
+    /// to its reference time (the command is judged against the vehicle now, so node times are
+    /// shifted back by one tick), the current value while that is under half a tick.
+    fn predict_from_preview(&mut self, preview: &[VehicleMotion]) {
+        let mut t0 = 0.0;
+        for k in 0..self.h.len() {
+            let h = self.h[k];
+            let tau = t0 + 0.5 * h - self.dt;
+            if tau < 0.5 * self.dt {
+                self.y[k].copy_from(&self.now);
+            } else {
+                let idx = ((tau / self.dt).round() as usize).saturating_sub(1);
+                let m = preview[idx.min(preview.len() - 1)];
+                reference_vector(&m.specific_force, &m.angular_velocity, &mut self.y[k]);
+            }
+            t0 += h;
+        }
+    }
+
+    /// Angular acceleration of the reference per step (unfiltered); step 0 from the last tick.
+    fn update_alpha(&mut self) {
+        let w0 = Vector3::new(self.y[0][3], self.y[0][4], self.y[0][5]);
+        self.alpha[0] = (w0 - self.w_prev) / self.dt;
+        for k in 1..self.h.len() {
+            let (a, b) = (&self.y[k - 1], &self.y[k]);
+            let dw = Vector3::new(b[3] - a[3], b[4] - a[4], b[5] - a[5]);
+            self.alpha[k] = dw / self.h[k];
+        }
+        self.w_prev = w0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mpc::model::geometric_grid;
+
+    const DT: f64 = 0.01;
+
+    fn input(v: VehicleMotion) -> CueInput<'static> {
+        CueInput {
+            now: v,
+            dt: DT,
+            preview: &[],
+        }
+    }
+
+    fn lateral(ay: f64, wz: f64) -> VehicleMotion {
+        VehicleMotion::from_acceleration(Vector3::new(0.0, ay, 0.0), Vector3::new(0.0, 0.0, wz))
+    }
+
+    /// A ramp of slope s started from the reset value: the filter sees the constant rate s from
+    /// the first tick, so after k ticks `ẏ = s (1 - (1 - g)^k)` exactly, and the prediction is the
+    /// closed form of the module doc at every step.
+    #[test]
+    fn ramp_gives_the_closed_form() {
+        let h = geometric_grid(DT, 2.0, 6).unwrap();
+        let cfg = MpcConfig {
+            reference_decay_s: [f64::INFINITY, 0.5, f64::INFINITY, 0.5, 0.5, 0.5],
+            reference_trend_s: [0.0, 0.4, 0.0, 0.0, 0.0, 0.2],
+            reference_slope_filter_s: 0.05,
+            ..MpcConfig::default()
+        };
+        let mut p = ReferencePredictor::new(&cfg, DT, &h);
+        let (s, sw) = (2.0, 0.3);
+        let ticks = 7;
+        for k in 1..=ticks {
+            p.update(&input(lateral(s * k as f64 * DT, sw * k as f64 * DT)));
+        }
+        let g: f64 = DT / (0.05 + DT);
+        let slope = s * (1.0 - (1.0 - g).powi(ticks));
+        let slope_w = sw * (1.0 - (1.0 - g).powi(ticks));
+        assert!(
+            (p.slope()[1] - slope).abs() < 1e-9,
+            "{} vs {slope}",
+            p.slope()[1]
+        );
+        assert!((p.slope()[5] - slope_w).abs() < 1e-9);
+        let (y0, w0) = (s * ticks as f64 * DT, sw * ticks as f64 * DT);
+        let mut t0 = 0.0;
+        for k in 0..h.len() {
+            let t = (t0 + 0.5 * h[k] - DT).max(0.0);
+            assert!((p.step_time(k) - t).abs() < 1e-12);
+            let fy = y0 * (-t / 0.5f64).exp() + slope * 0.4 * (1.0 - (-t / 0.4f64).exp());
+            let wz = w0 * (-t / 0.5f64).exp() + slope_w * 0.2 * (1.0 - (-t / 0.2f64).exp());
+            let y = &p.steps()[k];
+            assert!((y[1] - fy).abs() < 1e-9, "step {k}: f_y {} vs {fy}", y[1]);
+            assert!((y[5] - wz).abs() < 1e-9, "step {k}: w_z {} vs {wz}", y[5]);
+            // Held channels: f_x = 0, f_z - G = 0.
+            assert_eq!(y[0], 0.0);
+            assert!(y[2].abs() < 1e-12);
+            t0 += h[k];
+        }
+        // The first step is the command: it keeps the current value.
+        assert_eq!(p.step_time(0), 0.0);
+        assert!((p.steps()[0][1] - y0).abs() < 1e-12);
+    }
+
+    /// The angular acceleration per step, by hand: a yaw-rate step from 0 to w held (no decay)
+    /// gives w / dt on step 0 and nothing after; with a decay, the differences of the prediction
+    /// over the step lengths.
+    #[test]
+    fn alpha_by_hand() {
+        let h = geometric_grid(DT, 2.0, 4).unwrap();
+        let mut held = ReferencePredictor::new(&MpcConfig::default(), DT, &h);
+        held.update(&input(lateral(0.0, 0.2)));
+        assert!((held.alpha()[0].z - 0.2 / DT).abs() < 1e-9);
+        assert!(held.alpha()[1..].iter().all(|a| a.norm() == 0.0));
+        // The next tick at the same rate: no more acceleration.
+        held.update(&input(lateral(0.0, 0.2)));
+        assert!(held.alpha()[0].norm() < 1e-12);
+
+        let cfg = MpcConfig {
+            reference_decay_s: [1.0; 6],
+            ..MpcConfig::default()
+        };
+        let mut decay = ReferencePredictor::new(&cfg, DT, &h);
+        decay.update(&input(lateral(0.0, 0.2)));
+        for k in 1..h.len() {
+            let (ta, tb) = (decay.step_time(k - 1), decay.step_time(k));
+            let expect = 0.2 * ((-tb).exp() - (-ta).exp()) / h[k];
+            assert!((decay.alpha()[k].z - expect).abs() < 1e-9, "step {k}");
+        }
+    }
+
+    /// The oracle takes the preview sample nearest to each step's reference time.
+    #[test]
+    fn preview_takes_the_nearest_sample() {
+        let h = geometric_grid(DT, 2.0, 6).unwrap();
+        let cfg = MpcConfig {
+            preview: true,
+            ..MpcConfig::default()
+        };
+        let mut p = ReferencePredictor::new(&cfg, DT, &h);
+        // preview[i]: the vehicle (i + 1) ticks ahead, with a_x = i + 1 to identify it.
+        let future: Vec<VehicleMotion> = (0..300)
+            .map(|i| {
+                VehicleMotion::from_acceleration(
+                    Vector3::new((i + 1) as f64, 0.0, 0.0),
+                    Vector3::zeros(),
+                )
+            })
+            .collect();
+        p.update(&CueInput {
+            now: lateral(0.0, 0.0),
+            dt: DT,
+            preview: &future,
+        });
+        for k in 0..h.len() {
+            let tau = p.step_time(k);
+            let expect = if tau < 0.5 * DT {
+                0.0
+            } else {
+                (tau / DT).round().min(300.0)
+            };
+            assert!(
+                (p.steps()[k][0] - expect).abs() < 1e-9,
+                "step {k}: {} ticks ahead expected, got {}",
+                expect,
+                p.steps()[k][0]
+            );
+        }
+    }
+}
