@@ -78,17 +78,9 @@ impl TickTimes {
     }
 }
 
-/// The platform rotation rate beyond the vehicle's own, per axis, the largest of the three:
-/// a platform rate `w_sim` is free of false cue while it lies between 0 and the vehicle's rate
-/// `w_veh` (same direction, not faster); anything outside that interval is false rotation.
-pub fn false_rotation_rate(w_sim: &[f64; 3], w_veh: &[f64; 3]) -> f64 {
-    (0..3)
-        .map(|a| {
-            let (lo, hi) = (w_veh[a].min(0.0), w_veh[a].max(0.0));
-            (w_sim[a] - hi).max(lo - w_sim[a]).max(0.0)
-        })
-        .fold(0.0, f64::max)
-}
+/// The platform rotation rate beyond the vehicle's own, largest axis: the one definition of
+/// the false-rotation band, shared with the MPC's constraint and the bound.
+pub use washout_perception::false_rotation::false_rotation_rate;
 
 /// Largest lag searched by [`cross_correlation_lag`], s: the simulator behind the vehicle.
 pub const MAX_LAG_S: f64 = 3.0;
