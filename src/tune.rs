@@ -71,6 +71,11 @@ pub struct TuneArgs {
     /// Threads per evaluation (scenarios are split among them).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
+    /// Instead of the classical search: fit the MPC's reference prediction (decay and trend per
+    /// channel) to the training scenarios' vehicle motion (`washout_sim::predictor`) and print the
+    /// `[mpc]` keys.
+    #[arg(long)]
+    pub predictor: bool,
     /// Largest number of sweeps over all parameters.
     #[arg(long, default_value_t = 4)]
     pub sweeps: usize,
@@ -532,6 +537,9 @@ pub fn main(args: TuneArgs) -> Result<(), AppError> {
             "no training scenarios to tune on (every file given is in the validation set)".into(),
         );
     }
+    if args.predictor {
+        return predictor_main(&scenarios, &files);
+    }
     let start = start_point();
     let t0 = std::time::Instant::now();
     let res = search(&scenarios, &start, args.jobs, args.sweeps, |l| {
@@ -612,5 +620,64 @@ mod tests {
                     .unwrap_or_else(|e| panic!("{} = {v}: {e}", p.name));
             }
         }
+    }
+}
+
+/// `washout tune --predictor`: the fitted reference prediction per channel.
+fn predictor_main(scenarios: &[Loaded], files: &[PathBuf]) -> Result<(), AppError> {
+    let first = &scenarios[0];
+    let mpc = washout_cueing::mpc::MpcWashout::new(
+        &first.config.mpc,
+        &first.platform,
+        first.trace.dt,
+    )?;
+    let grid = mpc.grid();
+    let traces: Vec<_> = scenarios.iter().map(|l| l.trace.clone()).collect();
+    eprintln!(
+        "fitting the reference prediction on {} training scenarios: {}",
+        files.len(),
+        files
+            .iter()
+            .map(|f| washout_sim::compare::stem(f))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let fits = washout_sim::predictor::fit(&traces, &first.config.mpc, &grid);
+    println!("channel   decay_s  trend_s  mse        mse_hold   change%");
+    for (name, f) in ["f_x", "f_y", "f_z", "w_roll", "w_pitch", "w_yaw"]
+        .iter()
+        .zip(&fits)
+    {
+        println!(
+            "{name:<8} {:>8} {:>8} {:<10.4e} {:<10.4e} {:+.1}",
+            fmt_tau(f.decay_s),
+            f.trend_s,
+            f.error,
+            f.hold_error,
+            if f.hold_error > 0.0 {
+                100.0 * (f.error - f.hold_error) / f.hold_error
+            } else {
+                0.0
+            }
+        );
+    }
+    let list = |v: Vec<String>| v.join(", ");
+    println!("\n[mpc]");
+    println!(
+        "reference_decay_s = [{}]",
+        list(fits.iter().map(|f| fmt_tau(f.decay_s)).collect())
+    );
+    println!(
+        "reference_trend_s = [{}]",
+        list(fits.iter().map(|f| format!("{:?}", f.trend_s)).collect())
+    );
+    Ok(())
+}
+
+fn fmt_tau(v: f64) -> String {
+    if v.is_infinite() {
+        "inf".into()
+    } else {
+        format!("{v:?}")
     }
 }

@@ -18,6 +18,7 @@ pub mod live;
 pub mod load;
 pub mod metrics;
 pub mod parallel;
+pub mod predictor;
 pub mod record;
 
 pub use closed_loop::{simulate, SimError, SimOptions, SimResult};
