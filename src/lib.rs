@@ -11,3 +11,4 @@ pub mod error;
 pub mod plot;
 pub mod run;
 pub mod tune;
+pub mod tune_mpc;

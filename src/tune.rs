@@ -76,6 +76,10 @@ pub struct TuneArgs {
     /// `[mpc]` keys.
     #[arg(long)]
     pub predictor: bool,
+    /// Which washout to tune: `classical` (the baseline of `default.toml`) or `mpc` (a coordinate
+    /// search of the MPC's weights and horizon, `washout::tune_mpc`, from the config's `[mpc]`).
+    #[arg(long, default_value = "classical")]
+    pub mode: Mode,
     /// Largest number of sweeps over all parameters.
     #[arg(long, default_value_t = 4)]
     pub sweeps: usize,
@@ -254,15 +258,33 @@ pub fn evaluate(
     cfg: &ClassicalConfig,
     jobs: usize,
 ) -> Result<Evaluation, AppError> {
+    evaluate_mode(
+        scenarios,
+        Mode::Classical,
+        cfg.tilt_rate_limit_deg_s,
+        jobs,
+        &|config| config.classical = cfg.clone(),
+    )
+}
+
+/// Evaluate `mode` on every loaded scenario, each scenario's configuration changed by
+/// `configure`; the false-rotation limit of the violation measure is `tilt_rate_limit_deg_s`.
+pub fn evaluate_mode(
+    scenarios: &[Loaded],
+    mode: Mode,
+    tilt_rate_limit_deg_s: f64,
+    jobs: usize,
+    configure: &(dyn Fn(&mut washout_cueing::CueingConfig) + Sync),
+) -> Result<Evaluation, AppError> {
     let run = |l: &Loaded| -> Result<Summary, String> {
         let mut config = l.config.clone();
-        config.classical = cfg.clone();
+        configure(&mut config);
         simulate(
             &l.name,
             &l.trace,
             &l.platform,
             &config,
-            Mode::Classical,
+            mode,
             &SimOptions::default(),
         )
         .map(|r| r.summary)
@@ -283,17 +305,12 @@ pub fn evaluate(
     let viol = summaries
         .iter()
         .zip(scenarios)
-        .map(|(s, l)| violation(s, l.platform.max_speed, cfg.tilt_rate_limit_deg_s))
+        .map(|(s, l)| violation(s, l.platform.max_speed, tilt_rate_limit_deg_s))
         .sum::<f64>();
-    let j_xy = if j_xy.is_finite() {
-        j_xy
-    } else {
-        f64::INFINITY
-    };
-    let j_z = if j_z.is_finite() { j_z } else { f64::INFINITY };
+    let finite = |v: f64| if v.is_finite() { v } else { f64::INFINITY };
     Ok(Evaluation {
-        j_xy,
-        j_z,
+        j_xy: finite(j_xy),
+        j_z: finite(j_z),
         violation: viol,
         summaries,
     })
@@ -431,11 +448,12 @@ pub fn classical_table(cfg: &ClassicalConfig, e: &Evaluation) -> Result<String, 
     let mut s = String::from("[classical]\n");
     s.push_str(
         "# Tuned baseline: `cargo run --release -- tune --out problems/configs/default.toml`\n\
-         # (coordinate search over the scenario library; problems/configs/README.md).\n",
+         # (coordinate search over the training set: the scenario library and real-dbd-17;\n\
+         # problems/configs/README.md).\n",
     );
     let _ = writeln!(
         s,
-        "# Library mean perceived-f RMSE (x+y)/2 = {:.4} m/s^2, z = {:.4} m/s^2; {}.",
+        "# Training-set mean perceived-f RMSE (x+y)/2 = {:.4} m/s^2, z = {:.4} m/s^2; {}.",
         e.j_xy,
         e.j_z,
         if e.feasible() {
@@ -539,6 +557,9 @@ pub fn main(args: TuneArgs) -> Result<(), AppError> {
     }
     if args.predictor {
         return predictor_main(&scenarios, &files);
+    }
+    if args.mode == Mode::Mpc {
+        return mpc_main(&scenarios, &args);
     }
     let start = start_point();
     let t0 = std::time::Instant::now();
@@ -680,4 +701,46 @@ fn fmt_tau(v: f64) -> String {
     } else {
         format!("{v:?}")
     }
+}
+
+/// `washout tune --mode mpc`.
+fn mpc_main(scenarios: &[Loaded], args: &TuneArgs) -> Result<(), AppError> {
+    let start = scenarios[0].config.mpc.clone();
+    let t0 = std::time::Instant::now();
+    let res = crate::tune_mpc::search_mpc(scenarios, &start, args.jobs, args.sweeps, |l| {
+        eprintln!("{l}")
+    })?;
+    eprintln!(
+        "{} candidates, {:.0} s",
+        res.evaluations,
+        t0.elapsed().as_secs_f64()
+    );
+    let c = &res.config;
+    let w = &c.weights;
+    println!(
+        "J_xy {:.4} m/s² ({})",
+        res.evaluation.j_xy,
+        if res.evaluation.feasible() {
+            "feasible"
+        } else {
+            "NOT feasible"
+        }
+    );
+    println!("[mpc]");
+    println!("horizon_s = {:?}", c.horizon_s);
+    println!(
+        "reference_decay_s = [{}]",
+        c.reference_decay_s
+            .iter()
+            .map(|v| fmt_tau(*v))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!("reference_trend_s = {:?}", c.reference_trend_s);
+    println!("\n[mpc.weights]");
+    println!("perceived_f = {:?}", w.perceived_f);
+    println!("position = {:?}", w.position);
+    println!("velocity = {:?}", w.velocity);
+    println!("perceived_discount_s = {:?}", w.perceived_discount_s);
+    Ok(())
 }

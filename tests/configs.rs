@@ -38,9 +38,11 @@ fn shipped_configs_parse_and_build() {
         [0.2, 0.4, 0.0, 0.0, 0.0, 0.0]
     );
     assert_eq!(predict.classical, default.classical);
+    let fitted = CueingConfig::from_file(&dir.join("mpc-fitted.toml")).unwrap();
     assert_eq!(
-        default.mpc.reference_trend_s, [0.0; 6],
-        "the default holds the reference"
+        (default.mpc.reference_decay_s, default.mpc.reference_trend_s),
+        (fitted.mpc.reference_decay_s, fitted.mpc.reference_trend_s),
+        "the default predicts the reference with the fitted predictor"
     );
 }
 
@@ -110,4 +112,34 @@ fn config_files_layer_over_the_baseline() {
     // On its own, a file keeps the published values.
     let alone = CueingConfig::from_toml_str_alone("[mpc]\nhorizon_s = 3.0\n", "alone").unwrap();
     assert_eq!(alone.classical, paper.classical);
+}
+
+/// `problems/configs/mpc-fitted.toml` is what `washout tune --predictor` fits on the training
+/// set (the library without the validation drives), and the fit predicts the training motion
+/// better than holding the reference on every channel that moves.
+#[test]
+fn fitted_predictor_config_reproduces_from_the_training_set() {
+    use washout_scenario::ScenarioSet;
+    use washout_sim::{load, MotionSource};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let files = washout_scenario::library(&root.join("problems/scenarios")).unwrap();
+    let training: Vec<_> = files
+        .iter()
+        .map(|f| load(&MotionSource::scenario(f), None, None).unwrap())
+        .filter(|l| l.set == ScenarioSet::Training)
+        .collect();
+    assert!(training.iter().any(|l| l.name.contains("17")));
+    assert!(training.iter().all(|l| !l.name.contains("20") && !l.name.contains("21")));
+    let first = &training[0];
+    let grid = washout_cueing::mpc::MpcWashout::new(&first.config.mpc, &first.platform, 0.01)
+        .unwrap()
+        .grid();
+    let traces: Vec<_> = training.iter().map(|l| l.trace.clone()).collect();
+    let fits = washout_sim::predictor::fit(&traces, &first.config.mpc, &grid);
+    let committed = CueingConfig::from_file(&root.join("problems/configs/mpc-fitted.toml")).unwrap();
+    for (c, f) in fits.iter().enumerate() {
+        assert_eq!(f.decay_s, committed.mpc.reference_decay_s[c], "channel {c}: {f:?}");
+        assert_eq!(f.trend_s, committed.mpc.reference_trend_s[c], "channel {c}: {f:?}");
+        assert!(f.error < f.hold_error, "channel {c}: {f:?}");
+    }
 }

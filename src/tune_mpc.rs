@@ -1,0 +1,177 @@
+//! `washout tune --mode mpc`: a coordinate search of the MPC's main parameters on the training
+//! set, with the objective and the hard limits of the classical search ([`crate::tune`]): `J_xy`,
+//! the mean over the scenarios of `(rmse_fx + rmse_fy) / 2`, among candidates that keep every
+//! scenario inside the stroke (5 % margin), the pose limits, the 3 deg/s false rotation (+0.01)
+//! and the piston speed. The parameters, in sweep order, with their grids:
+//!
+//! | parameter | grid |
+//! | --- | --- |
+//! | `weights.perceived_f` x and y | 0.5, 1, 2 |
+//! | `weights.position` x and y | 1, 2, 4 |
+//! | `weights.perceived_discount_s` | 0.5, 1 s |
+//! | `horizon_s` | 2, 3 s |
+//!
+//! (small grids: one candidate is a full MPC run over the training set, minutes on 2 cores).
+//!
+//! starting from the configuration given (the baseline's `[mpc]`, or `--config`'s, e.g. a fitted
+//! reference prediction from `washout tune --predictor`). A candidate replaces the current value
+//! only when it lowers `J_xy` by more than [`crate::tune::TIE_TOLERANCE`] (relative), so ties
+//! keep the starting point; every MPC run lifts the wall-clock budget (deterministic).
+use washout_cueing::mpc::MpcConfig;
+use washout_cueing::Mode;
+use washout_sim::Loaded;
+
+use crate::run::AppError;
+use crate::tune::{evaluate_mode, Evaluation, TIE_TOLERANCE, TILT_RATE_LIMIT_DEG_S};
+
+/// One searched MPC parameter.
+pub struct MpcParam {
+    /// TOML key.
+    pub name: &'static str,
+    /// The values tried.
+    pub grid: &'static [f64],
+    get: fn(&MpcConfig) -> f64,
+    set: fn(&mut MpcConfig, f64),
+}
+
+/// The searched parameters in sweep order (module documentation).
+pub fn mpc_params() -> Vec<MpcParam> {
+    vec![
+        MpcParam {
+            name: "weights.perceived_f[0..2]",
+            grid: &[0.5, 1.0, 2.0],
+            get: |c| c.weights.perceived_f[0],
+            set: |c, v| c.weights.perceived_f[..2].fill(v),
+        },
+        MpcParam {
+            name: "weights.position[0..2]",
+            grid: &[1.0, 2.0, 4.0],
+            get: |c| c.weights.position[0],
+            set: |c, v| c.weights.position[..2].fill(v),
+        },
+        MpcParam {
+            name: "weights.perceived_discount_s",
+            grid: &[0.5, 1.0],
+            get: |c| c.weights.perceived_discount_s,
+            set: |c, v| c.weights.perceived_discount_s = v,
+        },
+        MpcParam {
+            name: "horizon_s",
+            grid: &[2.0, 3.0],
+            get: |c| c.horizon_s,
+            set: |c, v| c.horizon_s = v,
+        },
+    ]
+}
+
+/// The outcome of [`search_mpc`].
+pub struct MpcTuneResult {
+    /// The tuned `[mpc]` table.
+    pub config: MpcConfig,
+    /// Its evaluation.
+    pub evaluation: Evaluation,
+    /// Candidates evaluated.
+    pub evaluations: usize,
+}
+
+/// The coordinate search of the module documentation from `start`.
+pub fn search_mpc(
+    scenarios: &[Loaded],
+    start: &MpcConfig,
+    jobs: usize,
+    max_sweeps: usize,
+    mut progress: impl FnMut(&str),
+) -> Result<MpcTuneResult, AppError> {
+    let eval = |c: &MpcConfig| {
+        evaluate_mode(scenarios, Mode::Mpc, TILT_RATE_LIMIT_DEG_S, jobs, &|config| {
+            config.mpc = c.clone()
+        })
+    };
+    let mut current = start.clone();
+    let mut best = eval(&current)?;
+    let mut evaluations = 1;
+    progress(&format!(
+        "start J_xy {:.4} {}",
+        best.j_xy,
+        feasibility(&best)
+    ));
+    for sweep in 1..=max_sweeps.max(1) {
+        let mut changed = false;
+        for p in mpc_params() {
+            let now = (p.get)(&current);
+            for &v in p.grid.iter().filter(|v| **v != now) {
+                let mut c = current.clone();
+                (p.set)(&mut c, v);
+                c.validate()?;
+                let e = eval(&c)?;
+                evaluations += 1;
+                let better = e.feasible()
+                    && (!best.feasible() || e.j_xy < best.j_xy * (1.0 - TIE_TOLERANCE));
+                progress(&format!(
+                    "sweep {sweep} {:<30} {:>6} J_xy {:.4} {}{}",
+                    p.name,
+                    v,
+                    e.j_xy,
+                    feasibility(&e),
+                    if better { "  <- better" } else { "" }
+                ));
+                if better {
+                    current = c;
+                    best = e;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    Ok(MpcTuneResult {
+        config: current,
+        evaluation: best,
+        evaluations,
+    })
+}
+
+fn feasibility(e: &Evaluation) -> String {
+    if e.feasible() {
+        "feasible".into()
+    } else {
+        format!("violation {:.3}", e.violation)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+    use washout_sim::{load, MotionSource};
+
+    /// On a short step the search returns a feasible configuration no worse than its start, and
+    /// it changes a value only for a real improvement.
+    #[test]
+    fn search_only_accepts_feasible_improvements() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/scenarios");
+        let mut l = load(&MotionSource::scenario(&dir.join("accel-step.toml")), None, None).unwrap();
+        l.trace.t.truncate(150);
+        l.trace.accel.truncate(150);
+        l.trace.omega.truncate(150);
+        let start = l.config.mpc.clone();
+        let scenarios = [l];
+        let start_eval = evaluate_mode(&scenarios, Mode::Mpc, TILT_RATE_LIMIT_DEG_S, 1, &|c| {
+            c.mpc = start.clone()
+        })
+        .unwrap();
+        let mut lines = Vec::new();
+        let res = search_mpc(&scenarios, &start, 1, 1, |s| lines.push(s.to_string())).unwrap();
+        assert!(res.evaluation.feasible());
+        assert!(res.evaluation.j_xy <= start_eval.j_xy);
+        if res.config != start {
+            assert!(res.evaluation.j_xy < start_eval.j_xy * (1.0 - TIE_TOLERANCE));
+        }
+        // One start line plus one per candidate value other than the current one.
+        let candidates: usize = mpc_params().iter().map(|p| p.grid.len() - 1).sum();
+        assert_eq!(res.evaluations, 1 + candidates);
+        assert_eq!(lines.len(), 1 + candidates);
+    }
+}
