@@ -128,8 +128,8 @@ fn fitted_predictor_config_reproduces_from_the_training_set() {
         .map(|f| load(&MotionSource::scenario(f), None, None).unwrap())
         .filter(|l| l.set == ScenarioSet::Training)
         .collect();
-    assert!(training.iter().any(|l| l.name.contains("17")));
-    assert!(training.iter().all(|l| !l.name.contains("20") && !l.name.contains("21")));
+    assert!(training.iter().any(|l| l.name.contains("trip 17")));
+    assert_eq!(training.len(), files.len() - 2, "trips 20 and 21 are validation");
     let first = &training[0];
     let grid = washout_cueing::mpc::MpcWashout::new(&first.config.mpc, &first.platform, 0.01)
         .unwrap()
