@@ -91,8 +91,8 @@ impl PlatformMotion {
 pub enum CueStatus {
     /// The algorithm ran as designed.
     Nominal,
-    /// The optimiser failed or ran over budget; the command follows the previous plan or brakes
-    /// to neutral.
+    /// The optimiser failed (or, in the MPC's real-time mode, ran over budget) or its move was
+    /// not safe; the command follows the previous plan or brakes, inside the limits.
     Fallback(FallbackReason),
 }
 
@@ -101,7 +101,8 @@ pub enum CueStatus {
 pub enum FallbackReason {
     /// The QP solver returned a status other than Solved.
     SolverStatus,
-    /// The solve exceeded the per-tick time budget.
+    /// The solve exceeded the per-tick time budget (only in the MPC's real-time mode,
+    /// `MpcWashout::set_realtime`; otherwise an over-budget solve is used and counted).
     OverBudget,
     /// The solution was non-finite or broke a limit when checked.
     BadSolution,

@@ -352,7 +352,9 @@ fn fallback_follows_plan_then_brakes_within_limits() {
             .unwrap();
         assert_eq!(out.status, CueStatus::Nominal);
     }
+    // Real-time mode: every solve is over a 1 ps budget and falls back.
     m.set_budget_ms(1e-9).unwrap();
+    m.set_realtime(true);
     let mut last = None;
     for k in 0..1500 {
         let out = m
@@ -388,6 +390,237 @@ fn fallback_follows_plan_then_brakes_within_limits() {
     );
     assert!(c.velocity.amax() < 0.01);
     assert_eq!(m.stats().fallbacks, 1500);
+    assert_eq!(m.stats().over_budget, 1500);
+}
+
+/// Off real-time mode (the default) an over-budget solve is used and counted: the trajectory
+/// is the same as with an unlimited budget, whatever the machine's load.
+#[test]
+fn over_budget_solves_are_used_and_counted() {
+    let p = Platform::default_ifv();
+    let run = |budget_ms: f64| {
+        let cfg = MpcConfig {
+            budget_ms,
+            ..MpcConfig::default()
+        };
+        let mut m = MpcWashout::new(&cfg, &p, DT).unwrap();
+        let poses: Vec<[f64; 6]> = (0..100)
+            .map(|k| {
+                let t = k as f64 * DT;
+                let v = VehicleMotion::from_acceleration(
+                    Vector3::new(2.0 * (3.0 * t).sin(), 1.0, 0.0),
+                    Vector3::new(0.0, 0.0, 0.1),
+                );
+                let out = m
+                    .step(&CueInput {
+                        now: v,
+                        dt: DT,
+                        preview: &[],
+                    })
+                    .unwrap();
+                assert_eq!(out.status, CueStatus::Nominal, "tick {k}");
+                out.command.pose.to_array()
+            })
+            .collect();
+        (poses, m.stats())
+    };
+    let (tight, st) = run(1e-9);
+    let (free, sf) = run(1e9);
+    assert_eq!(tight, free);
+    assert_eq!((st.over_budget, st.fallbacks), (100, 0));
+    assert_eq!((sf.over_budget, sf.fallbacks), (0, 0));
+}
+
+/// A deterministic xorshift64 generator, uniform in [-1, 1) (the same numbers as the Python
+/// generator used to reproduce issue 11 item 4 with `washout run`).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        self.0 = x;
+        x
+    }
+    fn uni(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+/// Random steps: with probability `p` per tick every channel jumps to a new level, uniform in
+/// `±amp_a` (m/s², acceleration without gravity) and `±amp_w` (rad/s).
+fn random_steps(seed: u64, amp_a: f64, amp_w: f64, p: f64, ticks: usize) -> Vec<VehicleMotion> {
+    let mut r = Rng(seed);
+    let mut lv = [0.0; 6];
+    (0..ticks)
+        .map(|_| {
+            if r.uni() > 1.0 - 2.0 * p {
+                lv = std::array::from_fn(|c| if c < 3 { amp_a } else { amp_w } * r.uni());
+            }
+            VehicleMotion::from_acceleration(
+                Vector3::new(lv[0], lv[1], lv[2]),
+                Vector3::new(lv[3], lv[4], lv[5]),
+            )
+        })
+        .collect()
+}
+
+/// The first `rows` rows of the library's mixed drive (50 Hz), accelerations and rates times
+/// `scale`.
+fn mixed_drive(scale: f64, rows: usize) -> Vec<VehicleMotion> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../problems/drives/mixed-drive.csv"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+        .take(rows)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.trim().parse().unwrap()).collect();
+            VehicleMotion::from_acceleration(
+                Vector3::new(v[1], v[2], v[3]) * scale,
+                Vector3::new(v[4], v[5], v[6]) * scale,
+            )
+        })
+        .collect()
+}
+
+/// Run `algo` over `motions` at tick `dt` and check every command: finite, every leg inside its
+/// stroke by the true inverse kinematics and inside the pose limits, false rotation (body rates
+/// against the vehicle's, as `washout run` measures it) inside the band of `r` plus 0.01 deg/s.
+/// Returns the fallback count.
+fn assert_commands_inside(
+    name: &str,
+    algo: &mut dyn CueingAlgorithm,
+    motions: &[VehicleMotion],
+    dt: f64,
+) -> usize {
+    let p = Platform::default_ifv();
+    let limit = 3f64.to_radians() + 0.01f64.to_radians();
+    let mut fallbacks = 0;
+    for (k, v) in motions.iter().enumerate() {
+        let out = algo
+            .step(&CueInput {
+                now: *v,
+                dt,
+                preview: &[],
+            })
+            .unwrap();
+        if out.status != CueStatus::Nominal {
+            fallbacks += 1;
+        }
+        let c = out.command;
+        assert!(
+            c.is_finite(),
+            "{name}: non-finite command at tick {k}: {c:?}"
+        );
+        let rep = p.check_workspace(&c.pose);
+        assert!(rep.is_ok(), "{name}: tick {k} ({:?}): {rep}", out.status);
+        let wb =
+            c.pose.body_rate_matrix() * Vector3::new(c.velocity[3], c.velocity[4], c.velocity[5]);
+        let fr = washout_perception::false_rotation_rate(&wb.into(), &v.angular_velocity.into());
+        assert!(
+            fr <= limit,
+            "{name}: false rotation {} deg/s at tick {k} ({:?}): body rates {wb:?}, vehicle {:?}, \
+             pose {:?}",
+            fr.to_degrees(),
+            out.status,
+            v.angular_velocity,
+            c.pose
+        );
+    }
+    fallbacks
+}
+
+/// Issue 11 item 4: inputs that made the fallback leave the limits (checked with `washout run
+/// --mode mpc --rate 50`, `budget_ms = 1e9`, before the fix): random steps of seed 3 (±20 m/s²,
+/// ±2 rad/s) put a leg at 1.0047 of its stroke on 6 ticks; seed 2 (±50 m/s², ±10 rad/s) gave
+/// 3.85 deg/s of false rotation; the mixed drive times 8 is the issue's own case.
+#[test]
+fn fallback_keeps_every_limit_on_the_reproductions() {
+    let dt = 0.02;
+    let cases = [
+        ("steps seed 3", random_steps(3, 20.0, 2.0, 0.05, 600)),
+        ("steps seed 2", random_steps(2, 50.0, 10.0, 0.05, 600)),
+        ("mixed drive x8", mixed_drive(8.0, 600)),
+    ];
+    let mut total = 0;
+    for (name, motions) in &cases {
+        let mut m = MpcWashout::new(&MpcConfig::default(), &Platform::default_ifv(), dt).unwrap();
+        total += assert_commands_inside(name, &mut m, motions, dt);
+    }
+    assert!(total > 0, "the reproductions must exercise the fallback");
+}
+
+fn tuned_classical() -> washout_cueing::CueingConfig {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../problems/configs/default.toml"
+    );
+    washout_cueing::CueingConfig::from_file(std::path::Path::new(path)).unwrap()
+}
+
+/// One generated input: a base (scaled mixed drive, random steps or noise) plus spikes, every
+/// value within the live input's validation limits (|a| <= 50 m/s², |w| <= 10 rad/s).
+fn extreme_input(kind: u8, seed: u64, scale: f64, spikes: f64, ticks: usize) -> Vec<VehicleMotion> {
+    let mut r = Rng(seed | 1);
+    let base: Vec<VehicleMotion> = match kind {
+        0 => mixed_drive(scale, ticks),
+        1 => random_steps(seed | 1, 5.0 * scale, 1.2 * scale, 0.05, ticks),
+        _ => (0..ticks)
+            .map(|_| {
+                VehicleMotion::from_acceleration(
+                    Vector3::new(r.uni(), r.uni(), r.uni()) * (5.0 * scale),
+                    Vector3::new(r.uni(), r.uni(), r.uni()) * (1.2 * scale),
+                )
+            })
+            .collect(),
+    };
+    base.into_iter()
+        .map(|mut v| {
+            if r.uni() > 1.0 - 2.0 * spikes {
+                let c = (r.next() % 6) as usize;
+                let s = r.uni().signum();
+                if c < 3 {
+                    v.specific_force[c] = 50.0 * s + if c == 2 { G } else { 0.0 };
+                } else {
+                    v.angular_velocity[c - 3] = 10.0 * s;
+                }
+            }
+            let a = (v.specific_force - Vector3::new(0.0, 0.0, G)).map(|x| x.clamp(-50.0, 50.0));
+            VehicleMotion::from_acceleration(a, v.angular_velocity.map(|x| x.clamp(-10.0, 10.0)))
+        })
+        .collect()
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::test_runner::Config {
+        cases: 12,
+        failure_persistence: None,
+        ..proptest::test_runner::Config::default()
+    })]
+    /// Random and extreme inputs (scaled real drive x4..x8, random steps, noise, spikes up to the
+    /// input limits): every MPC and classical command (tuned baseline) inside the stroke and pose
+    /// limits by the true IK, inside the false-rotation band, finite.
+    #[test]
+    fn every_command_inside_the_limits(
+        kind in 0u8..3,
+        seed in proptest::prelude::any::<u64>(),
+        scale in 4.0f64..8.0,
+        spikes in 0.0f64..0.03,
+    ) {
+        let dt = 0.02;
+        let motions = extreme_input(kind, seed, scale, spikes, 300);
+        let platform = Platform::default_ifv();
+        let cfg = tuned_classical();
+        let mut mpc = MpcWashout::new(&cfg.mpc, &platform, dt).unwrap();
+        assert_commands_inside("mpc", &mut mpc, &motions, dt);
+        let mut classical = washout_cueing::build(washout_cueing::Mode::Classical, &cfg, &platform, dt).unwrap();
+        assert_commands_inside("classical", classical.as_mut(), &motions, dt);
+    }
 }
 
 #[test]

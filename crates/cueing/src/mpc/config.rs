@@ -93,7 +93,9 @@ pub struct MpcConfig {
     pub yaw_accel_limit_deg_s2: f64,
     /// Translational acceleration limit per axis, m/s².
     pub linear_accel_limit: f64,
-    /// Per-tick time budget for the solve, ms; over budget counts as a fallback.
+    /// Per-tick time budget for the solve, ms: a solve past it is counted
+    /// (`MpcStats::over_budget`) and still used, or falls back in real-time mode
+    /// (`MpcWashout::set_realtime`).
     pub budget_ms: f64,
     /// Use the preview of the vehicle's future motion when the input carries one (an oracle).
     pub preview: bool,

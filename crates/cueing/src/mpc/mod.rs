@@ -12,10 +12,20 @@
 //! and a terminal rest condition (the platform is at rest, inside its limits, at the end of the
 //! horizon, so it can always stop). The first planned move is the command.
 //!
-//! When Clarabel returns anything but `Solved`, runs over the per-tick budget, or the solution
-//! fails the check by the true inverse kinematics, the controller follows the previous plan (it
-//! ends at rest inside the limits) and then brakes to neutral, and reports
-//! [`CueStatus::Fallback`].
+//! A solution is used when Clarabel returns `Solved` and its first move passes the check of
+//! [`fallback`]: the next state inside the stroke (true inverse kinematics) and the pose limits,
+//! and the emergency brake from there inside them all the way to rest. A solve that runs past
+//! `budget_ms` is still used (counted in [`MpcStats::over_budget`]), so offline results do not
+//! depend on the machine's load; [`MpcWashout::set_realtime`] restores the hard deadline (an
+//! over-budget solve falls back). Otherwise the controller falls back, reports
+//! [`CueStatus::Fallback`] and commands the first safe candidate in the false-rotation band of:
+//! the previous plan (it ends at rest inside the limits), the brake to neutral, the emergency
+//! brake; see [`fallback`] for why the last is always safe.
+//!
+//! Clarabel's own `time_limit` is left infinite: its clock is the sum of all its top-level
+//! timers, and its per-solve reset clears only the `solve` timer, so the setup and data-update
+//! timers keep accumulating over the ticks and any finite limit is eventually exceeded by every
+//! solve (all `MaxTime` after about 50 s of updates, see git log d99c629).
 //!
 //! Files: [`config`] (the `[mpc]` table and its validation), [`model`] (prediction model and
 //! grid), [`reference`] (prediction of the vehicle's motion over the horizon), [`qp`] (the QP and
@@ -43,7 +53,10 @@ pub mod reference;
 
 use config::{cfg_err, solver_settings};
 pub use config::{MpcConfig, MpcWeights, SolverConfig};
-use fallback::{brake_input, keep_rates_in_band, MotionLimits};
+use fallback::{
+    advance, body_rates_in_band, brake_input, brake_trajectory_inside, emergency_input,
+    keep_body_rates_in_band, MotionLimits,
+};
 use model::{geometric_grid, reduce_tf, PredictionModel, Step};
 use plan::Plan;
 use qp::Qp;
@@ -54,6 +67,9 @@ use reference::ReferencePredictor;
 pub const POSE_BOX_MARGIN_M: f64 = 1e-3;
 /// Margin of the pose box inside the platform's per-axis limits, angles, rad (0.05 deg).
 pub const POSE_BOX_MARGIN_RAD: f64 = 1e-3 * (std::f64::consts::PI / 180.0) * 50.0;
+/// Tolerance of the false-rotation band when a move is checked, rad/s (0.005 deg/s: the QP
+/// meets its band to the solver's tolerance, about 1e-5 rad/s).
+pub const BAND_CHECK_TOLERANCE_RAD_S: f64 = 0.005 * std::f64::consts::PI / 180.0;
 /// Poles faster than this (rad/s) are dropped from the reduced vestibular prediction model.
 pub const REDUCED_FAST_POLE_RAD_S: f64 = 20.0;
 /// Pole–zero pairs slower than this (rad/s) are cancelled in the reduced prediction model.
@@ -72,6 +88,8 @@ pub struct MpcStats {
     pub last_iterations: u32,
     /// Wall time of the last solve, s.
     pub last_solve_s: f64,
+    /// Solves that ran past `budget_ms` (used all the same unless in real-time mode).
+    pub over_budget: u64,
 }
 
 /// The MPC washout.
@@ -86,13 +104,14 @@ pub struct MpcWashout {
     tick: Step,
     /// Current model state X_0.
     x0: DVector<f64>,
-    /// Scratch states (propagation and checks).
+    /// Scratch state of the propagation.
     x_tmp: DVector<f64>,
-    x_check: DVector<f64>,
     u_prev: [f64; 6],
     plan: Plan,
     reference: ReferencePredictor,
     stats: MpcStats,
+    /// Real-time mode: an over-budget solve falls back.
+    realtime: bool,
 }
 
 impl MpcWashout {
@@ -129,11 +148,11 @@ impl MpcWashout {
             tick,
             x0: DVector::zeros(nx),
             x_tmp: DVector::zeros(nx),
-            x_check: DVector::zeros(nx),
             u_prev: [0.0; 6],
             plan: Plan::new(&grid),
             reference: ReferencePredictor::new(cfg, dt, &grid),
             stats: MpcStats::default(),
+            realtime: false,
         };
         me.reset(&PlatformMotion::neutral(), &VehicleMotion::at_rest())?;
         Ok(me)
@@ -151,6 +170,14 @@ impl MpcWashout {
         }
         self.cfg.budget_ms = ms;
         Ok(())
+    }
+
+    /// Real-time mode (off by default): a solve that runs past `budget_ms` falls back instead of
+    /// being used, so a late solve costs the cue but bounds nothing more (the solve has already
+    /// run). Off, the trajectory does not depend on the machine's load (offline runs); the
+    /// over-budget solves are counted in [`MpcStats::over_budget`] either way.
+    pub fn set_realtime(&mut self, on: bool) {
+        self.realtime = on;
     }
 
     /// The QP's size: (variables, constraint rows).
@@ -253,10 +280,14 @@ impl MpcWashout {
         self.stats.last_status = Some(sol.status);
         self.stats.last_iterations = sol.iterations;
         self.stats.last_solve_s = elapsed;
+        let over = elapsed * 1e3 > self.cfg.budget_ms;
+        if over {
+            self.stats.over_budget += 1;
+        }
         if sol.status != SolverStatus::Solved {
             return Err(FallbackReason::SolverStatus);
         }
-        if elapsed * 1e3 > self.cfg.budget_ms {
+        if over && self.realtime {
             return Err(FallbackReason::OverBudget);
         }
         if sol.x.iter().any(|v| !v.is_finite()) {
@@ -265,12 +296,13 @@ impl MpcWashout {
         Ok(())
     }
 
-    /// The first input of the solution, if it keeps the next state inside the limits (true IK);
-    /// the plan is stored then.
+    /// The first input of the solution, if it leads to a safe state (see [`fallback`]); the
+    /// plan is stored then.
     fn accept_solution(&mut self) -> Result<[f64; 6], FallbackReason> {
         let uc = self.qp.u_col(0);
         let u: [f64; 6] = std::array::from_fn(|c| self.solver.solution.x[uc + c]);
-        if !self.next_state_inside(&u) {
+        let w_vehicle = self.reference.now().fixed_rows::<3>(3).into_owned();
+        if !(self.keeps_band(&u, &w_vehicle) && self.leads_to_safe_state(&u)) {
             return Err(FallbackReason::BadSolution);
         }
         let q0: [f64; 6] = std::array::from_fn(|c| self.x0[c]);
@@ -278,34 +310,64 @@ impl MpcWashout {
         Ok(u)
     }
 
-    /// The input of a fallback tick: the previous plan at its elapsed time (or the brake once it
-    /// is used up), rates kept in band; if that move would leave the limits, the brake.
+    /// The input of a fallback tick: the first of the previous plan's input (while it lasts) and
+    /// the brake to neutral that, rates clamped into the false-rotation band, keeps the band and
+    /// leads to a safe state; else the emergency brake (safe and in band by the argument of
+    /// [`fallback`]).
     fn fallback_input(&mut self, w_vehicle: &Vector3<f64>) -> [f64; 6] {
-        let alpha0 = self.reference.alpha()[0];
-        let mut u = match self.plan.next_input(self.dt) {
-            Some(u) => u,
-            None => brake_input(&self.x0, &self.limits),
-        };
-        keep_rates_in_band(&mut u, &self.x0, w_vehicle, &alpha0, &self.limits, self.dt);
-        if !self.next_state_inside(&u) {
-            self.plan.invalidate();
-            u = brake_input(&self.x0, &self.limits);
-            keep_rates_in_band(&mut u, &self.x0, w_vehicle, &alpha0, &self.limits, self.dt);
+        let plan = self.plan.next_input(self.dt);
+        let brake = brake_input(&self.x0, &self.limits);
+        for candidate in [plan, Some(brake)].into_iter().flatten() {
+            let u = self.in_band(candidate, w_vehicle);
+            if self.keeps_band(&u, w_vehicle) && self.leads_to_safe_state(&u) {
+                return u;
+            }
         }
+        self.plan.invalidate();
+        let (q, v) = self.pose_and_rate();
+        emergency_input(&q, &v, &self.limits, self.dt)
+    }
+
+    /// `u` with its angular part clamped into the false-rotation band (body rates).
+    fn in_band(&self, mut u: [f64; 6], w_vehicle: &Vector3<f64>) -> [f64; 6] {
+        let (q, v) = self.pose_and_rate();
+        let alpha0 = self.reference.alpha()[0];
+        keep_body_rates_in_band(&mut u, &q, &v, w_vehicle, &alpha0, &self.limits, self.dt);
         u
     }
 
-    /// True when one tick of input `u` from the current state ends inside the limits.
-    fn next_state_inside(&mut self, u: &[f64; 6]) -> bool {
-        self.x_check.copy_from(&self.x0);
-        self.propagate(u);
-        let good = self.inside_limits(&self.x0);
-        std::mem::swap(&mut self.x0, &mut self.x_check);
-        good
+    /// True when the body rates after one tick of `u` lie in the false-rotation band (widened
+    /// by [`BAND_CHECK_TOLERANCE_RAD_S`] for the solver's tolerance).
+    fn keeps_band(&self, u: &[f64; 6], w_vehicle: &Vector3<f64>) -> bool {
+        let (q, v) = self.pose_and_rate();
+        let (q1, v1) = advance(&q, &v, u, self.dt);
+        let r = self
+            .limits
+            .false_rate
+            .map(|r| r + BAND_CHECK_TOLERANCE_RAD_S);
+        body_rates_in_band(&q1, &v1, w_vehicle, &r)
     }
 
-    /// Propagate X_0 by one tick with input `u`.
+    /// True when one tick of `u` leads to a safe state: inside the stroke and pose limits, and
+    /// the emergency brake from there inside them until rest.
+    fn leads_to_safe_state(&self, u: &[f64; 6]) -> bool {
+        let (q, v) = self.pose_and_rate();
+        let (q1, v1) = advance(&q, &v, u, self.dt);
+        brake_trajectory_inside(&self.platform, &q1, &v1, &self.limits, self.dt)
+    }
+
+    /// Pose and pose rate of the current state.
+    fn pose_and_rate(&self) -> ([f64; 6], [f64; 6]) {
+        (
+            std::array::from_fn(|c| self.x0[c]),
+            std::array::from_fn(|c| self.x0[6 + c]),
+        )
+    }
+
+    /// Propagate X_0 by one tick with input `u`: the vestibular states by the model, the pose and
+    /// its rate by [`advance`] (the same numbers the safety check simulates).
     fn propagate(&mut self, u: &[f64; 6]) {
+        let (q, v) = self.pose_and_rate();
         let st = &self.tick;
         let y_now = self.reference.now();
         self.x_tmp.gemv(1.0, &st.ad, &self.x0, 0.0);
@@ -313,27 +375,12 @@ impl MpcWashout {
             self.x_tmp.axpy(u[c], &st.bd.column(c), 1.0);
             self.x_tmp.axpy(y_now[c], &st.ed.column(c), 1.0);
         }
-        std::mem::swap(&mut self.x0, &mut self.x_tmp);
-    }
-
-    /// True when the pose of `x` lies inside the stroke (true IK) and pose limits.
-    fn inside_limits(&self, x: &DVector<f64>) -> bool {
-        let pose = Pose::from_vector(&x.fixed_rows::<6>(0).into_owned());
-        if !(pose.is_finite() && self.platform.check_workspace(&pose).is_ok()) {
-            return false;
+        let (q1, v1) = advance(&q, &v, u, self.dt);
+        for c in 0..6 {
+            self.x_tmp[c] = q1[c];
+            self.x_tmp[6 + c] = v1[c];
         }
-        // Stoppable: on every pose axis the braking distance at the axis's acceleration limit
-        // fits before the limit it is moving towards.
-        let lim = &self.limits;
-        (0..6).all(|c| {
-            let (q, v) = (x[c], x[6 + c]);
-            let d = if v > 0.0 {
-                lim.pose_hi[c] - q
-            } else {
-                q - lim.pose_lo[c]
-            };
-            v * v <= 2.0 * lim.accel[c] * d.max(0.0) + 1e-12
-        })
+        std::mem::swap(&mut self.x0, &mut self.x_tmp);
     }
 
     /// Apply `u` for one tick and form the command.
