@@ -158,6 +158,69 @@ pub enum ScenarioError {
         limit: usize,
     },
 
+    /// The tick rate asked for (a caller's argument such as `--rate`) is out of range.
+    #[error("tick rate {rate_hz} Hz is outside [{min}, {max}] Hz")]
+    Rate {
+        /// The rate given, Hz.
+        rate_hz: String,
+        /// Lowest accepted rate, Hz.
+        min: f64,
+        /// Highest accepted rate, Hz.
+        max: f64,
+    },
+
+    /// The motion lasts longer than the limit.
+    #[error("{}: the motion lasts {duration_s} s, longer than the {limit_s} s accepted", path.display())]
+    TooLong {
+        /// The scenario or CSV file.
+        path: PathBuf,
+        /// Its length, s.
+        duration_s: String,
+        /// The limit, s.
+        limit_s: f64,
+    },
+
+    /// The motion has more samples at the tick rate than the limit.
+    #[error(
+        "{}: {duration_s} s at {rate_hz} Hz is {ticks} ticks, more than the {limit} accepted \
+         (lower the rate or shorten the motion)",
+        path.display()
+    )]
+    TooManyTicks {
+        /// The scenario or CSV file.
+        path: PathBuf,
+        /// Samples it would need.
+        ticks: String,
+        /// Its length, s.
+        duration_s: String,
+        /// The tick rate, Hz.
+        rate_hz: String,
+        /// The limit.
+        limit: usize,
+    },
+
+    /// A CSV file is larger than the limit.
+    #[error("{}: {bytes} bytes, larger than the {limit} bytes accepted", path.display())]
+    CsvTooLarge {
+        /// The CSV file.
+        path: PathBuf,
+        /// Its size, bytes.
+        bytes: u64,
+        /// The limit, bytes.
+        limit: u64,
+    },
+
+    /// A CSV file has more data rows than the limit.
+    #[error("{}:{line}: more than {limit} data rows", path.display())]
+    CsvTooManyRows {
+        /// The CSV file.
+        path: PathBuf,
+        /// 1-based line of the first row beyond the limit.
+        line: usize,
+        /// The limit.
+        limit: usize,
+    },
+
     /// A synthesized or loaded trace has a value beyond the plausibility limits.
     #[error(
         "{}: t = {t} s: `{channel}` = {value} exceeds the limit {limit} {unit}",

@@ -17,7 +17,8 @@
 //! rate_hz = 100                                    # optional, default 100, [1, 10000]
 //! set = "validation"                               # optional: "training" (default) or
 //!                                                  # "validation" (never used for tuning)
-//! duration_s = 9.0                                 # required for [[profile]]; for csv
+//! duration_s = 9.0                                 # required for [[profile]], at most
+//!                                                  # 7200 (2 h) and 10^7 ticks; for csv
 //!                                                  # optional (absent = the recording's length)
 //! # the motion: EITHER a recording ...
 //! csv = "../drives/mixed-drive.csv"                # relative to this file, see `recording`
@@ -57,6 +58,12 @@
 //! `t,ax,ay,az,wx,wy,wz`, SI units, non-uniform sampling allowed, linearly resampled to the tick
 //! rate; strict validation with line and column in every error: see [`recording`].
 //!
+//! # Limits on the work a file can ask for
+//! A motion lasts at most [`MAX_DURATION_S`] (2 h) and has at most [`MAX_TICKS`] (10^7) samples
+//! at the tick rate; a CSV file is at most [`recording::MAX_CSV_BYTES`] (512 MiB). Beyond that
+//! the file is refused with an error naming it, the value and the limit, before the trace is
+//! allocated.
+//!
 //! # Example
 //! ```
 //! use washout_scenario::Scenario;
@@ -84,4 +91,4 @@ pub use recording::{parse_csv, read_csv, to_csv_string, write_csv, write_csv_wit
 pub use scenario::{
     library, Motion, Scenario, ScenarioSet, DEFAULT_RATE_HZ, DEFAULT_SCENARIO_TOML, MAX_DURATION_S,
 };
-pub use trace::{VehicleTrace, CHANNELS, MAX_ACCEL, MAX_OMEGA};
+pub use trace::{VehicleTrace, CHANNELS, MAX_ACCEL, MAX_OMEGA, MAX_TICKS};

@@ -23,7 +23,11 @@
 //! wrong header, missing or extra fields, a field that is not a number, NaN or infinity,
 //! `|a| > ` [`MAX_ACCEL`] (50 m/s^2), `|w| > ` [`MAX_OMEGA`] (10 rad/s), a time not greater than
 //! the previous one (duplicate or unsorted), a time step larger than [`MAX_GAP_S`] (1 s), fewer
-//! than two data rows.
+//! than two data rows. Bounded work: a file larger than [`MAX_CSV_BYTES`] (512 MiB), more than
+//! [`MAX_TICKS`] rows, a recording longer than [`MAX_DURATION_S`] (2 h) or one that would give
+//! more than [`MAX_TICKS`] samples at the tick rate is refused (naming the file, the value and
+//! the limit) before the resampled trace is allocated. A tick rate outside [`RATE_RANGE_HZ`] is
+//! the caller's argument, not the file's: its error names no file.
 //!
 //! # Resampling
 //! With `t'_i = t_i - t_0` and `T = t'_last`, the output has `n = floor(T / dt) + 1` samples at
@@ -35,7 +39,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::{ParamError, ScenarioError};
-use crate::trace::{VehicleTrace, MAX_ACCEL, MAX_OMEGA};
+use crate::scenario::MAX_DURATION_S;
+use crate::trace::{compact, VehicleTrace, MAX_ACCEL, MAX_OMEGA, MAX_TICKS};
+
+/// Largest CSV file read, bytes (512 MiB).
+pub const MAX_CSV_BYTES: u64 = 512 << 20;
 
 /// Largest allowed time step between two recorded samples, s.
 pub const MAX_GAP_S: f64 = 1.0;
@@ -47,12 +55,39 @@ pub const HEADER: [&str; 7] = ["t", "ax", "ay", "az", "wx", "wy", "wz"];
 pub const RATE_RANGE_HZ: (f64, f64) = (1.0, 10_000.0);
 
 pub(crate) fn check_rate(rate_hz: f64) -> Result<(), ParamError> {
-    if !(rate_hz.is_finite() && rate_hz >= RATE_RANGE_HZ.0 && rate_hz <= RATE_RANGE_HZ.1) {
+    if !rate_ok(rate_hz) {
         return Err(ParamError::new(
             "rate_hz",
-            rate_hz,
+            compact(rate_hz),
             format!("must be in [{}, {}] Hz", RATE_RANGE_HZ.0, RATE_RANGE_HZ.1),
         ));
+    }
+    Ok(())
+}
+
+fn rate_ok(rate_hz: f64) -> bool {
+    rate_hz.is_finite() && rate_hz >= RATE_RANGE_HZ.0 && rate_hz <= RATE_RANGE_HZ.1
+}
+
+/// Refuse a motion of `duration_s` at `rate_hz` that is longer than [`MAX_DURATION_S`] or has
+/// more than [`MAX_TICKS`] samples; `path` names the file in the error.
+pub(crate) fn check_ticks(duration_s: f64, rate_hz: f64, path: &Path) -> Result<(), ScenarioError> {
+    if !(duration_s <= MAX_DURATION_S) {
+        return Err(ScenarioError::TooLong {
+            path: path.to_path_buf(),
+            duration_s: compact(duration_s),
+            limit_s: MAX_DURATION_S,
+        });
+    }
+    let ticks = (duration_s * rate_hz + 1e-9).floor() + 1.0;
+    if ticks > MAX_TICKS as f64 {
+        return Err(ScenarioError::TooManyTicks {
+            path: path.to_path_buf(),
+            ticks: compact(ticks),
+            duration_s: compact(duration_s),
+            rate_hz: compact(rate_hz),
+            limit: MAX_TICKS,
+        });
     }
     Ok(())
 }
@@ -63,6 +98,18 @@ pub(crate) fn check_rate(rate_hz: f64) -> Result<(), ParamError> {
 /// [`ScenarioError::Io`] when the file cannot be read, a `Csv*` variant naming line and column
 /// for bad content, [`ScenarioError::Param`] for a bad `rate_hz`.
 pub fn read_csv(path: &Path, rate_hz: f64) -> Result<VehicleTrace, ScenarioError> {
+    let io = |source| ScenarioError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let bytes = std::fs::metadata(path).map_err(io)?.len();
+    if bytes > MAX_CSV_BYTES {
+        return Err(ScenarioError::CsvTooLarge {
+            path: path.to_path_buf(),
+            bytes,
+            limit: MAX_CSV_BYTES,
+        });
+    }
     let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
         path: path.to_path_buf(),
         source,
@@ -75,7 +122,13 @@ pub fn read_csv(path: &Path, rate_hz: f64) -> Result<VehicleTrace, ScenarioError
 /// # Errors
 /// As [`read_csv`], without the I/O case.
 pub fn parse_csv(text: &str, path: &Path, rate_hz: f64) -> Result<VehicleTrace, ScenarioError> {
-    check_rate(rate_hz).map_err(|e| e.at(path))?;
+    if !rate_ok(rate_hz) {
+        return Err(ScenarioError::Rate {
+            rate_hz: compact(rate_hz),
+            min: RATE_RANGE_HZ.0,
+            max: RATE_RANGE_HZ.1,
+        });
+    }
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines: Vec<&str> = text.split('\n').collect();
     if lines.last() == Some(&"") {
@@ -184,6 +237,22 @@ pub fn parse_csv(text: &str, path: &Path, rate_hz: f64) -> Result<VehicleTrace, 
                 });
             }
         }
+        if times.len() == MAX_TICKS {
+            return Err(ScenarioError::CsvTooManyRows {
+                path: path.to_path_buf(),
+                line: lineno,
+                limit: MAX_TICKS,
+            });
+        }
+        if let Some(&first) = times.first() {
+            if row[0] - first > MAX_DURATION_S {
+                return Err(ScenarioError::TooLong {
+                    path: path.to_path_buf(),
+                    duration_s: compact(row[0] - first),
+                    limit_s: MAX_DURATION_S,
+                });
+            }
+        }
         times.push(row[0]);
         values.push([row[1], row[2], row[3], row[4], row[5], row[6]]);
     }
@@ -203,6 +272,7 @@ pub fn parse_csv(text: &str, path: &Path, rate_hz: f64) -> Result<VehicleTrace, 
             limit: 2,
         });
     }
+    check_ticks(times[times.len() - 1] - times[0], rate_hz, path)?;
     Ok(resample(&times, &values, 1.0 / rate_hz))
 }
 

@@ -7,7 +7,7 @@ use serde::Deserialize;
 
 use crate::error::{ParamError, ScenarioError};
 use crate::profile::{synthesize, Component};
-use crate::recording::{check_rate, read_csv};
+use crate::recording::{check_rate, check_ticks, read_csv};
 use crate::trace::VehicleTrace;
 
 /// TOML text of the built-in default scenario (ISO 3888-1 double lane change at 80 km/h).
@@ -17,8 +17,8 @@ pub const DEFAULT_SCENARIO_TOML: &str =
 /// Default tick rate, Hz.
 pub const DEFAULT_RATE_HZ: f64 = 100.0;
 
-/// Longest accepted scenario, s (one day).
-pub const MAX_DURATION_S: f64 = 86_400.0;
+/// Longest accepted scenario or recording, s (2 h).
+pub const MAX_DURATION_S: f64 = 7_200.0;
 
 /// Where the motion of a scenario comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -224,6 +224,9 @@ impl Scenario {
         }
         let dt = self.dt();
         let ticks = |d: f64| (d / dt + 1e-9).floor() as usize + 1;
+        if let Some(d) = self.duration_s {
+            check_ticks(d, self.rate_hz, &self.source)?;
+        }
         let trace = match &self.motion {
             Motion::Profile(components) => {
                 let d = self.duration_s.ok_or_else(|| {

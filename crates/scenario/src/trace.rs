@@ -11,6 +11,20 @@ pub const MAX_ACCEL: f64 = 50.0;
 /// Plausibility limit on each angular-velocity component, rad/s (about 570 deg/s).
 pub const MAX_OMEGA: f64 = 10.0;
 
+/// Most samples a trace may have at its tick rate (10^7, about 100 h at 100 Hz or 17 min at
+/// 10 kHz; 560 MB of samples). Longer motions are refused before anything is allocated.
+pub const MAX_TICKS: usize = 10_000_000;
+
+/// A number for a message: plain when short, exponent form for extremes (`1e300`).
+pub(crate) fn compact(x: f64) -> String {
+    let a = x.abs();
+    if a.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// Channel names in CSV order after `t`.
 pub const CHANNELS: [&str; 6] = ["ax", "ay", "az", "wx", "wy", "wz"];
 

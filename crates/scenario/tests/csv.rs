@@ -374,11 +374,48 @@ fn fewer_than_two_rows_are_rejected() {
 
 #[test]
 fn bad_rate_and_missing_file_are_errors() {
+    // The rate is the caller's argument (e.g. `--rate`): the message blames the rate, not the
+    // file's `rate_hz`, and prints an absurd value compactly.
     let e = parse_csv(&rows(&[OK0, OK1]), Path::new("r.csv"), 0.0).unwrap_err();
-    assert!(e.to_string().contains("`rate_hz` = 0"), "{e}");
+    assert_eq!(e.to_string(), "tick rate 0 Hz is outside [1, 10000] Hz");
+    let e = parse_csv(&rows(&[OK0, OK1]), Path::new("r.csv"), 1e300).unwrap_err();
+    assert_eq!(e.to_string(), "tick rate 1e300 Hz is outside [1, 10000] Hz");
     let e = read_csv(Path::new("/nonexistent/dir/x.csv"), 100.0).unwrap_err();
     assert!(matches!(e, ScenarioError::Io { .. }), "{e:?}");
     assert!(e.to_string().contains("/nonexistent/dir/x.csv"), "{e}");
+}
+
+#[test]
+fn long_recordings_at_high_rates_are_refused_before_allocating() {
+    // The defect: 3,600 rows 1 s apart (about 94 KB) at 10 kHz asked for 1.7 GB.
+    let mut text = String::from("t,ax,ay,az,wx,wy,wz\n");
+    for k in 0..3600 {
+        text.push_str(&format!("{k}.0,0.1,0.2,0.0,0.0,0.0,0.01\n"));
+    }
+    let e = parse_csv(&text, Path::new("hour.csv"), 10_000.0).unwrap_err();
+    assert!(matches!(e, ScenarioError::TooManyTicks { .. }), "{e:?}");
+    let m = e.to_string();
+    assert!(
+        m.starts_with("hour.csv: 3599 s at 10000 Hz is 35990001 ticks, more than the 10000000"),
+        "{m}"
+    );
+    // The same file at 100 Hz is fine: 359,901 samples.
+    assert_eq!(
+        parse_csv(&text, Path::new("hour.csv"), 100.0)
+            .unwrap()
+            .len(),
+        359_901
+    );
+    // Longer than 2 h: refused while reading, naming the line's time.
+    let mut long = String::from("t,ax,ay,az,wx,wy,wz\n");
+    for k in 0..7300 {
+        long.push_str(&format!("{k}.0,0,0,0,0,0,0\n"));
+    }
+    let e = parse_csv(&long, Path::new("long.csv"), 1.0).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "long.csv: the motion lasts 7201 s, longer than the 7200 s accepted"
+    );
 }
 
 #[test]

@@ -104,6 +104,24 @@ fn inconsistent_scenarios_are_param_errors() {
     );
     let dur = parse(&format!("{HEAD}duration_s = -1.0\ncsv = \"x.csv\"\n")).unwrap_err();
     assert!(matches!(dur, ScenarioError::Param { .. }), "{dur:?}");
+    // Longer than 2 h, and too many ticks at a high rate: refused before sampling.
+    let day = parse(&format!("{HEAD}duration_s = 86400.0\ncsv = \"x.csv\"\n")).unwrap_err();
+    assert!(day.to_string().contains("must be in (0, 7200] s"), "{day}");
+    let fast = parse(&format!(
+        "{HEAD}rate_hz = 10000\nduration_s = 3600.0\n[[profile]]\nkind = \"step\"\naxis = \"ax\"\namplitude = 1.0\n"
+    ))
+    .unwrap()
+    .sample()
+    .unwrap_err();
+    assert!(
+        matches!(fast, ScenarioError::TooManyTicks { .. }),
+        "{fast:?}"
+    );
+    assert!(
+        fast.to_string()
+            .contains("3600 s at 10000 Hz is 36000001 ticks, more than the 10000000 accepted"),
+        "{fast}"
+    );
 }
 
 #[test]
