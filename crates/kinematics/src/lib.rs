@@ -21,7 +21,9 @@ mod pose;
 mod workspace;
 
 pub use fk::{FkError, FkOptions, FkSolution};
-pub use platform::{Platform, PlatformError, PoseLimits, DEFAULT_PLATFORM_TOML, SINGULAR_RATIO};
+pub use platform::{
+    Compact, Platform, PlatformError, PoseLimits, DEFAULT_PLATFORM_TOML, MIN_STROKE, SINGULAR_RATIO,
+};
 pub use pose::{skew, Pose};
 pub use workspace::{Violation, ViolationKind, WorkspaceReport};
 

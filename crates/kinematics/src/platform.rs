@@ -46,7 +46,31 @@ pub enum PlatformError {
     /// The joint layout cannot make a working platform.
     #[error("degenerate geometry: {0}")]
     Geometry(String),
+    /// A [`Field`](PlatformError::Field) or [`Geometry`](PlatformError::Geometry) error of a
+    /// named file (what [`Platform::from_file`] and [`Platform::from_toml_str`] return).
+    #[error("platform file {origin}: {source}")]
+    InFile {
+        /// File name or `<embedded>`.
+        origin: String,
+        /// The problem.
+        source: Box<PlatformError>,
+    },
 }
+
+impl PlatformError {
+    /// The problem itself, without the file it was found in.
+    pub fn cause(&self) -> &PlatformError {
+        match self {
+            PlatformError::InFile { source, .. } => source.cause(),
+            other => other,
+        }
+    }
+}
+
+/// Smallest stroke on either side of neutral, m (`stroke_min <= -MIN_STROKE`,
+/// `stroke_max >= MIN_STROKE`): below a millimetre a platform cannot cue anything and the limit
+/// checks would be swamped by rounding.
+pub const MIN_STROKE: f64 = 1e-3;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -175,6 +199,35 @@ pub struct Platform {
     pub hydraulics: Option<toml::Table>,
 }
 
+/// A number for a message: plain when short, in exponent form for extremes (`1e300`,
+/// `1e-308`), so an absurd value never prints as hundreds of digits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compact(pub f64);
+
+impl std::fmt::Display for Compact {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
+/// Four decimals, or exponent form for magnitudes of 1e9 and beyond.
+struct Fixed4(f64);
+
+impl std::fmt::Display for Fixed4 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.0.abs() < 1e9 {
+            write!(f, "{:.4}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 fn field_err(
     field: &str,
     value: impl std::fmt::Display,
@@ -191,7 +244,7 @@ fn finite(field: &str, v: f64) -> Result<f64, PlatformError> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(field_err(field, v, "must be a finite number"))
+        Err(field_err(field, Compact(v), "must be a finite number"))
     }
 }
 
@@ -200,7 +253,7 @@ fn positive(field: &str, v: f64) -> Result<f64, PlatformError> {
     if v > 0.0 {
         Ok(v)
     } else {
-        Err(field_err(field, v, "must be positive"))
+        Err(field_err(field, Compact(v), "must be positive"))
     }
 }
 
@@ -210,7 +263,7 @@ fn range(
     scale: f64,
     must_contain_zero: bool,
 ) -> Result<(f64, f64), PlatformError> {
-    let shown = format!("[{}, {}]", r[0], r[1]);
+    let shown = format!("[{}, {}]", Compact(r[0]), Compact(r[1]));
     if !r[0].is_finite() || !r[1].is_finite() {
         return Err(field_err(field, shown, "limits must be finite numbers"));
     }
@@ -332,7 +385,13 @@ impl Platform {
             origin: origin.to_string(),
             message: e.to_string(),
         })?;
-        Platform::from_file_struct(file, origin)
+        Platform::from_file_struct(file, origin).map_err(|e| match e {
+            PlatformError::Field { .. } | PlatformError::Geometry(_) => PlatformError::InFile {
+                origin: origin.to_string(),
+                source: Box::new(e),
+            },
+            other => other,
+        })
     }
 
     fn from_file_struct(f: PlatformFile, origin: &str) -> Result<Platform, PlatformError> {
@@ -349,7 +408,7 @@ impl Platform {
                     if let Some(v) = v {
                         return Err(field_err(
                             name,
-                            v,
+                            Compact(v),
                             "give either explicit joints or radii and angles, not both",
                         ));
                     }
@@ -383,7 +442,7 @@ impl Platform {
                     ("geometry.top_half_angle_deg", at),
                 ] {
                     if !(0.0..60.0).contains(&v) {
-                        return Err(field_err(name, v, "must lie in [0, 60) degrees"));
+                        return Err(field_err(name, Compact(v), "must lie in [0, 60) degrees"));
                     }
                 }
                 generated_joints(rb, ab, rt, at)
@@ -405,16 +464,31 @@ impl Platform {
         if stroke_min >= stroke_max {
             return Err(field_err(
                 "actuators.stroke_min",
-                stroke_min,
-                format!("must be below actuators.stroke_max = {stroke_max}"),
+                Compact(stroke_min),
+                format!(
+                    "must be below actuators.stroke_max = {}",
+                    Compact(stroke_max)
+                ),
             ));
         }
         if !(stroke_min < 0.0 && stroke_max > 0.0) {
             return Err(field_err(
                 "actuators.stroke_min / stroke_max",
-                format!("[{stroke_min}, {stroke_max}]"),
+                format!("[{}, {}]", Compact(stroke_min), Compact(stroke_max)),
                 "the neutral pose (displacement 0) lies outside the stroke range",
             ));
+        }
+        for (name, reach, value) in [
+            ("actuators.stroke_min", -stroke_min, stroke_min),
+            ("actuators.stroke_max", stroke_max, stroke_max),
+        ] {
+            if reach < MIN_STROKE {
+                return Err(field_err(
+                    name,
+                    Compact(value),
+                    format!("the stroke must reach at least {MIN_STROKE} m from neutral"),
+                ));
+            }
         }
         let max_speed = positive("actuators.max_speed", a.max_speed)?;
         let max_accel = positive("actuators.max_accel", a.max_accel)?;
@@ -448,7 +522,7 @@ impl Platform {
                 if (gv - v0[i]).abs() > 1e-3 {
                     return Err(field_err(
                         &format!("actuators.v0 (leg {})", i + 1),
-                        gv,
+                        Compact(gv),
                         format!(
                             "the geometry gives a neutral cylinder length of {:.4} m at z0 = {z0} m (tolerance 1 mm)",
                             v0[i]
@@ -463,11 +537,11 @@ impl Platform {
             if v0[i] + stroke_min <= 0.0 {
                 return Err(field_err(
                     "actuators.stroke_min",
-                    stroke_min,
+                    Compact(stroke_min),
                     format!(
-                        "fully retracted, leg {} would be {:.4} m long (neutral length v0 = {:.4} m): the cylinder length must stay positive",
+                        "fully retracted, leg {} would be {} m long (neutral length v0 = {:.4} m): the cylinder length must stay positive",
                         i + 1,
-                        v0[i] + stroke_min,
+                        Fixed4(v0[i] + stroke_min),
                         v0[i]
                     ),
                 ));
@@ -497,7 +571,7 @@ impl Platform {
         if zn <= -z0 {
             return Err(field_err(
                 "pose_limits.z",
-                zn,
+                Compact(zn),
                 format!("would put the upper frame below the lower one (z0 = {z0} m)"),
             ));
         }

@@ -300,6 +300,24 @@ fn stroke_range_must_be_ordered_and_contain_neutral() {
         &with("stroke_max = 0.33", "stroke_max = -0.01"),
         &["[-0.33, -0.01]", "outside the stroke range"],
     );
+    // A stroke too short to be real, printed compactly, with the file's name.
+    let e = rejected(
+        &with("stroke_max = 0.33", "stroke_max = 1e-308"),
+        &[
+            "platform file test.toml: ",
+            "`actuators.stroke_max` = 1e-308",
+            "at least 0.001 m from neutral",
+        ],
+    );
+    assert!(e.to_string().len() < 160, "{e}");
+    rejected(
+        &with("stroke_min = -0.33", "stroke_min = -0.0005"),
+        &["`actuators.stroke_min` = -0.0005", "at least 0.001 m"],
+    );
+    rejected(
+        &with("stroke_min = -0.33", "stroke_min = -1e300"),
+        &["`actuators.stroke_min` = -1e300"],
+    );
     // Retracting beyond the cylinder's own length.
     rejected(
         &with("stroke_min = -0.33", "stroke_min = -1.5"),
@@ -471,7 +489,7 @@ fn degenerate_geometry_is_rejected() {
         &explicit(&ring(1.3, b, 0.0), &ring(0.95, TOP_DEG, 0.0)),
         &["lower joints 2 and 3 coincide", "1 mm"],
     );
-    assert!(matches!(e, PlatformError::Geometry(_)));
+    assert!(matches!(e.cause(), PlatformError::Geometry(_)));
     // Upper joints 1 and 6 0.1 mm apart.
     let t = explicit(&ring(1.3, BASE_DEG, 0.0), &ring(0.95, TOP_DEG, 0.0));
     let t6 = 312f64.to_radians();
@@ -510,7 +528,7 @@ fn singular_layouts_are_rejected() {
             "below the limit 1e-6",
         ],
     );
-    assert!(matches!(e, PlatformError::Geometry(_)));
+    assert!(matches!(e.cause(), PlatformError::Geometry(_)));
     // Identical hexagons: six vertical parallel legs, no resistance to surge or sway.
     rejected(
         &explicit(&ring(1.0, BASE_DEG, 0.0), &ring(1.0, BASE_DEG, 0.0)),
