@@ -2,11 +2,12 @@
 //! [`Actuator`] trait.
 
 use std::fmt;
+use std::time::{Duration, Instant};
 
 use nalgebra::Vector6;
 use washout_kinematics::{Pose, LEGS};
 
-use crate::RigError;
+use crate::{LinkCounters, RigError};
 
 /// One tick's command to the six cylinders.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -238,6 +239,36 @@ pub trait Actuator: Send {
 
     /// The last known lifecycle state.
     fn state(&self) -> RigState;
+
+    /// Traffic counters of a network link (`None` for in-process backends).
+    fn link_counters(&self) -> Option<LinkCounters> {
+        None
+    }
+
+    /// Park after a failure, confirmed: request a park, then send `hold` and poll every
+    /// `period` (over a link each frame carries the park request again, so a lost PARK datagram
+    /// is repeated) until the base reports [`RigState::Parking`] or [`RigState::Parked`] (it
+    /// has taken the request; its own ramp completes the park), at most for `limit`. Blocks
+    /// for up to `limit`; returns the last state seen. For the end of a drive only, not for the
+    /// tick path.
+    fn park_confirmed(&mut self, hold: &Setpoint, period: Duration, limit: Duration) -> RigState {
+        let start = Instant::now();
+        loop {
+            if !matches!(self.state(), RigState::Parking | RigState::Parked) {
+                let _ = self.park();
+            }
+            let _ = self.send(hold);
+            if let Ok(fb) = self.poll(period.as_secs_f64()) {
+                if matches!(fb.state, RigState::Parking | RigState::Parked) {
+                    return fb.state;
+                }
+            }
+            if start.elapsed() + period > limit {
+                return self.state();
+            }
+            std::thread::sleep(period);
+        }
+    }
 }
 
 impl<A: Actuator + ?Sized> Actuator for Box<A> {
@@ -261,5 +292,8 @@ impl<A: Actuator + ?Sized> Actuator for Box<A> {
     }
     fn state(&self) -> RigState {
         (**self).state()
+    }
+    fn link_counters(&self) -> Option<LinkCounters> {
+        (**self).link_counters()
     }
 }

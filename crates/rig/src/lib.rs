@@ -16,6 +16,8 @@
 //!   base's latched faults (range error, host watchdog) and counters of ignored packets.
 //! * [`Recorder`] — writes every setpoint and feedback sample to CSV, wrapping another backend or
 //!   standing alone as an ideal rig.
+//! * [`TrackingMonitor`] — checks that the base's feedback follows the setpoints sent (a base
+//!   moved by anyone else is a fault).
 //! * [`Supervisor`] — the safety layer that always sits between cueing and the link: stroke,
 //!   speed, acceleration and braking-distance limits, rejection of invalid or stale input with a
 //!   smooth wash to neutral.
@@ -53,6 +55,7 @@ pub mod protocol;
 pub mod recorder;
 pub mod sim_rig;
 pub mod supervisor;
+pub mod tracking;
 
 pub use actuator::{Actuator, Faults, Feedback, RigState, Setpoint};
 pub use emulator::{Emulator, EmulatorConfig, EmulatorCounters, EmulatorHandle, EmulatorStatus};
@@ -64,3 +67,4 @@ pub use sim_rig::SimRig;
 pub use supervisor::{
     braking_speed, ClampFlags, Supervised, Supervisor, SupervisorConfig, SupervisorCounters,
 };
+pub use tracking::{TrackingConfig, TrackingFault, TrackingMonitor};

@@ -25,6 +25,13 @@
 //! the first command sent), `poll` returns [`RigError::FeedbackLost`] and the state becomes
 //! [`RigState::Offline`] until a response arrives again. Datagrams from any address other than
 //! the base, of the wrong size or with bad content are ignored and counted ([`LinkCounters`]).
+//!
+//! # Pinning the peer
+//!
+//! [`LinkConfig::local_addr`] binds the link to a fixed local address and port (`washout drive
+//! --rig moog://HOST:PORT?local=ADDR:PORT`), so the base can accept frames from that address
+//! only (the emulator's `--allowed-peer`); responses from any address but the base's are
+//! counted as `wrong_peer` (foreign) and ignored.
 
 use std::io::ErrorKind;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
@@ -77,6 +84,16 @@ pub struct LinkCounters {
     pub unreachable: u64,
     /// Polls that returned [`RigError::FeedbackLost`].
     pub feedback_lost: u64,
+    /// Polls after a send that found no valid response (a lost frame or response, or a late
+    /// one): the link's loss count.
+    pub missed_responses: u64,
+}
+
+impl LinkCounters {
+    /// Datagrams ignored as malformed (wrong size or content).
+    pub fn malformed(&self) -> u64 {
+        self.wrong_size + self.bad_content
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -321,6 +338,9 @@ impl Actuator for MoogLink {
         }
         let now = Instant::now();
         let fresh = latest.is_some();
+        if !fresh && self.first_tx.is_some() {
+            self.counters.missed_responses += 1;
+        }
         if let Some(r) = latest {
             self.accept(&r);
             self.last_rx = Some(now);
@@ -350,5 +370,9 @@ impl Actuator for MoogLink {
 
     fn state(&self) -> RigState {
         self.state
+    }
+
+    fn link_counters(&self) -> Option<LinkCounters> {
+        Some(self.counters)
     }
 }

@@ -233,4 +233,7 @@ impl Actuator for Recorder {
     fn state(&self) -> RigState {
         self.inner.state()
     }
+    fn link_counters(&self) -> Option<crate::LinkCounters> {
+        self.inner.link_counters()
+    }
 }
