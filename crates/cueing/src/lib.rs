@@ -204,6 +204,14 @@ pub enum CueingError {
     /// controller, not a solver outcome: no fallback can be trusted after it.
     #[error("MPC solver data rejected (internal error, please report): {0}")]
     SolverData(String),
+    /// A problem found in a named configuration file ([`CueingConfig::load`]).
+    #[error("cueing config {origin}: {source}")]
+    InFile {
+        /// File name.
+        origin: String,
+        /// The problem.
+        source: Box<CueingError>,
+    },
 }
 
 /// A cueing (washout) algorithm.
@@ -325,7 +333,42 @@ impl CueingConfig {
         })
     }
 
-    /// Read a TOML config file, layered over the baseline ([`CueingConfig::from_toml_str`]).
+    /// Check every table, whichever algorithm will run: `[classical]`, `[mpc]` and
+    /// `[perception]` (a config that only one mode can use is an error at load time, not when
+    /// the operator switches mode). Errors name the dotted field, the value and the limit.
+    pub fn validate(&self) -> Result<(), CueingError> {
+        self.classical.validate()?;
+        self.mpc.validate()?;
+        self.perception.validate().map_err(|e| CueingError::Config {
+            field: "perception".into(),
+            value: format!("{:?}", self.perception.model),
+            reason: e.to_string(),
+        })
+    }
+
+    /// Parse and [`validate`](CueingConfig::validate) TOML; every error names `origin`.
+    pub fn load_str(text: &str, origin: &str) -> Result<Self, CueingError> {
+        let config = Self::from_toml_str(text, origin)?;
+        config.validate().map_err(|e| CueingError::InFile {
+            origin: origin.to_string(),
+            source: Box::new(e),
+        })?;
+        Ok(config)
+    }
+
+    /// Read, parse and [`validate`](CueingConfig::validate) a config file; every error names
+    /// the file. What every loader should call.
+    pub fn load(path: &std::path::Path) -> Result<Self, CueingError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| CueingError::Parse {
+            origin: origin.clone(),
+            message: e.to_string(),
+        })?;
+        Self::load_str(&text, &origin)
+    }
+
+    /// Read a TOML config file, layered over the baseline ([`CueingConfig::from_toml_str`]);
+    /// parsed, not validated: see [`load`](CueingConfig::load).
     pub fn from_file(path: &std::path::Path) -> Result<Self, CueingError> {
         let text = std::fs::read_to_string(path).map_err(|e| CueingError::Parse {
             origin: path.display().to_string(),

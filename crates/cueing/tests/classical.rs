@@ -757,3 +757,48 @@ fn built_through_the_common_interface() {
     assert_eq!(out.status, CueStatus::Nominal);
     assert!(out.command.acceleration[0] > 0.0, "forward onset cue");
 }
+
+#[test]
+fn the_whole_config_is_validated_whichever_mode_runs() {
+    // The defect: `run --mode mpc` accepted a broken `[classical]` table and `--mode classical`
+    // NaN MPC weights. `CueingConfig::load_str` checks every table and names the file.
+    let default = include_str!("../../../problems/configs/default.toml");
+    CueingConfig::load_str(default, "default.toml").unwrap();
+    for (text, needles) in [
+        (
+            "[classical]\nsplit_zeta = -1.0\n",
+            &["cfg.toml", "classical.split_zeta", "-1", "positive"][..],
+        ),
+        (
+            "[classical]\ntilt_rate_limit_deg_s = nan\n",
+            &["cfg.toml", "classical.tilt_rate_limit_deg_s", "NaN"][..],
+        ),
+        (
+            "[classical]\ntilt_gain = 1e300\n",
+            &["cfg.toml", "classical.tilt_gain` = 1e300", "at most 2"][..],
+        ),
+        (
+            "[classical]\ntilt_gain = 2.5\n",
+            &["classical.tilt_gain` = 2.5", "at most 2"][..],
+        ),
+        (
+            "[mpc.weights]\nperceived_f = [1.0, nan, 1.0]\n",
+            &["cfg.toml", "mpc.weights"][..],
+        ),
+        (
+            "[mpc]\nhorizon_s = -2.0\n",
+            &["cfg.toml", "mpc.horizon_s"][..],
+        ),
+    ] {
+        let cfg = CueingConfig::from_toml_str(text, "cfg.toml").unwrap();
+        assert!(cfg.validate().is_err(), "{text}");
+        let e = CueingConfig::load_str(text, "cfg.toml").unwrap_err();
+        let msg = e.to_string();
+        for n in needles {
+            assert!(msg.contains(n), "`{n}` missing from: {msg}");
+        }
+        assert!(msg.len() < 200, "compact: {msg}");
+    }
+    // Just inside the new bound.
+    CueingConfig::load_str("[classical]\ntilt_gain = 2.0\n", "ok.toml").unwrap();
+}

@@ -1,6 +1,7 @@
 //! Parameters of the classical washout (`[classical]` table of the cueing config file).
 
 use serde::{Deserialize, Serialize};
+use washout_kinematics::Compact;
 use washout_lti::TransferFunction;
 
 use crate::CueingError;
@@ -42,7 +43,8 @@ pub struct ClassicalConfig {
     /// section 1; the high-pass in front brings it back to zero).
     pub lambda: [f64; 3],
     /// Gain on the low-frequency acceleration inside the tilt coordination
-    /// `phi = asin(tilt_gain a_lf / G)`, dimensionless, >= 0. Default 1.0 (the paper's eq. 7).
+    /// `phi = asin(tilt_gain a_lf / G)`, dimensionless, in `[0, MAX_TILT_GAIN]` (2). Default 1.0
+    /// (the paper's eq. 7).
     pub tilt_gain: f64,
     /// Largest tilt rate (roll and pitch of the tilt coordination), deg/s. Default 3.0 (the paper's
     /// example; Groen & Bles 2004 threshold). Never exceeded by the tilt part of the command.
@@ -84,6 +86,11 @@ impl Default for ClassicalConfig {
     }
 }
 
+/// Largest `tilt_gain`: twice the paper's 1 (beyond it the tilt cues more than the vehicle's
+/// own acceleration by a factor no tuning has wanted, and saturates `asin` at half the
+/// acceleration that a gain of 1 needs).
+pub const MAX_TILT_GAIN: f64 = 2.0;
+
 pub(crate) fn config_err(field: &str, value: impl std::fmt::Display, reason: &str) -> CueingError {
     CueingError::Config {
         field: format!("classical.{field}"),
@@ -96,7 +103,11 @@ fn positive(field: &str, v: f64) -> Result<(), CueingError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(config_err(field, v, "must be a positive finite number"))
+        Err(config_err(
+            field,
+            Compact(v),
+            "must be a positive finite number",
+        ))
     }
 }
 
@@ -106,7 +117,7 @@ fn non_negative(field: &str, v: f64) -> Result<(), CueingError> {
     } else {
         Err(config_err(
             field,
-            v,
+            Compact(v),
             "must be a finite number >= 0 (a negative gain inverts the cue)",
         ))
     }
@@ -130,7 +141,7 @@ impl ClassicalConfig {
             if !(l.is_finite() && l < 0.0) {
                 return Err(config_err(
                     &format!("lambda[{i}]"),
-                    l,
+                    Compact(l),
                     "must be a finite negative number (a pole in the left half plane, 1/s)",
                 ));
             }
@@ -139,11 +150,22 @@ impl ClassicalConfig {
             positive(&format!("rotation_hp_zeta[{i}]"), self.rotation_hp_zeta[i])?;
         }
         non_negative("tilt_gain", self.tilt_gain)?;
+        if self.tilt_gain > MAX_TILT_GAIN {
+            return Err(config_err(
+                "tilt_gain",
+                Compact(self.tilt_gain),
+                "must be at most 2 (MAX_TILT_GAIN)",
+            ));
+        }
         positive("tilt_rate_limit_deg_s", self.tilt_rate_limit_deg_s)?;
         positive("tilt_accel_limit_deg_s2", self.tilt_accel_limit_deg_s2)?;
         if let Some(m) = self.max_tilt_deg {
             if !(m.is_finite() && m > 0.0 && m < 90.0) {
-                return Err(config_err("max_tilt_deg", m, "must lie in (0, 90) degrees"));
+                return Err(config_err(
+                    "max_tilt_deg",
+                    Compact(m),
+                    "must lie in (0, 90) degrees",
+                ));
             }
         }
         Ok(())
