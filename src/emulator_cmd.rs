@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use washout_kinematics::Platform;
 use washout_rig::{Actuator, Emulator, EmulatorConfig};
 
+use crate::drive::timing::{deadline_after, seconds_option, MAX_OPTION_S};
 use crate::run::AppError;
 
 /// Arguments of `washout rig-emulator`.
@@ -38,10 +39,16 @@ pub struct EmulatorArgs {
 
 /// `washout rig-emulator`.
 pub fn main(args: EmulatorArgs) -> Result<(), AppError> {
-    if let Some(d) = args.duration_s {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(format!("--duration-s {d}: must be a positive number of seconds").into());
-        }
+    let duration = args
+        .duration_s
+        .map(|d| seconds_option("--duration-s", d, MAX_OPTION_S))
+        .transpose()?;
+    if args.watchdog_ms == 0 || args.watchdog_ms > 60_000 {
+        return Err(format!(
+            "--watchdog-ms {}: must lie in 1..=60000 ms",
+            args.watchdog_ms
+        )
+        .into());
     }
     let platform = match &args.platform {
         Some(p) => Platform::from_file(p)?,
@@ -49,7 +56,7 @@ pub fn main(args: EmulatorArgs) -> Result<(), AppError> {
     };
     let config = EmulatorConfig {
         allowed_peer: args.allowed_peer,
-        watchdog_timeout: Duration::from_millis(args.watchdog_ms.max(1)),
+        watchdog_timeout: Duration::from_millis(args.watchdog_ms),
         ..EmulatorConfig::default()
     };
     let mut emulator = Emulator::bind(args.listen, &platform, config)?;
@@ -59,9 +66,9 @@ pub fn main(args: EmulatorArgs) -> Result<(), AppError> {
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
             .map_err(|e| format!("cannot install the Ctrl-C/SIGTERM handler: {e}"))?;
     }
-    let deadline = args
-        .duration_s
-        .map(|d| Instant::now() + Duration::from_secs_f64(d));
+    let deadline = duration
+        .map(|d| deadline_after(Instant::now(), d, "--duration-s"))
+        .transpose()?;
     // Monitor: extreme displacements, and the duration.
     let handle = emulator.handle();
     let monitor = {

@@ -8,6 +8,8 @@ pub mod convert_cmd;
 pub mod drive;
 pub mod emulator_cmd;
 pub mod error;
+#[cfg(test)]
+mod fuzz;
 pub mod plot;
 pub mod run;
 pub mod tune;

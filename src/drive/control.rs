@@ -14,8 +14,23 @@
 //! Every line is answered with exactly one line starting `ok ` or `err `. Sockets are
 //! non-blocking and polled once per tick; reads go into a fixed buffer and answers are
 //! formatted into a fixed buffer, so the steady state allocates nothing.
+//!
+//! # Limits (no client can slow the loop)
+//!
+//! Each [`poll`](ControlServer::poll) does a bounded amount of work, whatever the client sends
+//! ([`ControlLimits`]): at most `lines_per_poll` lines handled (valid or not: empty, unknown,
+//! overlong and non-ASCII lines count alike), at most `bytes_per_poll` bytes read and at most
+//! `accepts_per_poll` connections accepted. What a client sends beyond that waits in the
+//! kernel's socket buffer (and finally blocks the client), not in the loop. A line longer than
+//! [`LINE_MAX`] bytes is answered once with `err line longer than ...` and dropped up to its
+//! newline. A client that sends no complete line for `idle_timeout` (default 10 s) is answered
+//! `err idle ...` and disconnected, so an idle connection cannot hold the port. A second client
+//! while one is connected gets one line `err busy: another client is connected` and is closed;
+//! the first is not disturbed. A client that does not read its answers (its receive buffer
+//! full) is disconnected.
 use std::io::{ErrorKind, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::time::{Duration, Instant};
 
 use washout_cueing::Mode;
 
@@ -24,6 +39,47 @@ use crate::run::AppError;
 /// Longest command line accepted, bytes.
 pub const LINE_MAX: usize = 128;
 const REPLY_MAX: usize = 512;
+
+/// The work bounds of a [`ControlServer`] (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ControlLimits {
+    /// Lines handled per poll, malformed ones included. Default 4.
+    pub lines_per_poll: usize,
+    /// Bytes read per poll. Default 512.
+    pub bytes_per_poll: usize,
+    /// Connections accepted (or refused busy) per poll. Default 2.
+    pub accepts_per_poll: usize,
+    /// A client without a complete line for this long is disconnected. Default 10 s.
+    pub idle_timeout: Duration,
+}
+
+impl Default for ControlLimits {
+    fn default() -> Self {
+        ControlLimits {
+            lines_per_poll: 4,
+            bytes_per_poll: 512,
+            accepts_per_poll: 2,
+            idle_timeout: Duration::from_secs(10),
+        }
+    }
+}
+
+/// What the control port has seen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ControlCounters {
+    /// Clients served.
+    pub clients: u64,
+    /// Connections refused with `err busy`.
+    pub refused_busy: u64,
+    /// Clients disconnected for idling.
+    pub idle_drops: u64,
+    /// Valid commands.
+    pub commands: u64,
+    /// Lines answered with an error (empty, unknown, overlong, not ASCII).
+    pub bad_lines: u64,
+    /// Bytes read.
+    pub bytes: u64,
+}
 
 /// A parsed command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,11 +141,26 @@ pub struct ControlServer {
     rx: [u8; LINE_MAX],
     rx_len: usize,
     discarding: bool,
+    limits: ControlLimits,
+    last_line: Instant,
+    counters: ControlCounters,
 }
 
 impl ControlServer {
-    /// Listen on `addr` (non-blocking).
+    /// Listen on `addr` (non-blocking) with the default [`ControlLimits`].
     pub fn bind(addr: SocketAddr) -> Result<ControlServer, AppError> {
+        ControlServer::bind_with(addr, ControlLimits::default())
+    }
+
+    /// Listen on `addr` (non-blocking) with `limits`.
+    pub fn bind_with(addr: SocketAddr, limits: ControlLimits) -> Result<ControlServer, AppError> {
+        if limits.lines_per_poll == 0
+            || limits.bytes_per_poll == 0
+            || limits.accepts_per_poll == 0
+            || limits.idle_timeout.is_zero()
+        {
+            return Err(format!("control port limits must be positive: {limits:?}").into());
+        }
         let listener = TcpListener::bind(addr)
             .map_err(|e| format!("cannot listen for control connections on {addr}: {e}"))?;
         listener
@@ -101,6 +172,9 @@ impl ControlServer {
             rx: [0; LINE_MAX],
             rx_len: 0,
             discarding: false,
+            limits,
+            last_line: Instant::now(),
+            counters: ControlCounters::default(),
         })
     }
 
@@ -109,14 +183,36 @@ impl ControlServer {
         self.listener.local_addr().ok()
     }
 
-    /// Accept a client and return the next complete command, if any (never blocks). Call
-    /// [`reply`](ControlServer::reply) once for each command returned; call again for more.
-    /// Malformed lines are answered here with `err ...`.
+    /// Counters so far.
+    pub fn counters(&self) -> ControlCounters {
+        self.counters
+    }
+
+    /// Accept a client and return the next complete command, if any (never blocks, bounded
+    /// work: see [`ControlLimits`]). Call [`reply`](ControlServer::reply) once for each command
+    /// returned; call again for more. Malformed lines are answered here with `err ...`.
     pub fn poll(&mut self) -> Option<Command> {
         self.accept();
+        if self.client.is_some() && self.last_line.elapsed() > self.limits.idle_timeout {
+            let idle = self.limits.idle_timeout.as_secs_f64();
+            self.reply(
+                false,
+                format_args!("idle for more than {idle} s without a command: closing"),
+            );
+            self.counters.idle_drops += 1;
+            self.drop_client();
+            return None;
+        }
+        let mut lines = 0usize;
+        let mut bytes_left = self.limits.bytes_per_poll;
         loop {
             // A complete line already buffered?
             if let Some(end) = self.rx[..self.rx_len].iter().position(|&b| b == b'\n') {
+                if lines == self.limits.lines_per_poll {
+                    return None;
+                }
+                lines += 1;
+                self.last_line = Instant::now();
                 let parsed = match std::str::from_utf8(&self.rx[..end]) {
                     Ok(text) => parse(text.trim()),
                     Err(_) => Err("not ASCII"),
@@ -128,8 +224,12 @@ impl ControlServer {
                     continue;
                 }
                 match parsed {
-                    Ok(cmd) => return Some(cmd),
+                    Ok(cmd) => {
+                        self.counters.commands += 1;
+                        return Some(cmd);
+                    }
                     Err(msg) => {
+                        self.counters.bad_lines += 1;
                         self.reply(false, format_args!("{msg}"));
                         continue;
                     }
@@ -138,18 +238,31 @@ impl ControlServer {
             if self.rx_len == LINE_MAX {
                 // Overlong line: answer once, drop it up to its newline.
                 if !self.discarding {
+                    if lines == self.limits.lines_per_poll {
+                        return None;
+                    }
+                    lines += 1;
+                    self.counters.bad_lines += 1;
                     self.reply(false, format_args!("line longer than {LINE_MAX} bytes"));
                 }
                 self.discarding = true;
                 self.rx_len = 0;
             }
+            if bytes_left == 0 {
+                return None;
+            }
+            let room = (LINE_MAX - self.rx_len).min(bytes_left);
             let client = self.client.as_mut()?;
-            match client.read(&mut self.rx[self.rx_len..]) {
+            match client.read(&mut self.rx[self.rx_len..self.rx_len + room]) {
                 Ok(0) => {
                     self.drop_client();
                     return None;
                 }
-                Ok(n) => self.rx_len += n,
+                Ok(n) => {
+                    self.rx_len += n;
+                    bytes_left -= n;
+                    self.counters.bytes += n as u64;
+                }
                 Err(e) if e.kind() == ErrorKind::WouldBlock => return None,
                 Err(e) if e.kind() == ErrorKind::Interrupted => {}
                 Err(_) => {
@@ -172,7 +285,7 @@ impl ControlServer {
         let bytes = &line.buf[..line.len + 1];
         if let Some(c) = self.client.as_mut() {
             // A short answer into an idle socket buffer does not block; a client that does not
-            // read its answers is dropped.
+            // read its answers (buffer full: a short or refused write) is dropped.
             if c.write_all(bytes).is_err() {
                 self.drop_client();
             }
@@ -180,21 +293,26 @@ impl ControlServer {
     }
 
     fn accept(&mut self) {
-        loop {
+        for _ in 0..self.limits.accepts_per_poll {
             match self.listener.accept() {
-                Ok((mut stream, peer)) => {
-                    if self.client.is_some() {
-                        let _ = stream.write_all(b"err busy: another client is connected\n");
+                Ok((stream, peer)) => {
+                    if stream.set_nonblocking(true).is_err() {
                         continue;
                     }
-                    if stream.set_nonblocking(true).is_err() {
+                    if self.client.is_some() {
+                        // One short line into a fresh socket, then closed (dropped).
+                        let _ = (&stream).write_all(b"err busy: another client is connected\n");
+                        self.counters.refused_busy += 1;
+                        tracing::info!(%peer, "control client refused: busy");
                         continue;
                     }
                     let _ = stream.set_nodelay(true);
                     tracing::info!(%peer, "control client connected");
+                    self.counters.clients += 1;
                     self.client = Some(stream);
                     self.rx_len = 0;
                     self.discarding = false;
+                    self.last_line = Instant::now();
                 }
                 Err(_) => return,
             }
@@ -202,7 +320,8 @@ impl ControlServer {
     }
 
     fn drop_client(&mut self) {
-        if self.client.take().is_some() {
+        if let Some(c) = self.client.take() {
+            let _ = c.shutdown(std::net::Shutdown::Both);
             tracing::info!("control client disconnected");
         }
         self.rx_len = 0;
@@ -281,5 +400,130 @@ mod tests {
         line.clear();
         reader.read_line(&mut line).unwrap();
         assert_eq!(line, "ok quitting\n");
+    }
+
+    /// Read lines from `stream` in a thread until EOF; returns them.
+    fn collect_lines(stream: TcpStream) -> std::thread::JoinHandle<Vec<String>> {
+        std::thread::spawn(move || {
+            stream
+                .set_read_timeout(Some(Duration::from_secs(20)))
+                .unwrap();
+            BufReader::new(stream)
+                .lines()
+                .map_while(Result::ok)
+                .collect()
+        })
+    }
+
+    #[test]
+    fn a_flood_of_bare_newlines_is_worked_off_in_bounded_steps() {
+        // The defect: malformed lines were answered without limit inside one tick.
+        let mut server = ControlServer::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+        let limits = ControlLimits::default();
+        let addr = server.local_addr().unwrap();
+        let mut client = TcpStream::connect(addr).unwrap();
+        let answers = collect_lines(client.try_clone().unwrap());
+        let flood = vec![b'\n'; 20_000];
+        client.write_all(&flood).unwrap();
+        client.write_all(b"status\n").unwrap();
+        // Let the bytes arrive, then one poll: bounded by the limits, whatever is queued.
+        std::thread::sleep(Duration::from_millis(100));
+        assert_eq!(server.poll(), None);
+        let c = server.counters();
+        assert_eq!(c.bad_lines, limits.lines_per_poll as u64, "{c:?}");
+        assert!(c.bytes <= limits.bytes_per_poll as u64, "{c:?}");
+        // Polling on works it off and reaches the command behind the flood.
+        let mut polls = 1u64;
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let cmd = loop {
+            if let Some(cmd) = server.poll() {
+                break cmd;
+            }
+            polls += 1;
+            assert!(Instant::now() < deadline, "stuck: {:?}", server.counters());
+        };
+        assert_eq!(cmd, Command::Status);
+        server.reply(true, format_args!("state=driving"));
+        let c = server.counters();
+        assert_eq!(c.bad_lines, 20_000, "{c:?}");
+        // Never more than the limit per poll (`polls` failed polls, then the one returning).
+        assert!(
+            (polls + 1) * limits.lines_per_poll as u64 >= 20_001,
+            "{polls} polls"
+        );
+        // The client closes its side: the server drops it, which ends the reader.
+        client.shutdown(std::net::Shutdown::Write).unwrap();
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while server.counters().clients == 1 && server.client.is_some() && Instant::now() < deadline
+        {
+            assert!(server.poll().is_none());
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let lines = answers.join().unwrap();
+        assert_eq!(lines.len(), 20_001);
+        assert!(lines[..20_000].iter().all(|l| l == "err empty command"));
+        assert_eq!(lines[20_000], "ok state=driving");
+    }
+
+    #[test]
+    fn a_second_client_is_refused_and_an_idle_one_dropped() {
+        let limits = ControlLimits {
+            idle_timeout: Duration::from_millis(300),
+            ..ControlLimits::default()
+        };
+        let mut server = ControlServer::bind_with("127.0.0.1:0".parse().unwrap(), limits).unwrap();
+        let addr = server.local_addr().unwrap();
+        let mut first = TcpStream::connect(addr).unwrap();
+        first
+            .set_read_timeout(Some(Duration::from_secs(2)))
+            .unwrap();
+        let mut first_rx = BufReader::new(first.try_clone().unwrap());
+        first.write_all(b"status\n").unwrap();
+        assert_eq!(next(&mut server), Some(Command::Status));
+        server.reply(true, format_args!("one"));
+        // A second client: one line `err busy ...`, then closed.
+        let second = TcpStream::connect(addr).unwrap();
+        let second_lines = collect_lines(second);
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while server.counters().refused_busy == 0 && Instant::now() < deadline {
+            server.poll();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert_eq!(
+            second_lines.join().unwrap(),
+            vec!["err busy: another client is connected".to_string()]
+        );
+        // The first is unharmed.
+        first.write_all(b"quit\n").unwrap();
+        assert_eq!(next(&mut server), Some(Command::Quit));
+        server.reply(true, format_args!("two"));
+        let mut line = String::new();
+        first_rx.read_line(&mut line).unwrap();
+        assert_eq!(line, "ok one\n");
+        line.clear();
+        first_rx.read_line(&mut line).unwrap();
+        assert_eq!(line, "ok two\n");
+        // Idle past the timeout (a partial line does not count as activity): told and dropped.
+        first.write_all(b"sta").unwrap();
+        let start = Instant::now();
+        while server.counters().idle_drops == 0 && start.elapsed() < Duration::from_secs(2) {
+            server.poll();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert!(
+            start.elapsed() >= Duration::from_millis(250),
+            "{:?}",
+            start.elapsed()
+        );
+        line.clear();
+        first_rx.read_line(&mut line).unwrap();
+        assert!(line.starts_with("err idle for more than 0.3 s"), "{line}");
+        line.clear();
+        assert_eq!(first_rx.read_line(&mut line).unwrap(), 0, "closed: {line}");
+        // Now a new client is served.
+        let mut third = TcpStream::connect(addr).unwrap();
+        third.write_all(b"park\n").unwrap();
+        assert_eq!(next(&mut server), Some(Command::Park));
+        assert_eq!(server.counters().clients, 2);
     }
 }

@@ -16,12 +16,38 @@
 //! | 56 | f64 | wz | yaw rate about z (up), rad/s |
 //!
 //! Vehicle frame x forward, y left, z up (as in the scenario CSV); the drive forms the specific
-//! force `f = a + (0, 0, G)`. Rejected and counted ([`InputCounters`]): a datagram of any other
-//! size, a wrong magic, a NaN/infinite field, `|a_i| > MAX_ACCEL` (50 m/s²) or
-//! `|w_i| > MAX_OMEGA` (10 rad/s), and a sequence number that is not newer than the last
-//! accepted one (`(seq − last) as i32 <= 0`: duplicates and reordered packets). While the input
-//! is stale (below) any sequence number is accepted, so a restarted sender resynchronises.
-//! Of several valid packets arriving within one tick the newest is used.
+//! force `f = a + (0, 0, G)`.
+//!
+//! # Authenticated packet `WVM2` (80 bytes, with `--input-key FILE`)
+//!
+//! The 64 bytes above with the magic [`MAGIC_AUTH`] (`W V M 2`) instead of `WVM1`, followed by a
+//! 16-byte tag: the first 16 bytes of HMAC-SHA-256 (RFC 2104, FIPS 180-4) keyed with the
+//! contents of the key file, over bytes 0..64. With a key configured only `WVM2` packets with
+//! a valid tag are accepted (a `WVM1` packet is rejected as unauthenticated); without a key
+//! only `WVM1` is accepted (a `WVM2` packet is rejected, there is nothing to check it with).
+//! A sender that does not authenticate keeps sending `WVM1` unchanged.
+//!
+//! # Acceptance
+//!
+//! Rejected and counted ([`InputCounters`]): a datagram of any other size, a wrong magic, a
+//! missing or wrong tag, a NaN/infinite field, `|a_i| > MAX_ACCEL` (50 m/s²) or
+//! `|w_i| > MAX_OMEGA` (10 rad/s), a packet from a source other than the bound sender
+//! (below), a sequence number not newer than the last accepted one
+//! (`(seq − last) as i32 <= 0`: duplicates and reordered packets), and a sequence number more
+//! than [`MAX_SEQ_JUMP`] ahead of the last accepted one (a far-ahead packet cannot lock the
+//! real sender out). Of several valid packets arriving within one tick the newest is used.
+//! Sequence numbers skipped between accepted packets are counted as `seq_gaps` (packets lost
+//! on the way or dropped by the kernel's full socket buffer: the portable substitute for
+//! Linux's `SO_RXQ_OVFL`).
+//!
+//! # One sender
+//!
+//! The input is bound to one sender (IP address and UDP port). With `--input-peer ADDR` it is
+//! that address, for the whole drive. Otherwise the first sender whose packet is valid is bound
+//! until its stream goes stale (below); then the binding is released and the next valid packet,
+//! from any sender and with any sequence number, binds again (a restarted sender resynchronises;
+//! logged at warn with the new address). Packets from any other source while bound are
+//! rejected as `foreign`.
 //!
 //! # Staleness
 //!
@@ -38,12 +64,100 @@ use nalgebra::Vector3;
 use washout_cueing::VehicleMotion;
 use washout_scenario::{VehicleTrace, MAX_ACCEL, MAX_OMEGA};
 
+use hmac::{Hmac, Mac};
+use sha2::Sha256;
+
 use crate::run::AppError;
 
 /// Packet magic: the bytes `W V M 1` read as a little-endian u32.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"WVM1");
+/// Magic of the authenticated packet: the bytes `W V M 2`.
+pub const MAGIC_AUTH: u32 = u32::from_le_bytes(*b"WVM2");
 /// Packet size, bytes.
 pub const PACKET_LEN: usize = 64;
+/// Length of the authentication tag of a `WVM2` packet, bytes.
+pub const TAG_LEN: usize = 16;
+/// Size of an authenticated (`WVM2`) packet, bytes.
+pub const AUTH_PACKET_LEN: usize = PACKET_LEN + TAG_LEN;
+/// Largest accepted step of the sequence number from one accepted packet to the next while
+/// the stream is live (10 s of a 100 Hz stream lost in between).
+pub const MAX_SEQ_JUMP: u32 = 1000;
+/// Shortest key accepted from a key file, bytes.
+pub const KEY_MIN: usize = 16;
+/// Longest key file read, bytes.
+pub const KEY_MAX: usize = 4096;
+
+/// A shared key for `WVM2` packets (HMAC-SHA-256), read from a file.
+#[derive(Clone)]
+pub struct InputKey {
+    mac: Hmac<Sha256>,
+}
+
+impl std::fmt::Debug for InputKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("InputKey(..)")
+    }
+}
+
+impl InputKey {
+    /// A key from its bytes (at least [`KEY_MIN`]).
+    pub fn new(key: &[u8]) -> Result<InputKey, String> {
+        if key.len() < KEY_MIN {
+            return Err(format!(
+                "the key is {} bytes long: at least {KEY_MIN} are needed",
+                key.len()
+            ));
+        }
+        let mac = Hmac::<Sha256>::new_from_slice(key).map_err(|e| e.to_string())?;
+        Ok(InputKey { mac })
+    }
+
+    /// Read a key file: its contents without trailing white space (so `openssl rand -hex 32 >
+    /// FILE` works), between [`KEY_MIN`] and [`KEY_MAX`] bytes. On Unix a file readable by group
+    /// or others is refused (anyone who can read it can forge packets).
+    pub fn from_file(path: &std::path::Path) -> Result<InputKey, String> {
+        let shown = path.display();
+        let meta = std::fs::metadata(path).map_err(|e| format!("--input-key {shown}: {e}"))?;
+        if meta.len() > KEY_MAX as u64 {
+            return Err(format!(
+                "--input-key {shown}: {} bytes, longer than the {KEY_MAX} bytes accepted",
+                meta.len()
+            ));
+        }
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = meta.permissions().mode();
+            if mode & 0o077 != 0 {
+                return Err(format!(
+                    "--input-key {shown}: readable by group or others (mode {:o}); `chmod 600` it",
+                    mode & 0o777
+                ));
+            }
+        }
+        let bytes = std::fs::read(path).map_err(|e| format!("--input-key {shown}: {e}"))?;
+        let end = bytes
+            .iter()
+            .rposition(|b| !b.is_ascii_whitespace())
+            .map_or(0, |i| i + 1);
+        InputKey::new(&bytes[..end]).map_err(|e| format!("--input-key {shown}: {e}"))
+    }
+
+    fn tag(&self, body: &[u8]) -> [u8; TAG_LEN] {
+        let mut mac = self.mac.clone();
+        mac.update(body);
+        let full = mac.finalize().into_bytes();
+        let mut tag = [0u8; TAG_LEN];
+        tag.copy_from_slice(&full[..TAG_LEN]);
+        tag
+    }
+
+    fn verify(&self, body: &[u8], tag: &[u8]) -> bool {
+        let mut mac = self.mac.clone();
+        mac.update(body);
+        mac.verify_truncated_left(tag).is_ok()
+    }
+}
 
 /// One decoded vehicle-motion packet.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,6 +183,10 @@ pub enum PacketError {
     NonFinite,
     /// A component beyond [`MAX_ACCEL`] or [`MAX_OMEGA`].
     OutOfRange,
+    /// A `WVM1` packet while a key is configured, or a `WVM2` packet without one.
+    Unauthenticated,
+    /// A `WVM2` packet whose tag does not match.
+    BadTag,
 }
 
 impl MotionPacket {
@@ -92,16 +210,59 @@ impl MotionPacket {
         b
     }
 
-    /// Decode and validate (size, magic, finite values, plausibility ranges).
+    /// Encode into the 80-byte authenticated `WVM2` format.
+    pub fn encode_authenticated(&self, key: &InputKey) -> [u8; AUTH_PACKET_LEN] {
+        let mut b = [0u8; AUTH_PACKET_LEN];
+        b[..PACKET_LEN].copy_from_slice(&self.encode());
+        b[0..4].copy_from_slice(&MAGIC_AUTH.to_le_bytes());
+        let tag = key.tag(&b[..PACKET_LEN]);
+        b[PACKET_LEN..].copy_from_slice(&tag);
+        b
+    }
+
+    /// Decode and validate a `WVM1` packet (size, magic, finite values, plausibility ranges).
     pub fn decode(bytes: &[u8]) -> Result<MotionPacket, PacketError> {
-        if bytes.len() != PACKET_LEN {
-            return Err(PacketError::WrongSize);
-        }
+        MotionPacket::decode_with(bytes, None)
+    }
+
+    /// Decode and validate under the key policy of the module documentation: with `key` only a
+    /// `WVM2` packet with a valid tag, without one only `WVM1`.
+    pub fn decode_with(bytes: &[u8], key: Option<&InputKey>) -> Result<MotionPacket, PacketError> {
+        let magic = |b: &[u8]| {
+            b.get(0..4)
+                .map(|m| u32::from_le_bytes([m[0], m[1], m[2], m[3]]))
+        };
+        let body = match (key, bytes.len()) {
+            (None, PACKET_LEN) => match magic(bytes) {
+                Some(MAGIC) => bytes,
+                Some(MAGIC_AUTH) => return Err(PacketError::Unauthenticated),
+                _ => return Err(PacketError::BadMagic),
+            },
+            (None, AUTH_PACKET_LEN) if magic(bytes) == Some(MAGIC_AUTH) => {
+                return Err(PacketError::Unauthenticated)
+            }
+            (Some(_), PACKET_LEN) if magic(bytes) == Some(MAGIC) => {
+                return Err(PacketError::Unauthenticated)
+            }
+            (Some(k), AUTH_PACKET_LEN) => {
+                if magic(bytes) != Some(MAGIC_AUTH) {
+                    return Err(PacketError::BadMagic);
+                }
+                let (body, tag) = bytes.split_at(PACKET_LEN);
+                if !k.verify(body, tag) {
+                    return Err(PacketError::BadTag);
+                }
+                body
+            }
+            _ => return Err(PacketError::WrongSize),
+        };
+        MotionPacket::decode_body(body)
+    }
+
+    /// The fields of a 64-byte body whose magic has been checked.
+    fn decode_body(bytes: &[u8]) -> Result<MotionPacket, PacketError> {
         let u32_at =
             |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
-        if u32_at(0) != MAGIC {
-            return Err(PacketError::BadMagic);
-        }
         let mut v = [0.0f64; 7];
         for (i, x) in v.iter_mut().enumerate() {
             let o = 8 + 8 * i;
@@ -146,6 +307,18 @@ pub struct InputCounters {
     pub out_of_range: u64,
     /// Rejected: sequence number not newer than the last accepted one.
     pub out_of_order: u64,
+    /// Rejected: sequence number more than [`MAX_SEQ_JUMP`] ahead of the last accepted one.
+    pub seq_jump: u64,
+    /// Rejected: from a source other than the bound sender.
+    pub foreign: u64,
+    /// Rejected: unauthenticated (`WVM1` with a key configured, `WVM2` without).
+    pub unauthenticated: u64,
+    /// Rejected: `WVM2` with a wrong tag.
+    pub bad_tag: u64,
+    /// Sequence numbers skipped between consecutive accepted packets (lost or dropped).
+    pub seq_gaps: u64,
+    /// Times the input was bound to a sender (the first, and each resynchronisation).
+    pub bindings: u64,
     /// Ticks on which the input was stale (the vehicle at rest was used).
     pub stale_ticks: u64,
 }
@@ -153,7 +326,15 @@ pub struct InputCounters {
 impl InputCounters {
     /// All rejected packets.
     pub fn rejected(&self) -> u64 {
-        self.wrong_size + self.bad_magic + self.non_finite + self.out_of_range + self.out_of_order
+        self.wrong_size
+            + self.bad_magic
+            + self.non_finite
+            + self.out_of_range
+            + self.out_of_order
+            + self.seq_jump
+            + self.foreign
+            + self.unauthenticated
+            + self.bad_tag
     }
 }
 
@@ -225,19 +406,58 @@ impl Replay {
     }
 }
 
+/// Settings of a [`UdpInput`].
+#[derive(Debug, Clone)]
+pub struct InputConfig {
+    /// Input older than this is stale (`--input-timeout-ms`).
+    pub timeout: Duration,
+    /// Accept packets only from this sender (`--input-peer`); `None`: bind to the first valid
+    /// sender until it goes stale.
+    pub peer: Option<SocketAddr>,
+    /// Require authenticated `WVM2` packets with this key (`--input-key`).
+    pub key: Option<InputKey>,
+}
+
+impl InputConfig {
+    /// Any sender, no key.
+    pub fn open(timeout: Duration) -> InputConfig {
+        InputConfig {
+            timeout,
+            peer: None,
+            key: None,
+        }
+    }
+}
+
+/// The last accepted packet.
+#[derive(Debug, Clone, Copy)]
+struct Last {
+    at: Instant,
+    seq: u32,
+    from: SocketAddr,
+    motion: VehicleMotion,
+}
+
 /// A live UDP stream of [`MotionPacket`]s (see the module documentation).
 #[derive(Debug)]
 pub struct UdpInput {
     socket: UdpSocket,
     timeout: Duration,
-    last: Option<(Instant, u32, VehicleMotion)>,
+    peer: Option<SocketAddr>,
+    key: Option<InputKey>,
+    last: Option<Last>,
     counters: InputCounters,
     was_stale: bool,
 }
 
 impl UdpInput {
-    /// Bind `addr` (non-blocking).
+    /// Bind `addr` (non-blocking), any sender, no key.
     pub fn bind(addr: SocketAddr, timeout: Duration) -> Result<UdpInput, AppError> {
+        UdpInput::bind_with(addr, InputConfig::open(timeout))
+    }
+
+    /// Bind `addr` (non-blocking) with `config`.
+    pub fn bind_with(addr: SocketAddr, config: InputConfig) -> Result<UdpInput, AppError> {
         let socket = UdpSocket::bind(addr)
             .map_err(|e| format!("cannot bind the vehicle input socket {addr}: {e}"))?;
         socket
@@ -245,11 +465,18 @@ impl UdpInput {
             .map_err(|e| format!("vehicle input socket: {e}"))?;
         Ok(UdpInput {
             socket,
-            timeout,
+            timeout: config.timeout,
+            peer: config.peer,
+            key: config.key,
             last: None,
             counters: InputCounters::default(),
             was_stale: true,
         })
+    }
+
+    /// The sender the input is bound to now, if any.
+    pub fn bound_peer(&self) -> Option<SocketAddr> {
+        self.peer.or(self.last.map(|l| l.from))
     }
 
     /// The bound address.
@@ -267,14 +494,12 @@ impl UdpInput {
         let mut buf = [0u8; 128];
         for _ in 0..1024 {
             match self.socket.recv_from(&mut buf) {
-                Ok((n, _from)) => self.accept(&buf[..n], now),
+                Ok((n, from)) => self.accept(&buf[..n], from, now),
                 Err(e) if e.kind() == ErrorKind::WouldBlock => break,
                 Err(_) => {}
             }
         }
-        let fresh = self
-            .last
-            .filter(|(t, _, _)| now.saturating_duration_since(*t) <= self.timeout);
+        let fresh = self.live(now);
         let stale = fresh.is_none();
         if stale != self.was_stale {
             if stale {
@@ -288,31 +513,65 @@ impl UdpInput {
             self.counters.stale_ticks += 1;
         }
         InputSample {
-            motion: fresh.map_or_else(VehicleMotion::at_rest, |(_, _, m)| m),
+            motion: fresh.map_or_else(VehicleMotion::at_rest, |l| l.motion),
             stale,
             finished: false,
         }
     }
 
-    fn accept(&mut self, bytes: &[u8], now: Instant) {
+    /// The last accepted packet if it is not stale at `now`.
+    fn live(&self, now: Instant) -> Option<Last> {
+        self.last
+            .filter(|l| now.saturating_duration_since(l.at) <= self.timeout)
+    }
+
+    fn accept(&mut self, bytes: &[u8], from: SocketAddr, now: Instant) {
         let c = &mut self.counters;
-        let p = match MotionPacket::decode(bytes) {
+        // The source first: a foreign sender costs no MAC computation.
+        let live = self
+            .last
+            .filter(|l| now.saturating_duration_since(l.at) <= self.timeout);
+        let bound = self.peer.or(live.map(|l| l.from));
+        if bound.is_some_and(|b| b != from) {
+            return c.foreign += 1;
+        }
+        let p = match MotionPacket::decode_with(bytes, self.key.as_ref()) {
             Ok(p) => p,
             Err(PacketError::WrongSize) => return c.wrong_size += 1,
             Err(PacketError::BadMagic) => return c.bad_magic += 1,
             Err(PacketError::NonFinite) => return c.non_finite += 1,
             Err(PacketError::OutOfRange) => return c.out_of_range += 1,
+            Err(PacketError::Unauthenticated) => return c.unauthenticated += 1,
+            Err(PacketError::BadTag) => return c.bad_tag += 1,
         };
-        let live = self
-            .last
-            .filter(|(t, _, _)| now.saturating_duration_since(*t) <= self.timeout);
-        if let Some((_, last_seq, _)) = live {
-            if (p.seq.wrapping_sub(last_seq) as i32) <= 0 {
-                return c.out_of_order += 1;
+        match live {
+            Some(l) => {
+                let step = p.seq.wrapping_sub(l.seq);
+                if (step as i32) <= 0 {
+                    return c.out_of_order += 1;
+                }
+                if step > MAX_SEQ_JUMP {
+                    return c.seq_jump += 1;
+                }
+                c.seq_gaps += u64::from(step - 1);
+            }
+            None => {
+                c.bindings += 1;
+                let previous = self.last.map(|l| l.from);
+                if previous.is_some_and(|p| p != from) {
+                    tracing::warn!(%from, previous = ?previous, "vehicle input: bound to a new sender after the stream went stale");
+                } else {
+                    tracing::info!(%from, seq = p.seq, "vehicle input: bound to sender");
+                }
             }
         }
         c.accepted += 1;
-        self.last = Some((now, p.seq, p.motion()));
+        self.last = Some(Last {
+            at: now,
+            seq: p.seq,
+            from,
+            motion: p.motion(),
+        });
     }
 }
 
@@ -428,9 +687,164 @@ mod tests {
         let s = input.poll(later);
         assert!(s.stale);
         assert_eq!(s.motion, VehicleMotion::at_rest());
-        input.accept(&packet(3).encode(), later);
+        input.accept(&packet(3).encode(), tx.local_addr().unwrap(), later);
         assert_eq!(input.counters().accepted, 4);
         assert!(!input.poll(later).stale);
+    }
+
+    fn key() -> InputKey {
+        InputKey::new(b"0123456789abcdef0123456789abcdef").unwrap()
+    }
+
+    #[test]
+    fn authenticated_packet_tag_matches_an_independent_hmac() {
+        // Tag computed with Python's hmac/hashlib (HMAC-SHA-256, first 16 bytes) over the
+        // packet(7) body with the magic WVM2.
+        let b = packet(7).encode_authenticated(&key());
+        assert_eq!(&b[0..4], b"WVM2");
+        assert_eq!(&b[4..64], &packet(7).encode()[4..64]);
+        let hex: String = b[64..].iter().map(|x| format!("{x:02x}")).collect();
+        assert_eq!(hex, "3d8e66bfbec1c7d6bf3ef8bc1a0bb5ec");
+        assert_eq!(MotionPacket::decode_with(&b, Some(&key())), Ok(packet(7)));
+        // Every single-bit flip anywhere is refused.
+        for i in 0..AUTH_PACKET_LEN {
+            let mut t = b;
+            t[i] ^= 0x10;
+            assert!(
+                MotionPacket::decode_with(&t, Some(&key())).is_err(),
+                "byte {i}"
+            );
+        }
+        // The policy: no WVM1 with a key, no WVM2 without.
+        let plain = packet(7).encode();
+        assert_eq!(
+            MotionPacket::decode_with(&plain, Some(&key())),
+            Err(PacketError::Unauthenticated)
+        );
+        assert_eq!(MotionPacket::decode(&b), Err(PacketError::Unauthenticated));
+        let other = InputKey::new(b"another key of 16+ bytes").unwrap();
+        assert_eq!(
+            MotionPacket::decode_with(&b, Some(&other)),
+            Err(PacketError::BadTag)
+        );
+        assert!(InputKey::new(b"short").is_err());
+    }
+
+    #[test]
+    fn random_payloads_with_the_right_magic_do_not_pass_the_key() {
+        // The defect: 60 random bytes behind the magic were taken as motion.
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut accepted_plain = 0;
+        for _ in 0..2000 {
+            let mut b = [0u8; AUTH_PACKET_LEN];
+            b[0..4].copy_from_slice(b"WVM2");
+            for byte in b[4..].iter_mut() {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                *byte = x as u8;
+            }
+            assert!(MotionPacket::decode_with(&b, Some(&key())).is_err());
+            let mut p = [0u8; PACKET_LEN];
+            p.copy_from_slice(&b[..PACKET_LEN]);
+            p[0..4].copy_from_slice(b"WVM1");
+            accepted_plain += MotionPacket::decode(&p).is_ok() as u32;
+        }
+        // Without a key some such payloads decode (small floats are plausible): that is why
+        // the key exists. The count shows the test exercises the case.
+        assert!(accepted_plain > 0);
+    }
+
+    /// Poll until `n` datagrams have been counted (accepted or rejected).
+    fn drain(input: &mut UdpInput, n: u64, now: Instant) -> InputSample {
+        let deadline = Instant::now() + Duration::from_secs(2);
+        let mut s = input.poll(now);
+        while input.counters().accepted + input.counters().rejected() < n
+            && Instant::now() < deadline
+        {
+            std::thread::sleep(Duration::from_millis(1));
+            s = input.poll(now);
+        }
+        s
+    }
+
+    #[test]
+    fn a_second_sender_cannot_take_over_or_lock_out() {
+        // The defect: a second sender with sequence = real + 2^30 drove the platform while the
+        // real sender's packets were rejected as out of order.
+        let timeout = Duration::from_millis(100);
+        let mut input = UdpInput::bind("127.0.0.1:0".parse().unwrap(), timeout).unwrap();
+        let to = input.local_addr().unwrap();
+        let real = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let evil = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let t0 = Instant::now();
+        real.send_to(&packet(100).encode(), to).unwrap();
+        drain(&mut input, 1, t0);
+        assert_eq!(input.bound_peer(), Some(real.local_addr().unwrap()));
+        let hostile = MotionPacket {
+            accel: [40.0, 40.0, 0.0],
+            ..packet(100 + (1 << 30))
+        };
+        for k in 0..20u32 {
+            evil.send_to(&hostile.encode(), to).unwrap();
+            real.send_to(&packet(101 + k).encode(), to).unwrap();
+        }
+        let s = drain(&mut input, 41, t0);
+        let c = input.counters();
+        assert_eq!(c.accepted, 21, "{c:?}");
+        assert_eq!(c.foreign, 20, "{c:?}");
+        assert_eq!(c.out_of_order, 0, "{c:?}");
+        assert_eq!(s.motion, packet(120).motion());
+        // The bound sender itself jumping far ahead (e.g. a forged source on the network):
+        // refused, the stream continues.
+        real.send_to(&hostile.encode(), to).unwrap();
+        real.send_to(&packet(121).encode(), to).unwrap();
+        let s = drain(&mut input, 43, t0);
+        let c = input.counters();
+        assert_eq!((c.seq_jump, c.accepted), (1, 22), "{c:?}");
+        assert_eq!(s.motion, packet(121).motion());
+        // A gap of 3 lost packets is counted.
+        real.send_to(&packet(125).encode(), to).unwrap();
+        drain(&mut input, 44, t0);
+        assert_eq!(input.counters().seq_gaps, 3);
+        // Once the real stream is stale the binding is released: the next valid sender binds
+        // (documented resynchronisation), with any sequence number.
+        let later = t0 + Duration::from_millis(150);
+        evil.send_to(&packet(5).encode(), to).unwrap();
+        drain(&mut input, 45, later);
+        assert_eq!(input.bound_peer(), Some(evil.local_addr().unwrap()));
+        assert_eq!(input.counters().bindings, 2);
+    }
+
+    #[test]
+    fn a_configured_peer_is_the_only_sender_even_when_stale() {
+        let real = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let evil = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let config = InputConfig {
+            timeout: Duration::from_millis(100),
+            peer: Some(real.local_addr().unwrap()),
+            key: Some(key()),
+        };
+        let mut input = UdpInput::bind_with("127.0.0.1:0".parse().unwrap(), config).unwrap();
+        let to = input.local_addr().unwrap();
+        let t0 = Instant::now();
+        // Stale from the start: the foreign sender still cannot bind, with or without a tag.
+        evil.send_to(&packet(1).encode_authenticated(&key()), to)
+            .unwrap();
+        evil.send_to(&packet(2).encode(), to).unwrap();
+        // The real sender: plain WVM1 refused (a key is configured), WVM2 accepted.
+        real.send_to(&packet(3).encode(), to).unwrap();
+        real.send_to(&packet(4).encode_authenticated(&key()), to)
+            .unwrap();
+        let s = drain(&mut input, 4, t0);
+        let c = input.counters();
+        assert_eq!(
+            (c.foreign, c.unauthenticated, c.accepted),
+            (2, 1, 1),
+            "{c:?}"
+        );
+        assert!(!s.stale);
+        assert_eq!(s.motion, packet(4).motion());
     }
 
     #[test]

@@ -4,8 +4,10 @@
 //! |---|---|
 //! | `sim` | the in-process simulated hydraulic rig ([`SimRig`]) |
 //! | `moog://HOST:PORT` | a Moog 6DOF2000E-compatible base (or `washout rig-emulator`) over UDP ([`MoogLink`]) |
+//! | `moog://HOST:PORT?local=ADDR:PORT` | the same from a fixed local address and port (so the base can pin its peer, e.g. the emulator's `--allowed-peer ADDR:PORT`) |
 //! | `record:FILE` | a dry run: an ideal rig, every setpoint and feedback written to the CSV `FILE` |
 //! | `record:FILE,<rig>` | record in front of `sim` or `moog://...` |
+use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use washout_kinematics::Platform;
@@ -18,14 +20,19 @@ use crate::run::AppError;
 pub enum RigUrl {
     /// In-process simulated rig.
     Sim,
-    /// UDP link to `host:port`.
-    Moog(String),
+    /// UDP link to `host:port`, optionally from a fixed local address.
+    Moog {
+        /// `HOST:PORT` of the base.
+        addr: String,
+        /// Local address and port to bind (`?local=`); `None`: any, ephemeral port.
+        local: Option<SocketAddr>,
+    },
     /// Record to a CSV file, in front of an ideal rig (`None`) or another backend.
     Record(PathBuf, Option<Box<RigUrl>>),
 }
 
-const EXPECTED: &str =
-    "expected `sim`, `moog://HOST:PORT`, `record:FILE` or `record:FILE,<sim|moog://HOST:PORT>`";
+const EXPECTED: &str = "expected `sim`, `moog://HOST:PORT[?local=ADDR:PORT]`, `record:FILE` or \
+     `record:FILE,<sim|moog://HOST:PORT[?local=ADDR:PORT]>`";
 
 impl std::str::FromStr for RigUrl {
     type Err = String;
@@ -34,7 +41,24 @@ impl std::str::FromStr for RigUrl {
         if s == "sim" {
             return Ok(RigUrl::Sim);
         }
-        if let Some(addr) = s.strip_prefix("moog://") {
+        if let Some(rest) = s.strip_prefix("moog://") {
+            let (addr, local) = match rest.split_once('?') {
+                None => (rest, None),
+                Some((a, q)) => {
+                    let l = q.strip_prefix("local=").ok_or_else(|| {
+                        format!("rig URL `{s}`: unknown option `{q}` (only `local=ADDR:PORT`)")
+                    })?;
+                    let l: SocketAddr = l.parse().map_err(|_| {
+                        format!("rig URL `{s}`: `local={l}` is not an IP address and port")
+                    })?;
+                    if l.port() == 0 {
+                        return Err(format!(
+                            "rig URL `{s}`: `local=` needs a fixed port (not 0) for the base to pin"
+                        ));
+                    }
+                    (a, Some(l))
+                }
+            };
             let (host, port) = addr
                 .rsplit_once(':')
                 .ok_or_else(|| format!("rig URL `{s}`: missing `:PORT` after the host"))?;
@@ -42,7 +66,10 @@ impl std::str::FromStr for RigUrl {
                 return Err(format!("rig URL `{s}`: missing host"));
             }
             match port.parse::<u16>() {
-                Ok(p) if p > 0 => Ok(RigUrl::Moog(addr.to_string())),
+                Ok(p) if p > 0 => Ok(RigUrl::Moog {
+                    addr: addr.to_string(),
+                    local,
+                }),
                 _ => Err(format!("rig URL `{s}`: port `{port}` is not in 1..=65535")),
             }
         } else if let Some(rest) = s.strip_prefix("record:") {
@@ -73,7 +100,11 @@ impl std::fmt::Display for RigUrl {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             RigUrl::Sim => f.write_str("sim"),
-            RigUrl::Moog(a) => write!(f, "moog://{a}"),
+            RigUrl::Moog { addr, local: None } => write!(f, "moog://{addr}"),
+            RigUrl::Moog {
+                addr,
+                local: Some(l),
+            } => write!(f, "moog://{addr}?local={l}"),
             RigUrl::Record(p, None) => write!(f, "record:{}", p.display()),
             RigUrl::Record(p, Some(i)) => write!(f, "record:{},{i}", p.display()),
         }
@@ -85,10 +116,16 @@ impl RigUrl {
     pub fn open(&self, platform: &Platform) -> Result<Box<dyn Actuator>, AppError> {
         Ok(match self {
             RigUrl::Sim => Box::new(SimRig::new(platform)?),
-            RigUrl::Moog(addr) => Box::new(
-                MoogLink::connect(addr.as_str(), platform, LinkConfig::default())
-                    .map_err(|e| format!("motion base {addr}: {e}"))?,
-            ),
+            RigUrl::Moog { addr, local } => {
+                let config = LinkConfig {
+                    local_addr: *local,
+                    ..LinkConfig::default()
+                };
+                Box::new(
+                    MoogLink::connect(addr.as_str(), platform, config)
+                        .map_err(|e| format!("motion base {addr}: {e}"))?,
+                )
+            }
             RigUrl::Record(path, None) => Box::new(Recorder::standalone(platform, path)?),
             RigUrl::Record(path, Some(inner)) => {
                 Box::new(Recorder::new(inner.open(platform)?, path)?)
@@ -106,7 +143,22 @@ mod tests {
         assert_eq!("sim".parse(), Ok(RigUrl::Sim));
         assert_eq!(
             "moog://127.0.0.1:991".parse(),
-            Ok(RigUrl::Moog("127.0.0.1:991".into()))
+            Ok(RigUrl::Moog {
+                addr: "127.0.0.1:991".into(),
+                local: None
+            })
+        );
+        let pinned: RigUrl = "moog://127.0.0.1:991?local=127.0.0.1:7002".parse().unwrap();
+        assert_eq!(
+            pinned,
+            RigUrl::Moog {
+                addr: "127.0.0.1:991".into(),
+                local: Some("127.0.0.1:7002".parse().unwrap())
+            }
+        );
+        assert_eq!(
+            pinned.to_string(),
+            "moog://127.0.0.1:991?local=127.0.0.1:7002"
         );
         assert_eq!(
             "record:out.csv".parse(),
@@ -116,7 +168,10 @@ mod tests {
             "record:a/b.csv,moog://base:5000".parse(),
             Ok(RigUrl::Record(
                 "a/b.csv".into(),
-                Some(Box::new(RigUrl::Moog("base:5000".into())))
+                Some(Box::new(RigUrl::Moog {
+                    addr: "base:5000".into(),
+                    local: None
+                }))
             ))
         );
         let u: RigUrl = "record:x.csv,sim".parse().unwrap();
@@ -133,5 +188,8 @@ mod tests {
         assert!(e("record:").contains("needs a file name"));
         assert!(e("record:a.csv,record:b.csv").contains("cannot wrap"));
         assert!(e("record:a.csv,nope").contains("unknown rig URL"));
+        assert!(e("moog://h:1?remote=x").contains("unknown option"));
+        assert!(e("moog://h:1?local=nowhere").contains("not an IP address"));
+        assert!(e("moog://h:1?local=127.0.0.1:0").contains("fixed port"));
     }
 }

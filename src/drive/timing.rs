@@ -11,6 +11,46 @@
 //! not run a burst of back-to-back ticks; the schedule stays on the grid `start + k · period`.
 use std::time::{Duration, Instant};
 
+/// Longest duration any time option accepts (`--duration-s`, `--status-every-s`,
+/// `--engage-timeout-s`, the emulator's `--duration-s`): 30 days. Far beyond any drive, and far
+/// below the point where `Instant + Duration` overflows.
+pub const MAX_OPTION_S: f64 = 30.0 * 86_400.0;
+
+/// A number for a message: plain when it is short, in exponent form (`1e300`, `1e-308`) for
+/// extremes, so an absurd value never prints as hundreds of digits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compact(pub f64);
+
+impl std::fmt::Display for Compact {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
+/// Validate a time option given in seconds: finite, `> 0` and at most `max_s`; the error names
+/// the option, the value and the limit.
+pub fn seconds_option(option: &str, value: f64, max_s: f64) -> Result<Duration, String> {
+    if !(value.is_finite() && value > 0.0 && value <= max_s) {
+        return Err(format!(
+            "{option} {}: must be a positive number of seconds, at most {} s",
+            Compact(value),
+            Compact(max_s)
+        ));
+    }
+    Duration::try_from_secs_f64(value).map_err(|e| format!("{option} {}: {e}", Compact(value)))
+}
+
+/// `at + d`, or an error naming `what` when the clock cannot represent it.
+pub fn deadline_after(at: Instant, d: Duration, what: &str) -> Result<Instant, String> {
+    at.checked_add(d)
+        .ok_or_else(|| format!("{what}: {d:?} from now is beyond the clock's range"))
+}
+
 /// How long before a deadline [`Pacer::wait`] stops sleeping and starts to spin.
 pub const SPIN_BEFORE: Duration = Duration::from_micros(200);
 
@@ -166,6 +206,44 @@ impl Histogram {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn time_options_are_checked_not_panicking() {
+        let d = seconds_option("--status-every-s", 0.25, MAX_OPTION_S).unwrap();
+        assert_eq!(d, Duration::from_millis(250));
+        for bad in [
+            1e300,
+            1e19,
+            -1.0,
+            0.0,
+            f64::NAN,
+            f64::INFINITY,
+            MAX_OPTION_S * 1.01,
+        ] {
+            let e = seconds_option("--status-every-s", bad, MAX_OPTION_S).unwrap_err();
+            assert!(e.starts_with("--status-every-s "), "{e}");
+            assert!(e.contains("at most 2592000 s"), "{e}");
+            assert!(e.len() < 120, "compact message: {e}");
+        }
+        let e = seconds_option("--duration-s", 1e300, MAX_OPTION_S).unwrap_err();
+        assert!(e.contains("1e300"), "{e}");
+        // The largest accepted value can be added to the clock.
+        let now = Instant::now();
+        let big = seconds_option("--duration-s", MAX_OPTION_S, MAX_OPTION_S).unwrap();
+        assert!(deadline_after(now, big, "x").is_ok());
+        assert!(deadline_after(now, Duration::MAX, "the deadline").is_err());
+    }
+
+    #[test]
+    fn compact_numbers() {
+        assert_eq!(Compact(1e300).to_string(), "1e300");
+        assert_eq!(Compact(1e-308).to_string(), "1e-308");
+        assert_eq!(Compact(-2.5e12).to_string(), "-2.5e12");
+        assert_eq!(Compact(0.33).to_string(), "0.33");
+        assert_eq!(Compact(0.0).to_string(), "0");
+        assert_eq!(Compact(f64::NAN).to_string(), "NaN");
+        assert_eq!(Compact(86400.0).to_string(), "86400");
+    }
 
     #[test]
     fn quantiles_of_uniform_samples() {
