@@ -727,3 +727,196 @@ fn drive_parks_and_engages_again_on_the_control_port() {
     assert!(counters.contains("state parked"), "{counters}");
     assert_eq!(counter(&counters, "range_faults"), 0.0);
 }
+
+/// The `timing:` line's maximum lateness, µs.
+fn max_lateness_us(summary: &str) -> f64 {
+    let line = summary
+        .lines()
+        .find(|l| l.starts_with("timing:"))
+        .unwrap_or_else(|| panic!("no timing line in\n{summary}"));
+    let after = line.split("max ").nth(1).expect("max field");
+    after.split(' ').next().unwrap().parse().unwrap()
+}
+
+/// The defect: 500 KB of bare newlines on the control port made a tick 409 ms late and let the
+/// base's watchdog fault; an idle client blocked everyone. Now the flood is worked off a few
+/// lines per tick (and its client dropped once it stops reading answers), a second client is
+/// refused busy, and the drive keeps its rate and ends normally.
+#[test]
+fn control_flood_and_idle_client_leave_the_loop_alone() {
+    let platform_file = fast_platform_file("flood");
+    let mut emu = Emu::start(&platform_file, &[]);
+    let ctl = free_tcp_port();
+    let rig = format!("moog://{}", emu.addr);
+    let mut drive = DriveProc::start(
+        &[
+            "--rig",
+            &rig,
+            "--loop",
+            "--duration-s",
+            "5",
+            "--control",
+            &ctl.to_string(),
+        ],
+        &platform_file,
+    );
+    drive.wait_for("engaged: driving", Duration::from_secs(20));
+    let flood = TcpStream::connect(ctl).unwrap();
+    flood
+        .set_write_timeout(Some(Duration::from_secs(8)))
+        .unwrap();
+    let writer = thread::spawn(move || {
+        let mut flood = flood;
+        let chunk = vec![b'\n'; 4096];
+        let mut sent = 0usize;
+        while sent < 500_000 {
+            match flood.write(&chunk) {
+                Ok(n) => sent += n,
+                Err(_) => break,
+            }
+        }
+        // Kept open (never reading the answers): a closed client would be dropped at once.
+        (sent, flood)
+    });
+    thread::sleep(Duration::from_millis(200));
+    // An idle second client: refused at once, with one line.
+    let idle = TcpStream::connect(ctl).unwrap();
+    idle.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let mut line = String::new();
+    BufReader::new(idle).read_line(&mut line).unwrap();
+    assert_eq!(line, "err busy: another client is connected\n");
+    let (sent, flood) = writer.join().unwrap();
+    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    drop(flood);
+    println!("flood client wrote {sent} bytes\n{out}");
+    assert!(status.success(), "drive failed: {status}\n{err}");
+    let max_us = max_lateness_us(&out);
+    assert!(max_us < 50_000.0, "a tick {max_us} µs late:\n{out}");
+    assert!(out.contains("refused busy 1"), "{out}");
+    let (ok, counters) = emu.terminate();
+    assert!(ok);
+    assert_eq!(counter(&counters, "watchdog_trips"), 0.0, "{counters}");
+    assert!(counters.contains("state parked"), "{counters}");
+}
+
+/// The defect: position frames from a foreign port moved the base while the drive's setpoint
+/// was elsewhere, and the drive exited 0. Now the tracking monitor sees the feedback leave the
+/// band of its setpoints within 100 ms, and the drive parks the base and fails.
+#[test]
+fn a_foreign_position_frame_is_detected_and_the_drive_parks() {
+    let platform_file = fast_platform_file("foreign");
+    let platform = Platform::from_file(&platform_file).unwrap();
+    let mut emu = Emu::start(&platform_file, &[]);
+    let rig = format!("moog://{}", emu.addr);
+    let mut drive = DriveProc::start(
+        &["--rig", &rig, "--loop", "--duration-s", "20"],
+        &platform_file,
+    );
+    drive.wait_for("engaged: driving", Duration::from_secs(20));
+    thread::sleep(Duration::from_millis(500));
+    let evil = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let frame = CommandFrame {
+        command: CommandWord::NewPosition,
+        values: lengths_from_displacements(&platform, &nalgebra::Vector6::repeat(0.245)),
+    }
+    .encode();
+    let (stop_tx, stop_rx) = mpsc::channel::<()>();
+    let addr = emu.addr;
+    let sender = thread::spawn(move || {
+        let mut n = 0u32;
+        // 200 Hz for at most 3 s.
+        while n < 600 && stop_rx.try_recv().is_err() {
+            evil.send_to(&frame, addr).unwrap();
+            n += 1;
+            thread::sleep(Duration::from_millis(5));
+        }
+        n
+    });
+    let started = Instant::now();
+    drive.wait_for("does not follow its setpoints", Duration::from_secs(3));
+    let detected = started.elapsed();
+    let _ = stop_tx.send(());
+    let frames = sender.join().unwrap();
+    let (status, out, err) = drive.finish(Duration::from_secs(5));
+    println!("detected {detected:?} after the first of {frames} foreign frames\n{out}");
+    assert!(!status.success(), "the drive must fail: {status}");
+    assert!(
+        err.contains("error: the motion base does not follow its setpoints: leg"),
+        "{err}"
+    );
+    assert!(detected < Duration::from_millis(100), "{detected:?}");
+    // The drive asked for a park and the base took it.
+    thread::sleep(Duration::from_millis(100));
+    let (_, counters) = emu.terminate();
+    assert!(
+        counters.contains("state parking") || counters.contains("state parked"),
+        "{counters}"
+    );
+}
+
+/// With the link pinned (`?local=`) and the base checking its peer (`--allowed-peer`), foreign
+/// PARK frames are refused by the base and the drive runs to its end.
+#[test]
+fn a_pinned_link_is_not_parked_by_a_foreign_port() {
+    let platform_file = fast_platform_file("pinned");
+    let local = UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap();
+    let mut emu = Emu::start(&platform_file, &["--allowed-peer", &local.to_string()]);
+    let rig = format!("moog://{}?local={local}", emu.addr);
+    let mut drive = DriveProc::start(&["--rig", &rig, "--duration-s", "3"], &platform_file);
+    drive.wait_for("engaged: driving", Duration::from_secs(20));
+    let evil = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let park = CommandFrame {
+        command: CommandWord::Park,
+        values: [0.0; 6],
+    }
+    .encode();
+    for _ in 0..50 {
+        evil.send_to(&park, emu.addr).unwrap();
+        thread::sleep(Duration::from_millis(2));
+    }
+    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    println!("{out}");
+    assert!(status.success(), "drive failed: {status}\n{err}");
+    let (_, counters) = emu.terminate();
+    assert_eq!(counter(&counters, "wrong_peer"), 50.0, "{counters}");
+    assert!(counters.contains("state parked"), "{counters}");
+}
+
+/// The defect: absurd time options panicked ("cannot convert float seconds to Duration",
+/// "overflow when adding duration to instant", exit 101). Now each is a clear error naming the
+/// option, the value (compactly) and the limit, exit 1.
+#[test]
+fn absurd_time_options_are_errors_not_panics() {
+    for (cmd, opt, value) in [
+        ("drive", "--status-every-s", "1e300"),
+        ("drive", "--status-every-s", "1e19"),
+        ("drive", "--engage-timeout-s", "1e300"),
+        ("drive", "--duration-s", "-1"),
+        ("drive", "--duration-s", "NaN"),
+        ("drive", "--status-every-s", "0"),
+        ("rig-emulator", "--duration-s", "1e300"),
+        ("rig-emulator", "--duration-s", "1e19"),
+        ("rig-emulator", "--duration-s", "0"),
+    ] {
+        let mut c = Command::new(EXE);
+        c.arg(cmd);
+        if cmd == "drive" {
+            c.args(["--rig", "sim"]);
+        } else {
+            c.args(["--listen", "127.0.0.1:0"]);
+        }
+        let out = c
+            .arg(format!("{opt}={value}"))
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{cmd} {opt} {value}: {err}");
+        assert!(err.contains(&format!("error: {opt} ")), "{err}");
+        assert!(err.contains("at most 2592000 s"), "{err}");
+        assert!(err.len() < 200, "{err}");
+    }
+}

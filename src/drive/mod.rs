@@ -29,7 +29,10 @@ use std::time::{Duration, Instant};
 
 use washout_cueing::{CueStatus, Mode, VehicleMotion};
 use washout_kinematics::Platform;
-use washout_rig::{Actuator, Feedback, RigError, RigState, Setpoint, SupervisorConfig};
+use washout_rig::{
+    Actuator, Feedback, RigError, RigState, Setpoint, SupervisorConfig, TrackingConfig,
+    TrackingMonitor,
+};
 
 use washout_sim::live::{Pipeline, TickOutput};
 use washout_sim::{load, MotionSource};
@@ -37,9 +40,9 @@ use washout_sim::{load, MotionSource};
 use crate::args::FileArgs;
 use crate::run::AppError;
 use control::{Command, ControlServer};
-use input::{Input, InputCounters, InputSample, Replay, UdpInput};
+use input::{Input, InputConfig, InputCounters, InputKey, InputSample, Replay, UdpInput};
 use rig_url::RigUrl;
-use timing::{Histogram, Pacer, LATE_FRACTION};
+use timing::{deadline_after, seconds_option, Histogram, Pacer, LATE_FRACTION, MAX_OPTION_S};
 
 /// Arguments of `washout drive`.
 #[derive(Debug, Clone, clap::Args)]
@@ -58,6 +61,24 @@ pub struct DriveArgs {
     /// Input older than this is stale: the vehicle at rest is cued instead, ms.
     #[arg(long, default_value_t = 100)]
     pub input_timeout_ms: u64,
+    /// Accept vehicle input only from this sender (address and port); default: the first
+    /// valid sender until its stream goes stale.
+    #[arg(long, requires = "udp_input")]
+    pub input_peer: Option<SocketAddr>,
+    /// Require authenticated `WVM2` input packets (HMAC-SHA-256) keyed with this file's
+    /// contents (mode 600).
+    #[arg(long, requires = "udp_input")]
+    pub input_key: Option<PathBuf>,
+    /// Tracking monitor: largest distance of a leg's feedback outside the band of its recent
+    /// setpoints, m.
+    #[arg(long, default_value_t = 0.015)]
+    pub track_error_m: f64,
+    /// Tracking monitor: the base's expected response lag (the band's window), ms.
+    #[arg(long, default_value_t = 150)]
+    pub track_lag_ms: u64,
+    /// Tracking monitor: consecutive samples beyond the error tolerated (one more faults).
+    #[arg(long, default_value_t = 2)]
+    pub track_ticks: u32,
     /// Control rate, Hz.
     #[arg(long, default_value_t = 100.0)]
     pub rate: f64,
@@ -98,6 +119,7 @@ pub struct Drive {
     engage_timeout: Duration,
     status_every: Duration,
     signals: Arc<AtomicUsize>,
+    tracking: TrackingMonitor,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -255,27 +277,32 @@ impl Drive {
             return Err(format!("--rate {} Hz: must lie in [1, 2000] Hz", args.rate).into());
         }
         if let Some(d) = args.duration_s {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(
-                    format!("--duration-s {d}: must be a positive number of seconds").into(),
-                );
-            }
+            seconds_option("--duration-s", d, MAX_OPTION_S)?;
         }
-        if !(args.engage_timeout_s.is_finite() && args.engage_timeout_s > 0.0) {
+        let engage_timeout =
+            seconds_option("--engage-timeout-s", args.engage_timeout_s, MAX_OPTION_S)?;
+        let status_every = seconds_option("--status-every-s", args.status_every_s, MAX_OPTION_S)?;
+        if args.input_timeout_ms == 0 || args.input_timeout_ms > 60_000 {
             return Err(format!(
-                "--engage-timeout-s {}: must be positive",
-                args.engage_timeout_s
+                "--input-timeout-ms {}: must lie in 1..=60000 ms",
+                args.input_timeout_ms
             )
             .into());
         }
-        if !(args.status_every_s.is_finite() && args.status_every_s > 0.0) {
-            return Err(
-                format!("--status-every-s {}: must be positive", args.status_every_s).into(),
-            );
-        }
-        if args.input_timeout_ms == 0 {
-            return Err("--input-timeout-ms must be positive".into());
-        }
+        let tracking = TrackingMonitor::new(
+            TrackingConfig {
+                max_error: args.track_error_m,
+                lag: Duration::from_millis(args.track_lag_ms),
+                max_ticks: args.track_ticks,
+            },
+            1.0 / args.rate,
+        )
+        .map_err(|e| format!("--track-error-m / --track-lag-ms: {e}"))?;
+        let key = args
+            .input_key
+            .as_deref()
+            .map(InputKey::from_file)
+            .transpose()?;
         let dt = 1.0 / args.rate;
         let l = load(
             &MotionSource::Scenario(args.scenario.clone()),
@@ -283,9 +310,13 @@ impl Drive {
             args.files.config(),
         )?;
         let input = match args.udp_input {
-            Some(addr) => Input::Udp(UdpInput::bind(
+            Some(addr) => Input::Udp(UdpInput::bind_with(
                 addr,
-                Duration::from_millis(args.input_timeout_ms),
+                InputConfig {
+                    timeout: Duration::from_millis(args.input_timeout_ms),
+                    peer: args.input_peer,
+                    key,
+                },
             )?),
             None => Input::Replay(Replay::new(l.trace, args.repeat)?),
         };
@@ -307,9 +338,10 @@ impl Drive {
             control,
             period: Duration::from_secs_f64(dt),
             duration_s: args.duration_s,
-            engage_timeout: Duration::from_secs_f64(args.engage_timeout_s),
-            status_every: Duration::from_secs_f64(args.status_every_s),
+            engage_timeout,
+            status_every,
             signals: Arc::new(AtomicUsize::new(0)),
+            tracking,
         })
     }
 
@@ -350,7 +382,7 @@ impl Drive {
                 finished: false,
             },
             quit_now: false,
-            next_status: start + self.status_every,
+            next_status: deadline_after(start, self.status_every, "--status-every-s")?,
         };
         loop {
             let lateness = pacer.wait();
@@ -365,6 +397,7 @@ impl Drive {
             let setpoint = self.phase_setpoint(&mut st, now, stats)?;
             stats.record_stroke(&self.platform, &setpoint);
             let fb = self.exchange(&setpoint)?;
+            self.check_tracking(&st, &setpoint, &fb)?;
             if self.follow_rig(&mut st, &fb, now)? {
                 return Ok(());
             }
@@ -385,7 +418,7 @@ impl Drive {
         st.signals_seen = signals;
         if signals >= 2 {
             tracing::error!("interrupted twice: parking at once and stopping");
-            self.emergency_park();
+            self.emergency_park(Duration::from_secs(1));
             return Err("interrupted twice: parked at once without washing out".into());
         }
         tracing::warn!("interrupted: washing out, parking and stopping");
@@ -457,18 +490,19 @@ impl Drive {
             Ok(fb) => fb,
             Err(e @ RigError::FeedbackLost { .. }) => {
                 tracing::error!(error = %e, "motion base feedback lost: requesting park and stopping");
-                self.emergency_park();
+                // The link is already silent for its timeout: repeat the PARK briefly.
+                self.emergency_park(Duration::from_millis(150));
                 return Err(format!("motion base feedback lost: {e}").into());
             }
             Err(e) => {
                 tracing::error!(error = %e, "motion base error: requesting park and stopping");
-                self.emergency_park();
+                self.emergency_park(Duration::from_secs(1));
                 return Err(format!("motion base error: {e}").into());
             }
         };
         if fb.state == RigState::Fault || !fb.faults.is_empty() {
             tracing::error!(faults = %fb.faults, state = %fb.state, "motion base fault: the base parks itself; stopping");
-            self.emergency_park();
+            self.emergency_park(Duration::from_secs(1));
             return Err(format!(
                 "motion base fault {} (state {}): stopped",
                 fb.faults, fb.state
@@ -476,6 +510,28 @@ impl Drive {
             .into());
         }
         Ok(fb)
+    }
+
+    /// While driving an engaged base: does its feedback follow the setpoints? A base moved
+    /// elsewhere (by another host, a runaway) parks and ends the drive.
+    fn check_tracking(
+        &mut self,
+        st: &LoopState,
+        setpoint: &Setpoint,
+        fb: &Feedback,
+    ) -> Result<(), AppError> {
+        if !matches!(st.phase, Phase::Driving | Phase::Washing { .. })
+            || fb.state != RigState::Engaged
+        {
+            return Ok(());
+        }
+        let sample = fb.fresh.then_some(&fb.displacement);
+        if let Err(f) = self.tracking.update(&setpoint.displacement, sample) {
+            tracing::error!(fault = %f, "the motion base does not follow its setpoints: parking and stopping");
+            self.emergency_park(Duration::from_secs(1));
+            return Err(format!("the motion base does not follow its setpoints: {f}").into());
+        }
+        Ok(())
     }
 
     /// Phase changes driven by the rig's state; `Ok(true)` when the drive is over.
@@ -493,10 +549,11 @@ impl Drive {
             Phase::Engaging { since } => {
                 if fb.state == RigState::Engaged {
                     self.pipeline.start(&st.sample.motion)?;
+                    self.tracking.reset();
                     tracing::info!(mode = %self.pipeline.mode(), "engaged: driving");
                     st.phase = Phase::Driving;
                 } else if now - since > self.engage_timeout {
-                    self.emergency_park();
+                    self.emergency_park(Duration::from_secs(1));
                     return Err(format!(
                         "the motion base did not engage within {:.0} s (state {})",
                         self.engage_timeout.as_secs_f64(),
@@ -507,7 +564,7 @@ impl Drive {
             }
             Phase::Driving | Phase::Washing { .. } if fb.state != RigState::Engaged => {
                 tracing::error!(state = %fb.state, "the motion base left the engaged state on its own: stopping");
-                self.emergency_park();
+                self.emergency_park(Duration::from_secs(1));
                 return Err(format!(
                     "the motion base left the engaged state on its own (now {})",
                     fb.state
@@ -535,12 +592,14 @@ impl Drive {
         Ok(false)
     }
 
-    /// Stop as well as possible after a failure: ask for a park and send one keep-alive so a
-    /// base that still listens gets the request (its own ramp parks it).
-    fn emergency_park(&mut self) {
-        let _ = self.rig.park();
+    /// Stop as well as possible after a failure: ask for a park and repeat it every period
+    /// until the base reports parking (or faulted, or parked), for at most `limit`
+    /// ([`Actuator::park_confirmed`]), so one lost PARK datagram does not leave the base to its
+    /// own watchdog.
+    fn emergency_park(&mut self, limit: Duration) {
         let hold = self.pipeline.hold_neutral();
-        let _ = self.rig.send(&hold);
+        let state = self.rig.park_confirmed(&hold, self.period, limit);
+        tracing::info!(%state, "park requested after a failure");
     }
 
     /// Move towards the end (or a park) from `phase`.
@@ -600,10 +659,11 @@ impl Drive {
             Command::Status => {
                 let c = self.pipeline.supervisor().counters();
                 let inp = self.input.counters();
+                let link = self.rig.link_counters().unwrap_or_default();
                 ctl.reply(
                     true,
                     format_args!(
-                        "state={} rig={} mode={} t={:.2} ticks={} late={} late_p99_us={} fallbacks={} clamps={} rejected_inputs={} stale_ticks={} switches={}",
+                        "state={} rig={} mode={} t={:.2} ticks={} late={} late_p99_us={} fallbacks={} clamps={} rejected_inputs={} stale_ticks={} switches={} link_foreign={} link_lost={}",
                         phase.name(),
                         self.rig.state(),
                         self.pipeline.mode(),
@@ -615,7 +675,9 @@ impl Drive {
                         c.stroke_clamped + c.speed_clamped + c.accel_clamped + c.braking_clamped,
                         inp.rejected(),
                         inp.stale_ticks,
-                        self.pipeline.switches()
+                        self.pipeline.switches(),
+                        link.wrong_peer,
+                        link.lost()
                     ),
                 );
             }
@@ -661,6 +723,7 @@ impl Drive {
             .as_secs_f64();
         let c = self.pipeline.supervisor().counters();
         let inp = self.input.counters();
+        let link = self.rig.link_counters().unwrap_or_default();
         tracing::info!(
             phase = phase.name(),
             rig = %self.rig.state(),
@@ -674,7 +737,13 @@ impl Drive {
             stroke_pct = format_args!("{:.0}", 100.0 * stats.window_stroke),
             clamped_ticks = stats.window_clamped,
             rejected_inputs = inp.rejected() + c.rejected_non_finite + c.rejected_out_of_range,
+            input_foreign = inp.foreign,
+            input_seq_gaps = inp.seq_gaps,
             stale_ticks = inp.stale_ticks,
+            link_foreign = link.wrong_peer,
+            link_malformed = link.malformed(),
+            link_lost = link.lost(),
+            track_err_mm = format_args!("{:.1}", 1e3 * self.tracking.worst_error()),
             "status"
         );
         stats.window_lateness.clear();
@@ -734,7 +803,7 @@ impl Drive {
             100.0 * s.max_stroke
         );
         println!(
-            "input: accepted {} · rejected {} (size {}, magic {}, non-finite {}, range {}, order {}) · stale ticks {}",
+            "input: accepted {} · rejected {} (size {}, magic {}, non-finite {}, range {}, order {}, jump {}, foreign {}, unauthenticated {}, bad tag {}) · sequence gaps {} · bindings {} · stale ticks {}",
             i.accepted,
             i.rejected(),
             i.wrong_size,
@@ -742,8 +811,37 @@ impl Drive {
             i.non_finite,
             i.out_of_range,
             i.out_of_order,
+            i.seq_jump,
+            i.foreign,
+            i.unauthenticated,
+            i.bad_tag,
+            i.seq_gaps,
+            i.bindings,
             i.stale_ticks
         );
+        if let Some(l) = self.rig.link_counters() {
+            println!(
+                "link: frames sent {} · responses {} · lost {} · foreign {} · malformed {} · send errors {} · feedback lost {}",
+                l.frames_sent,
+                l.responses_ok,
+                l.lost(),
+                l.wrong_peer,
+                l.malformed(),
+                l.send_errors,
+                l.feedback_lost
+            );
+        }
+        println!(
+            "tracking: largest feedback error outside the setpoint band {:.1} mm (limit {:.1} mm)",
+            1e3 * self.tracking.worst_error(),
+            1e3 * self.tracking.config().max_error
+        );
+        if let Some(c) = self.control.as_ref().map(ControlServer::counters) {
+            println!(
+                "control: clients {} · commands {} · bad lines {} · refused busy {} · idle drops {}",
+                c.clients, c.commands, c.bad_lines, c.refused_busy, c.idle_drops
+            );
+        }
     }
 }
 

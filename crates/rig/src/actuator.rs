@@ -248,7 +248,8 @@ pub trait Actuator: Send {
     /// Park after a failure, confirmed: request a park, then send `hold` and poll every
     /// `period` (over a link each frame carries the park request again, so a lost PARK datagram
     /// is repeated) until the base reports [`RigState::Parking`] or [`RigState::Parked`] (it
-    /// has taken the request; its own ramp completes the park), at most for `limit`. Blocks
+    /// has taken the request; its own ramp completes the park) or [`RigState::Fault`] (a
+    /// faulted base parks itself), at most for `limit`. Blocks
     /// for up to `limit`; returns the last state seen. For the end of a drive only, not for the
     /// tick path.
     fn park_confirmed(&mut self, hold: &Setpoint, period: Duration, limit: Duration) -> RigState {
@@ -259,7 +260,10 @@ pub trait Actuator: Send {
             }
             let _ = self.send(hold);
             if let Ok(fb) = self.poll(period.as_secs_f64()) {
-                if matches!(fb.state, RigState::Parking | RigState::Parked) {
+                if matches!(
+                    fb.state,
+                    RigState::Parking | RigState::Parked | RigState::Fault
+                ) {
                     return fb.state;
                 }
             }

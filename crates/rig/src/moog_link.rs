@@ -84,12 +84,18 @@ pub struct LinkCounters {
     pub unreachable: u64,
     /// Polls that returned [`RigError::FeedbackLost`].
     pub feedback_lost: u64,
-    /// Polls after a send that found no valid response (a lost frame or response, or a late
-    /// one): the link's loss count.
-    pub missed_responses: u64,
 }
 
 impl LinkCounters {
+    /// Frames without a response so far, beyond the one that may still be on its way: a base
+    /// answers every valid frame, so this counts frames or responses lost (or refused by the
+    /// base as malformed). Responses arriving a tick late are not counted.
+    pub fn lost(&self) -> u64 {
+        self.frames_sent
+            .saturating_sub(self.responses_ok)
+            .saturating_sub(1)
+    }
+
     /// Datagrams ignored as malformed (wrong size or content).
     pub fn malformed(&self) -> u64 {
         self.wrong_size + self.bad_content
@@ -338,9 +344,6 @@ impl Actuator for MoogLink {
         }
         let now = Instant::now();
         let fresh = latest.is_some();
-        if !fresh && self.first_tx.is_some() {
-            self.counters.missed_responses += 1;
-        }
         if let Some(r) = latest {
             self.accept(&r);
             self.last_rx = Some(now);

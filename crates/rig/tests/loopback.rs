@@ -438,3 +438,72 @@ fn no_base_at_all_is_feedback_lost() {
     ));
     assert_eq!(link.counters().frames_sent, before);
 }
+
+/// A fake base that answers every other frame, and a foreign sender answering too: the link
+/// counts the lost responses and the foreign datagrams, and a PARK requested after a failure is
+/// repeated (`park_confirmed`) until the base reports parking, though every other PARK is lost.
+#[test]
+fn lost_and_foreign_datagrams_are_counted_and_park_is_repeated() {
+    let platform = Platform::default_ifv();
+    let base = UdpSocket::bind("127.0.0.1:0").unwrap();
+    base.set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    let mut link = link_to(base.local_addr().unwrap(), &platform);
+    let to = link.local_addr().unwrap();
+    let foreign = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let answer = |state: MachineState| {
+        ResponseFrame {
+            faults: Faults::NONE,
+            discrete_io: 0,
+            state,
+            values: washout_rig::protocol::lengths_from_displacements(&platform, &Vector6::zeros()),
+        }
+        .encode()
+    };
+    let mut buf = [0u8; 64];
+    for k in 0..10 {
+        link.send(&Setpoint::NEUTRAL).unwrap();
+        let (n, host) = base.recv_from(&mut buf).unwrap();
+        assert_eq!(n, 32);
+        if k % 2 == 0 {
+            base.send_to(&answer(MachineState::Engaged), host).unwrap();
+        }
+        foreign.send_to(&answer(MachineState::Idle), to).unwrap();
+        thread::sleep(Duration::from_millis(3));
+        let fb = link.poll(0.01).unwrap();
+        assert_eq!(fb.state, RigState::Engaged, "foreign responses are ignored");
+    }
+    let c = link.counters();
+    assert_eq!((c.frames_sent, c.responses_ok), (10, 5), "{c:?}");
+    assert_eq!(c.wrong_peer, 10, "{c:?}");
+    // 5 unanswered frames, one of which may still be in flight.
+    assert_eq!(c.lost(), 4, "{c:?}");
+    // The base drops every other PARK; it answers Parking to the first one it takes.
+    let parking = answer(MachineState::Parking);
+    let base_thread = thread::spawn(move || {
+        let mut parks = 0;
+        let mut buf = [0u8; 64];
+        while let Ok((n, host)) = base.recv_from(&mut buf) {
+            let f = CommandFrame::decode(&buf[..n]).unwrap();
+            if f.command == CommandWord::Park {
+                parks += 1;
+                if parks == 2 {
+                    base.send_to(&parking, host).unwrap();
+                    return parks;
+                }
+            }
+        }
+        parks
+    });
+    let state = link.park_confirmed(
+        &Setpoint::NEUTRAL,
+        Duration::from_millis(10),
+        Duration::from_secs(2),
+    );
+    assert_eq!(state, RigState::Parking);
+    assert_eq!(
+        base_thread.join().unwrap(),
+        2,
+        "PARK sent again after the first was lost"
+    );
+}
