@@ -266,7 +266,7 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
     let platform = Platform::default_ifv();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let configs = [
-        crate::run::DEFAULT_CONFIG_TOML,
+        washout_cueing::BASELINE_CONFIG_TOML,
         include_str!("../problems/configs/mpc-predict.toml"),
     ];
     let scenarios = [

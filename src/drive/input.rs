@@ -581,7 +581,7 @@ pub enum Input {
     /// Scenario replay.
     Replay(Replay),
     /// Live UDP stream.
-    Udp(UdpInput),
+    Udp(Box<UdpInput>),
 }
 
 impl Input {

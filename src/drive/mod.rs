@@ -310,14 +310,14 @@ impl Drive {
             args.files.config(),
         )?;
         let input = match args.udp_input {
-            Some(addr) => Input::Udp(UdpInput::bind_with(
+            Some(addr) => Input::Udp(Box::new(UdpInput::bind_with(
                 addr,
                 InputConfig {
                     timeout: Duration::from_millis(args.input_timeout_ms),
                     peer: args.input_peer,
                     key,
                 },
-            )?),
+            )?)),
             None => Input::Replay(Replay::new(l.trace, args.repeat)?),
         };
         let pipeline = Pipeline::new(

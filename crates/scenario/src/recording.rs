@@ -72,7 +72,7 @@ fn rate_ok(rate_hz: f64) -> bool {
 /// Refuse a motion of `duration_s` at `rate_hz` that is longer than [`MAX_DURATION_S`] or has
 /// more than [`MAX_TICKS`] samples; `path` names the file in the error.
 pub(crate) fn check_ticks(duration_s: f64, rate_hz: f64, path: &Path) -> Result<(), ScenarioError> {
-    if !(duration_s <= MAX_DURATION_S) {
+    if duration_s.is_nan() || duration_s > MAX_DURATION_S {
         return Err(ScenarioError::TooLong {
             path: path.to_path_buf(),
             duration_s: compact(duration_s),
