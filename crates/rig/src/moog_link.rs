@@ -25,6 +25,13 @@
 //! the first command sent), `poll` returns [`RigError::FeedbackLost`] and the state becomes
 //! [`RigState::Offline`] until a response arrives again. Datagrams from any address other than
 //! the base, of the wrong size or with bad content are ignored and counted ([`LinkCounters`]).
+//!
+//! # Pinning the peer
+//!
+//! [`LinkConfig::local_addr`] binds the link to a fixed local address and port (`washout drive
+//! --rig moog://HOST:PORT?local=ADDR:PORT`), so the base can accept frames from that address
+//! only (the emulator's `--allowed-peer`); responses from any address but the base's are
+//! counted as `wrong_peer` (foreign) and ignored.
 
 use std::io::ErrorKind;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
@@ -77,6 +84,22 @@ pub struct LinkCounters {
     pub unreachable: u64,
     /// Polls that returned [`RigError::FeedbackLost`].
     pub feedback_lost: u64,
+}
+
+impl LinkCounters {
+    /// Frames without a response so far, beyond the one that may still be on its way: a base
+    /// answers every valid frame, so this counts frames or responses lost (or refused by the
+    /// base as malformed). Responses arriving a tick late are not counted.
+    pub fn lost(&self) -> u64 {
+        self.frames_sent
+            .saturating_sub(self.responses_ok)
+            .saturating_sub(1)
+    }
+
+    /// Datagrams ignored as malformed (wrong size or content).
+    pub fn malformed(&self) -> u64 {
+        self.wrong_size + self.bad_content
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -350,5 +373,9 @@ impl Actuator for MoogLink {
 
     fn state(&self) -> RigState {
         self.state
+    }
+
+    fn link_counters(&self) -> Option<LinkCounters> {
+        Some(self.counters)
     }
 }
