@@ -99,7 +99,7 @@ pub fn load(
         None => Platform::default_ifv(),
     };
     let config = match config.map(Path::to_path_buf).or(sc_config) {
-        Some(p) => CueingConfig::from_file(&p)?,
+        Some(p) => CueingConfig::load(&p)?,
         None => CueingConfig::baseline(),
     };
     Ok(Loaded {
