@@ -265,7 +265,11 @@ pub fn simulate(
     }
     let dt = trace.dt;
     let motions = vehicle_motions(trace);
-    let mut alg = if opts.realtime_budget {
+    let mut alg: Box<dyn CueingAlgorithm> = if opts.realtime_budget && mode == Mode::Mpc {
+        let mut mpc = washout_cueing::mpc::MpcWashout::new(&config.mpc, platform, dt)?;
+        mpc.set_realtime(true);
+        Box::new(mpc)
+    } else if opts.realtime_budget {
         build(mode, config, platform, dt)?
     } else {
         let mut offline = config.clone();
