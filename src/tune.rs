@@ -614,44 +614,11 @@ pub fn main(args: TuneArgs) -> Result<(), AppError> {
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn splice_replaces_only_the_classical_table() {
-        let doc = "# head\n\n[classical]\nsplit_hz = 0.5\n\n# mpc comment\n[mpc]\nx = 1\n\n[perception]\nmodel = \"a\"\n";
-        let out = splice_classical(doc, "[classical]\nsplit_hz = 0.3\n");
-        assert_eq!(
-            out,
-            "# head\n\n[classical]\nsplit_hz = 0.3\n\n# mpc comment\n[mpc]\nx = 1\n\n[perception]\nmodel = \"a\"\n"
-        );
-        let appended = splice_classical("[mpc]\n", "[classical]\na = 1\n");
-        assert_eq!(appended, "[mpc]\n\n[classical]\na = 1\n");
-    }
-
-    #[test]
-    fn grids_hold_valid_values() {
-        for p in params() {
-            let mut c = ClassicalConfig::default();
-            for &v in &p.grid {
-                p.set(&mut c, v);
-                assert_eq!(p.get(&c), v, "{}", p.name);
-                c.validate()
-                    .unwrap_or_else(|e| panic!("{} = {v}: {e}", p.name));
-            }
-        }
-    }
-}
-
 /// `washout tune --predictor`: the fitted reference prediction per channel.
 fn predictor_main(scenarios: &[Loaded], files: &[PathBuf]) -> Result<(), AppError> {
     let first = &scenarios[0];
-    let mpc = washout_cueing::mpc::MpcWashout::new(
-        &first.config.mpc,
-        &first.platform,
-        first.trace.dt,
-    )?;
+    let mpc =
+        washout_cueing::mpc::MpcWashout::new(&first.config.mpc, &first.platform, first.trace.dt)?;
     let grid = mpc.grid();
     let traces: Vec<_> = scenarios.iter().map(|l| l.trace.clone()).collect();
     eprintln!(
@@ -743,4 +710,34 @@ fn mpc_main(scenarios: &[Loaded], args: &TuneArgs) -> Result<(), AppError> {
     println!("velocity = {:?}", w.velocity);
     println!("perceived_discount_s = {:?}", w.perceived_discount_s);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splice_replaces_only_the_classical_table() {
+        let doc = "# head\n\n[classical]\nsplit_hz = 0.5\n\n# mpc comment\n[mpc]\nx = 1\n\n[perception]\nmodel = \"a\"\n";
+        let out = splice_classical(doc, "[classical]\nsplit_hz = 0.3\n");
+        assert_eq!(
+            out,
+            "# head\n\n[classical]\nsplit_hz = 0.3\n\n# mpc comment\n[mpc]\nx = 1\n\n[perception]\nmodel = \"a\"\n"
+        );
+        let appended = splice_classical("[mpc]\n", "[classical]\na = 1\n");
+        assert_eq!(appended, "[mpc]\n\n[classical]\na = 1\n");
+    }
+
+    #[test]
+    fn grids_hold_valid_values() {
+        for p in params() {
+            let mut c = ClassicalConfig::default();
+            for &v in &p.grid {
+                p.set(&mut c, v);
+                assert_eq!(p.get(&c), v, "{}", p.name);
+                c.validate()
+                    .unwrap_or_else(|e| panic!("{} = {v}: {e}", p.name));
+            }
+        }
+    }
 }
