@@ -363,6 +363,277 @@ fn check_layout(which: &str, pts: &[Vector3<f64>; LEGS]) -> Result<(), PlatformE
     Ok(())
 }
 
+/// The lower and upper joints of `[geometry]`: the explicit lists, or the usual layout from
+/// radii and half angles; one of the two ways, not both nor half of each.
+fn joints_of(
+    g: &GeometryFile,
+    origin: &str,
+) -> Result<([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]), PlatformError> {
+    match (&g.base_joints, &g.top_joints) {
+        (Some(b), Some(t)) => explicit_joints(g, b, t),
+        (None, None) => joints_from_radii(g, origin),
+        _ => Err(field_err(
+            "geometry.base_joints / geometry.top_joints",
+            "only one given",
+            "give both joint lists, or neither (then radii and angles)",
+        )),
+    }
+}
+
+/// The explicit joint lists `base` and `top`; radii or angles given as well are an error.
+fn explicit_joints(
+    g: &GeometryFile,
+    base: &[[f64; 3]],
+    top: &[[f64; 3]],
+) -> Result<([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]), PlatformError> {
+    for (name, v) in [
+        ("geometry.base_radius", g.base_radius),
+        ("geometry.top_radius", g.top_radius),
+        ("geometry.base_half_angle_deg", g.base_half_angle_deg),
+        ("geometry.top_half_angle_deg", g.top_half_angle_deg),
+    ] {
+        if let Some(v) = v {
+            return Err(field_err(
+                name,
+                Compact(v),
+                "give either explicit joints or radii and angles, not both",
+            ));
+        }
+    }
+    Ok((
+        joints("geometry.base_joints", base)?,
+        joints("geometry.top_joints", top)?,
+    ))
+}
+
+/// The usual layout ([`generated_joints`]) from positive radii and half angles in [0, 60) deg;
+/// a missing one is a parse error of `origin`.
+fn joints_from_radii(
+    g: &GeometryFile,
+    origin: &str,
+) -> Result<([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]), PlatformError> {
+    let get = |name: &str, v: Option<f64>| {
+        v.ok_or_else(|| PlatformError::Parse {
+            origin: origin.to_string(),
+            message: format!(
+                "missing field `geometry.{name}` (give base_joints and top_joints, or base_radius, base_half_angle_deg, top_radius and top_half_angle_deg)"
+            ),
+        })
+    };
+    let rb = positive("geometry.base_radius", get("base_radius", g.base_radius)?)?;
+    let rt = positive("geometry.top_radius", get("top_radius", g.top_radius)?)?;
+    let ab = finite(
+        "geometry.base_half_angle_deg",
+        get("base_half_angle_deg", g.base_half_angle_deg)?,
+    )?;
+    let at = finite(
+        "geometry.top_half_angle_deg",
+        get("top_half_angle_deg", g.top_half_angle_deg)?,
+    )?;
+    for (name, v) in [
+        ("geometry.base_half_angle_deg", ab),
+        ("geometry.top_half_angle_deg", at),
+    ] {
+        if !(0.0..60.0).contains(&v) {
+            return Err(field_err(name, Compact(v), "must lie in [0, 60) degrees"));
+        }
+    }
+    Ok(generated_joints(rb, ab, rt, at))
+}
+
+/// `(stroke_min, stroke_max)`, m: finite, ordered, around the neutral displacement 0 and
+/// reaching at least [`MIN_STROKE`] on either side.
+fn stroke_range(a: &ActuatorFile) -> Result<(f64, f64), PlatformError> {
+    let stroke_min = finite("actuators.stroke_min", a.stroke_min)?;
+    let stroke_max = finite("actuators.stroke_max", a.stroke_max)?;
+    if stroke_min >= stroke_max {
+        return Err(field_err(
+            "actuators.stroke_min",
+            Compact(stroke_min),
+            format!(
+                "must be below actuators.stroke_max = {}",
+                Compact(stroke_max)
+            ),
+        ));
+    }
+    if !(stroke_min < 0.0 && stroke_max > 0.0) {
+        return Err(field_err(
+            "actuators.stroke_min / stroke_max",
+            format!("[{}, {}]", Compact(stroke_min), Compact(stroke_max)),
+            "the neutral pose (displacement 0) lies outside the stroke range",
+        ));
+    }
+    for (name, reach, value) in [
+        ("actuators.stroke_min", -stroke_min, stroke_min),
+        ("actuators.stroke_max", stroke_max, stroke_max),
+    ] {
+        if reach < MIN_STROKE {
+            return Err(field_err(
+                name,
+                Compact(value),
+                format!("the stroke must reach at least {MIN_STROKE} m from neutral"),
+            ));
+        }
+    }
+    Ok((stroke_min, stroke_max))
+}
+
+/// Leg lengths at the neutral pose (height `z0`), m; a leg shorter than 1 mm is an error.
+fn neutral_lengths(
+    base: &[Vector3<f64>; LEGS],
+    top: &[Vector3<f64>; LEGS],
+    z0: f64,
+) -> Result<Vector6<f64>, PlatformError> {
+    let mut v0 = Vector6::zeros();
+    for i in 0..LEGS {
+        let l = (top[i] + Vector3::new(0.0, 0.0, z0) - base[i]).norm();
+        if l < 1e-3 {
+            return Err(PlatformError::Geometry(format!(
+                "leg {} has zero length at neutral (upper joint on the lower joint)",
+                i + 1
+            )));
+        }
+        v0[i] = l;
+    }
+    Ok(v0)
+}
+
+/// The file's `actuators.v0` (one value or six), each within 1 mm of the geometry's neutral
+/// length `geometric` (eq. 6 gives v = 0 at neutral).
+fn given_neutral_lengths(
+    given: &OneOrSix,
+    geometric: &Vector6<f64>,
+    z0: f64,
+) -> Result<Vector6<f64>, PlatformError> {
+    let given: Vec<f64> = match given {
+        OneOrSix::One(v) => vec![*v; LEGS],
+        OneOrSix::Six(v) if v.len() == LEGS => v.clone(),
+        OneOrSix::Six(v) => {
+            return Err(field_err(
+                "actuators.v0",
+                format!("{} values", v.len()),
+                "give one value or six",
+            ))
+        }
+    };
+    let mut v0 = *geometric;
+    for i in 0..LEGS {
+        let gv = positive(&format!("actuators.v0 (leg {})", i + 1), given[i])?;
+        if (gv - v0[i]).abs() > 1e-3 {
+            return Err(field_err(
+                &format!("actuators.v0 (leg {})", i + 1),
+                Compact(gv),
+                format!(
+                    "the geometry gives a neutral cylinder length of {:.4} m at z0 = {z0} m (tolerance 1 mm)",
+                    v0[i]
+                ),
+            ));
+        }
+        v0[i] = gv;
+    }
+    Ok(v0)
+}
+
+/// Fully retracted (`v0 + stroke_min`), every cylinder keeps a positive length.
+fn check_retracted_lengths(v0: &Vector6<f64>, stroke_min: f64) -> Result<(), PlatformError> {
+    for i in 0..LEGS {
+        if v0[i] + stroke_min <= 0.0 {
+            return Err(field_err(
+                "actuators.stroke_min",
+                Compact(stroke_min),
+                format!(
+                    "fully retracted, leg {} would be {} m long (neutral length v0 = {:.4} m): the cylinder length must stay positive",
+                    i + 1,
+                    Fixed4(v0[i] + stroke_min),
+                    v0[i]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `[pose_limits]` in m and rad: ranges around neutral, roll and pitch within (-90, 90) deg,
+/// the lowest pose above the lower frame (height `z0`).
+fn pose_limits(p: &PoseLimitsFile, z0: f64) -> Result<PoseLimits, PlatformError> {
+    let d2r = std::f64::consts::PI / 180.0;
+    let (xn, xx) = range("pose_limits.x", p.x, 1.0, true)?;
+    let (yn, yx) = range("pose_limits.y", p.y, 1.0, true)?;
+    let (zn, zx) = range("pose_limits.z", p.z, 1.0, true)?;
+    let (rn, rx) = range("pose_limits.roll_deg", p.roll_deg, d2r, true)?;
+    let (pn, px) = range("pose_limits.pitch_deg", p.pitch_deg, d2r, true)?;
+    let (wn, wx) = range("pose_limits.yaw_deg", p.yaw_deg, d2r, true)?;
+    for (name, lo, hi) in [
+        ("pose_limits.roll_deg", rn, rx),
+        ("pose_limits.pitch_deg", pn, px),
+    ] {
+        if lo <= -std::f64::consts::FRAC_PI_2 || hi >= std::f64::consts::FRAC_PI_2 {
+            return Err(field_err(
+                name,
+                format!("[{}, {}]", lo / d2r, hi / d2r),
+                "must lie within (-90, 90) degrees",
+            ));
+        }
+    }
+    if zn <= -z0 {
+        return Err(field_err(
+            "pose_limits.z",
+            Compact(zn),
+            format!("would put the upper frame below the lower one (z0 = {z0} m)"),
+        ));
+    }
+    Ok(PoseLimits {
+        min: Pose {
+            x: xn,
+            y: yn,
+            z: zn,
+            roll: rn,
+            pitch: pn,
+            yaw: wn,
+        },
+        max: Pose {
+            x: xx,
+            y: yx,
+            z: zx,
+            roll: rx,
+            pitch: px,
+            yaw: wx,
+        },
+    })
+}
+
+/// The cab's head point `cab.head` in O2, m (finite coordinates).
+fn head_point(cab: &CabFile) -> Result<Vector3<f64>, PlatformError> {
+    Ok(Vector3::new(
+        finite("cab.head[0]", cab.head[0])?,
+        finite("cab.head[1]", cab.head[1])?,
+        finite("cab.head[2]", cab.head[2])?,
+    ))
+}
+
+/// The platform's name is not blank.
+fn check_name(name: &str) -> Result<(), PlatformError> {
+    if name.trim().is_empty() {
+        return Err(field_err("name", format!("{name:?}"), "must not be empty"));
+    }
+    Ok(())
+}
+
+/// The leg Jacobian at neutral is not singular (ratio of the extreme singular values at least
+/// [`SINGULAR_RATIO`]): otherwise the platform cannot hold or move its neutral pose.
+fn check_not_singular(platform: &Platform) -> Result<(), PlatformError> {
+    let j = platform.jacobian_pose(&Pose::NEUTRAL);
+    let sv = j.singular_values();
+    let (smin, smax) = (sv.min(), sv.max());
+    let ratio = smin / smax;
+    if !smax.is_finite() || smax <= 0.0 || ratio.is_nan() || ratio < SINGULAR_RATIO {
+        return Err(PlatformError::Geometry(format!(
+            "the leg Jacobian is singular at the neutral pose (singular values {smin:.3e} .. {smax:.3e}, ratio {ratio:.1e} below the limit {SINGULAR_RATIO:.0e}): the platform cannot hold its pose"
+        )));
+    }
+    Ok(())
+}
+
 impl Platform {
     /// The default platform: `problems/platforms/ifv-hydraulic.toml`, embedded.
     pub fn default_ifv() -> Platform {
@@ -394,199 +665,26 @@ impl Platform {
         })
     }
 
+    /// Validates a parsed file step by step (the first problem found is returned) and builds
+    /// the platform.
     fn from_file_struct(f: PlatformFile, origin: &str) -> Result<Platform, PlatformError> {
-        let g = &f.geometry;
-        let z0 = positive("geometry.z0", g.z0)?;
-        let (base, top) = match (&g.base_joints, &g.top_joints) {
-            (Some(b), Some(t)) => {
-                for (name, v) in [
-                    ("geometry.base_radius", g.base_radius),
-                    ("geometry.top_radius", g.top_radius),
-                    ("geometry.base_half_angle_deg", g.base_half_angle_deg),
-                    ("geometry.top_half_angle_deg", g.top_half_angle_deg),
-                ] {
-                    if let Some(v) = v {
-                        return Err(field_err(
-                            name,
-                            Compact(v),
-                            "give either explicit joints or radii and angles, not both",
-                        ));
-                    }
-                }
-                (
-                    joints("geometry.base_joints", b)?,
-                    joints("geometry.top_joints", t)?,
-                )
-            }
-            (None, None) => {
-                let get = |name: &str, v: Option<f64>| {
-                    v.ok_or_else(|| PlatformError::Parse {
-                        origin: origin.to_string(),
-                        message: format!(
-                            "missing field `geometry.{name}` (give base_joints and top_joints, or base_radius, base_half_angle_deg, top_radius and top_half_angle_deg)"
-                        ),
-                    })
-                };
-                let rb = positive("geometry.base_radius", get("base_radius", g.base_radius)?)?;
-                let rt = positive("geometry.top_radius", get("top_radius", g.top_radius)?)?;
-                let ab = finite(
-                    "geometry.base_half_angle_deg",
-                    get("base_half_angle_deg", g.base_half_angle_deg)?,
-                )?;
-                let at = finite(
-                    "geometry.top_half_angle_deg",
-                    get("top_half_angle_deg", g.top_half_angle_deg)?,
-                )?;
-                for (name, v) in [
-                    ("geometry.base_half_angle_deg", ab),
-                    ("geometry.top_half_angle_deg", at),
-                ] {
-                    if !(0.0..60.0).contains(&v) {
-                        return Err(field_err(name, Compact(v), "must lie in [0, 60) degrees"));
-                    }
-                }
-                generated_joints(rb, ab, rt, at)
-            }
-            _ => {
-                return Err(field_err(
-                    "geometry.base_joints / geometry.top_joints",
-                    "only one given",
-                    "give both joint lists, or neither (then radii and angles)",
-                ))
-            }
-        };
+        let z0 = positive("geometry.z0", f.geometry.z0)?;
+        let (base, top) = joints_of(&f.geometry, origin)?;
         check_layout("lower", &base)?;
         check_layout("upper", &top)?;
-
         let a = &f.actuators;
-        let stroke_min = finite("actuators.stroke_min", a.stroke_min)?;
-        let stroke_max = finite("actuators.stroke_max", a.stroke_max)?;
-        if stroke_min >= stroke_max {
-            return Err(field_err(
-                "actuators.stroke_min",
-                Compact(stroke_min),
-                format!(
-                    "must be below actuators.stroke_max = {}",
-                    Compact(stroke_max)
-                ),
-            ));
-        }
-        if !(stroke_min < 0.0 && stroke_max > 0.0) {
-            return Err(field_err(
-                "actuators.stroke_min / stroke_max",
-                format!("[{}, {}]", Compact(stroke_min), Compact(stroke_max)),
-                "the neutral pose (displacement 0) lies outside the stroke range",
-            ));
-        }
-        for (name, reach, value) in [
-            ("actuators.stroke_min", -stroke_min, stroke_min),
-            ("actuators.stroke_max", stroke_max, stroke_max),
-        ] {
-            if reach < MIN_STROKE {
-                return Err(field_err(
-                    name,
-                    Compact(value),
-                    format!("the stroke must reach at least {MIN_STROKE} m from neutral"),
-                ));
-            }
-        }
+        let (stroke_min, stroke_max) = stroke_range(a)?;
         let max_speed = positive("actuators.max_speed", a.max_speed)?;
         let max_accel = positive("actuators.max_accel", a.max_accel)?;
-
-        // Leg lengths at neutral; v0 must agree with them (eq. 6 gives v = 0 at neutral).
-        let mut v0 = Vector6::zeros();
-        for i in 0..LEGS {
-            let l = (top[i] + Vector3::new(0.0, 0.0, z0) - base[i]).norm();
-            if l < 1e-3 {
-                return Err(PlatformError::Geometry(format!(
-                    "leg {} has zero length at neutral (upper joint on the lower joint)",
-                    i + 1
-                )));
-            }
-            v0[i] = l;
-        }
-        if let Some(given) = &a.v0 {
-            let given: Vec<f64> = match given {
-                OneOrSix::One(v) => vec![*v; LEGS],
-                OneOrSix::Six(v) if v.len() == LEGS => v.clone(),
-                OneOrSix::Six(v) => {
-                    return Err(field_err(
-                        "actuators.v0",
-                        format!("{} values", v.len()),
-                        "give one value or six",
-                    ))
-                }
-            };
-            for i in 0..LEGS {
-                let gv = positive(&format!("actuators.v0 (leg {})", i + 1), given[i])?;
-                if (gv - v0[i]).abs() > 1e-3 {
-                    return Err(field_err(
-                        &format!("actuators.v0 (leg {})", i + 1),
-                        Compact(gv),
-                        format!(
-                            "the geometry gives a neutral cylinder length of {:.4} m at z0 = {z0} m (tolerance 1 mm)",
-                            v0[i]
-                        ),
-                    ));
-                }
-                v0[i] = gv;
-            }
-        }
-
-        for i in 0..LEGS {
-            if v0[i] + stroke_min <= 0.0 {
-                return Err(field_err(
-                    "actuators.stroke_min",
-                    Compact(stroke_min),
-                    format!(
-                        "fully retracted, leg {} would be {} m long (neutral length v0 = {:.4} m): the cylinder length must stay positive",
-                        i + 1,
-                        Fixed4(v0[i] + stroke_min),
-                        v0[i]
-                    ),
-                ));
-            }
-        }
-
-        let p = &f.pose_limits;
-        let d2r = std::f64::consts::PI / 180.0;
-        let (xn, xx) = range("pose_limits.x", p.x, 1.0, true)?;
-        let (yn, yx) = range("pose_limits.y", p.y, 1.0, true)?;
-        let (zn, zx) = range("pose_limits.z", p.z, 1.0, true)?;
-        let (rn, rx) = range("pose_limits.roll_deg", p.roll_deg, d2r, true)?;
-        let (pn, px) = range("pose_limits.pitch_deg", p.pitch_deg, d2r, true)?;
-        let (wn, wx) = range("pose_limits.yaw_deg", p.yaw_deg, d2r, true)?;
-        for (name, lo, hi) in [
-            ("pose_limits.roll_deg", rn, rx),
-            ("pose_limits.pitch_deg", pn, px),
-        ] {
-            if lo <= -std::f64::consts::FRAC_PI_2 || hi >= std::f64::consts::FRAC_PI_2 {
-                return Err(field_err(
-                    name,
-                    format!("[{}, {}]", lo / d2r, hi / d2r),
-                    "must lie within (-90, 90) degrees",
-                ));
-            }
-        }
-        if zn <= -z0 {
-            return Err(field_err(
-                "pose_limits.z",
-                Compact(zn),
-                format!("would put the upper frame below the lower one (z0 = {z0} m)"),
-            ));
-        }
-        let head = Vector3::new(
-            finite("cab.head[0]", f.cab.head[0])?,
-            finite("cab.head[1]", f.cab.head[1])?,
-            finite("cab.head[2]", f.cab.head[2])?,
-        );
-        if f.name.trim().is_empty() {
-            return Err(field_err(
-                "name",
-                format!("{:?}", f.name),
-                "must not be empty",
-            ));
-        }
+        let v0 = neutral_lengths(&base, &top, z0)?;
+        let v0 = match &a.v0 {
+            Some(given) => given_neutral_lengths(given, &v0, z0)?,
+            None => v0,
+        };
+        check_retracted_lengths(&v0, stroke_min)?;
+        let pose_limits = pose_limits(&f.pose_limits, z0)?;
+        let head = head_point(&f.cab)?;
+        check_name(&f.name)?;
         let platform = Platform {
             name: f.name,
             base,
@@ -597,37 +695,11 @@ impl Platform {
             stroke_max,
             max_speed,
             max_accel,
-            pose_limits: PoseLimits {
-                min: Pose {
-                    x: xn,
-                    y: yn,
-                    z: zn,
-                    roll: rn,
-                    pitch: pn,
-                    yaw: wn,
-                },
-                max: Pose {
-                    x: xx,
-                    y: yx,
-                    z: zx,
-                    roll: rx,
-                    pitch: px,
-                    yaw: wx,
-                },
-            },
+            pose_limits,
             head,
             hydraulics: f.hydraulics,
         };
-        // A singular Jacobian at neutral: the platform cannot hold or move its neutral pose.
-        let j = platform.jacobian_pose(&Pose::NEUTRAL);
-        let sv = j.singular_values();
-        let (smin, smax) = (sv.min(), sv.max());
-        let ratio = smin / smax;
-        if !smax.is_finite() || smax <= 0.0 || ratio.is_nan() || ratio < SINGULAR_RATIO {
-            return Err(PlatformError::Geometry(format!(
-                "the leg Jacobian is singular at the neutral pose (singular values {smin:.3e} .. {smax:.3e}, ratio {ratio:.1e} below the limit {SINGULAR_RATIO:.0e}): the platform cannot hold its pose"
-            )));
-        }
+        check_not_singular(&platform)?;
         Ok(platform)
     }
 
