@@ -363,12 +363,12 @@ fn check_layout(which: &str, pts: &[Vector3<f64>; LEGS]) -> Result<(), PlatformE
     Ok(())
 }
 
+/// Lower joints `b_i` in O1 and upper joints `a_i` in O2, m.
+type LowerUpperJoints = ([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]);
+
 /// The lower and upper joints of `[geometry]`: the explicit lists, or the usual layout from
 /// radii and half angles; one of the two ways, not both nor half of each.
-fn joints_of(
-    g: &GeometryFile,
-    origin: &str,
-) -> Result<([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]), PlatformError> {
+fn joints_of(g: &GeometryFile, origin: &str) -> Result<LowerUpperJoints, PlatformError> {
     match (&g.base_joints, &g.top_joints) {
         (Some(b), Some(t)) => explicit_joints(g, b, t),
         (None, None) => joints_from_radii(g, origin),
@@ -385,7 +385,7 @@ fn explicit_joints(
     g: &GeometryFile,
     base: &[[f64; 3]],
     top: &[[f64; 3]],
-) -> Result<([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]), PlatformError> {
+) -> Result<LowerUpperJoints, PlatformError> {
     for (name, v) in [
         ("geometry.base_radius", g.base_radius),
         ("geometry.top_radius", g.top_radius),
@@ -408,10 +408,7 @@ fn explicit_joints(
 
 /// The usual layout ([`generated_joints`]) from positive radii and half angles in [0, 60) deg;
 /// a missing one is a parse error of `origin`.
-fn joints_from_radii(
-    g: &GeometryFile,
-    origin: &str,
-) -> Result<([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]), PlatformError> {
+fn joints_from_radii(g: &GeometryFile, origin: &str) -> Result<LowerUpperJoints, PlatformError> {
     let get = |name: &str, v: Option<f64>| {
         v.ok_or_else(|| PlatformError::Parse {
             origin: origin.to_string(),
