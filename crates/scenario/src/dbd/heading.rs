@@ -132,7 +132,32 @@ pub fn local_correction(
     s: &LocalSettings,
 ) -> Vec<f64> {
     let n = body.len();
-    // Cumulative sums: g x^2, g x y, g y^2, h w x, h w y, h w^2.
+    let cum = cumulative_sums(body, straight, yaw, held);
+    let half = ((s.half_window_s / dt).round() as usize).max(1);
+    let step = ((s.step_s / dt).round() as usize).max(1);
+    let centres: Vec<usize> = (0..n).step_by(step).collect();
+    let data_scale = (step as f64 / (2.0 * half as f64)) / (2.0 * s.noise * s.noise);
+    let jump_scale = 1.0 / (2.0 * s.drift * s.drift * s.step_s);
+    let windows = centres.iter().map(|&c| {
+        let lo = c.saturating_sub(half);
+        let hi = (c + half + 1).min(n);
+        window_sum(&cum, lo, hi)
+    });
+    let (cost, from) = forward_pass(windows, data_scale, &jump_costs(jump_scale));
+    let path = backtrack(&cost, &from);
+    let phi_c = unwrap_path(&path);
+    interpolate(&phi_c, &centres, step, n)
+}
+
+/// Running sums `S_k` (k = 0..=n, `S_0 = 0`) of `g x^2, g x y, g y^2, h w x, h w y, h w^2`
+/// over the samples before k: a window's sums are the difference of two of them.
+fn cumulative_sums(
+    body: &[[f64; 2]],
+    straight: &[f64],
+    yaw: &[f64],
+    held: &[f64],
+) -> Vec<[f64; 6]> {
+    let n = body.len();
     let mut cum = vec![[0.0f64; 6]; n + 1];
     for k in 0..n {
         let [x, y] = body[k];
@@ -147,73 +172,116 @@ pub fn local_correction(
             c[5] + h * w * w,
         ];
     }
-    let half = ((s.half_window_s / dt).round() as usize).max(1);
-    let step = ((s.step_s / dt).round() as usize).max(1);
-    let centres: Vec<usize> = (0..n).step_by(step).collect();
-    let data_scale = (step as f64 / (2.0 * half as f64)) / (2.0 * s.noise * s.noise);
-    let jump_scale = 1.0 / (2.0 * s.drift * s.drift * s.step_s);
-    let grid: Vec<(f64, f64)> = (0..GRID)
+    cum
+}
+
+/// The six sums over the samples `lo..hi` from the running sums of [`cumulative_sums`].
+fn window_sum(cum: &[[f64; 6]], lo: usize, hi: usize) -> [f64; 6] {
+    let mut sum = [0.0; 6];
+    for (i, v) in sum.iter_mut().enumerate() {
+        *v = cum[hi][i] - cum[lo][i];
+    }
+    sum
+}
+
+/// The lateral axis `n(phi) = (-sin phi, cos phi)` at each grid value `phi` (1 deg steps).
+fn lateral_axes() -> Vec<(f64, f64)> {
+    (0..GRID)
         .map(|i| {
             let phi = (i as f64).to_radians();
             let (sp, cp) = phi.sin_cos();
             (-sp, cp)
         })
-        .collect();
-    let jump_cost: Vec<f64> = (0..=MAX_JUMP)
+        .collect()
+}
+
+/// Cost of a change of `d` grid steps between two centres, `d = 0..=MAX_JUMP`:
+/// `(d in rad)^2 jump_scale`.
+fn jump_costs(jump_scale: f64) -> Vec<f64> {
+    (0..=MAX_JUMP)
         .map(|d| {
             let a = (d as f64).to_radians();
             a * a * jump_scale
         })
-        .collect();
-    // Forward pass: best cost per grid value and the argmin predecessor.
+        .collect()
+}
+
+/// The data cost `D_j(phi) data_scale` of one window (its six sums) for the lateral axis
+/// `(dx, dy)` of `phi`: the straight-driving lateral energy minus the part the yaw rate
+/// explains with a non-negative speed.
+fn data_cost(sum: &[f64; 6], (dx, dy): (f64, f64), data_scale: f64) -> f64 {
+    let q = dx * dx * sum[0] + 2.0 * dx * dy * sum[1] + dy * dy * sum[2];
+    let r = dx * sum[3] + dy * sum[4];
+    let fit = if r > 0.0 && sum[5] > 0.0 {
+        r * r / sum[5]
+    } else {
+        0.0
+    };
+    (q - fit) * data_scale
+}
+
+/// The cheapest way to reach grid value `i` from the previous centre's `cost`: the smallest
+/// `cost[p] + jump_cost[d]` over the values `p = i +- d` (around the circle), and that `p`.
+fn best_predecessor(cost: &[f64], i: usize, jump_cost: &[f64]) -> (f64, usize) {
+    let mut best = (f64::INFINITY, 0usize);
+    for (d, jump) in jump_cost.iter().enumerate() {
+        for p in [(i + d) % GRID, (i + GRID - d) % GRID] {
+            let v = cost[p] + jump;
+            if v < best.0 {
+                best = (v, p);
+            }
+        }
+    }
+    best
+}
+
+/// Forward pass of the dynamic programme over the windows (their six sums, one per centre):
+/// the best path cost ending at each grid value after the last centre, and per centre the
+/// argmin predecessor of each grid value (0 at the first centre).
+fn forward_pass(
+    windows: impl Iterator<Item = [f64; 6]>,
+    data_scale: f64,
+    jump_cost: &[f64],
+) -> (Vec<f64>, Vec<Vec<u16>>) {
+    let grid = lateral_axes();
     let mut cost = vec![0.0f64; GRID];
     let mut next = vec![0.0f64; GRID];
-    let mut from: Vec<Vec<u16>> = Vec::with_capacity(centres.len());
-    for (j, &c) in centres.iter().enumerate() {
-        let lo = c.saturating_sub(half);
-        let hi = (c + half + 1).min(n);
-        let mut sum = [0.0; 6];
-        for (i, v) in sum.iter_mut().enumerate() {
-            *v = cum[hi][i] - cum[lo][i];
-        }
+    let mut from: Vec<Vec<u16>> = Vec::with_capacity(windows.size_hint().0);
+    for (j, sum) in windows.enumerate() {
         let mut back = vec![0u16; GRID];
-        for (i, &(dx, dy)) in grid.iter().enumerate() {
-            let q = dx * dx * sum[0] + 2.0 * dx * dy * sum[1] + dy * dy * sum[2];
-            let r = dx * sum[3] + dy * sum[4];
-            let fit = if r > 0.0 && sum[5] > 0.0 {
-                r * r / sum[5]
-            } else {
-                0.0
-            };
-            let data = (q - fit) * data_scale;
+        for (i, &axis) in grid.iter().enumerate() {
+            let data = data_cost(&sum, axis, data_scale);
             if j == 0 {
                 next[i] = data;
                 continue;
             }
-            let mut best = (f64::INFINITY, 0usize);
-            for (d, jump) in jump_cost.iter().enumerate() {
-                for p in [(i + d) % GRID, (i + GRID - d) % GRID] {
-                    let v = cost[p] + jump;
-                    if v < best.0 {
-                        best = (v, p);
-                    }
-                }
-            }
+            let best = best_predecessor(&cost, i, jump_cost);
             next[i] = best.0 + data;
             back[i] = best.1 as u16;
         }
         std::mem::swap(&mut cost, &mut next);
         from.push(back);
     }
-    // Backtrack, unwrap.
+    (cost, from)
+}
+
+/// The grid index per centre of the cheapest path: from the best final value back through the
+/// predecessors `from`.
+fn backtrack(cost: &[f64], from: &[Vec<u16>]) -> Vec<usize> {
     let mut idx = (0..GRID)
         .min_by(|&a, &b| cost[a].total_cmp(&cost[b]))
         .unwrap_or(0);
-    let mut path = vec![0usize; centres.len()];
-    for j in (0..centres.len()).rev() {
+    let mut path = vec![0usize; from.len()];
+    for j in (0..from.len()).rev() {
         path[j] = idx;
         idx = from[j][idx] as usize;
     }
+    path
+}
+
+/// The path's grid indices (deg) as a continuous angle, rad: the first in (-pi, pi], each
+/// next within pi of the one before.
+fn unwrap_path(path: &[usize]) -> Vec<f64> {
     let mut phi_c = Vec::with_capacity(path.len());
     let mut prev = 0.0f64;
     for (j, &i) in path.iter().enumerate() {
@@ -233,6 +301,12 @@ pub fn local_correction(
         phi_c.push(a);
         prev = a;
     }
+    phi_c
+}
+
+/// The correction at each of the `n` samples: linear between the values `phi_c` at the
+/// `centres` (every `step` samples), held after the last centre.
+fn interpolate(phi_c: &[f64], centres: &[usize], step: usize, n: usize) -> Vec<f64> {
     let mut phi = Vec::with_capacity(n);
     for k in 0..n {
         let j = k / step;
