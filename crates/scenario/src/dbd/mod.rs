@@ -416,6 +416,50 @@ pub fn convert_holding_out(
 ) -> Result<Conversion, DbdError> {
     options.check()?;
     let dt = 1.0 / options.rate_hz;
+    let n = sample_count(trip, dt)?;
+    let (a, w) = filtered_channels(trip, options, dt, n);
+    let yaw = Yaw::estimate(&w[2], options, dt);
+    let horizontal: Vec<[f64; 2]> = (0..n).map(|k| [a[0][k], a[1][k]]).collect();
+    let weight = held_out_weight(n, dt, held_out);
+    let psi0 = global_offset(&horizontal, &yaw.theta, &yaw.template, &weight).ok_or_else(|| {
+        DbdError::NoYawMotion {
+            path: trip.dir.clone(),
+        }
+    })?;
+    let mut heading: Vec<f64> = yaw.theta.iter().map(|th| psi0 + th).collect();
+    let (correction_rms, correction_max) = match &options.local {
+        Some(local) => apply_local_correction(
+            &mut heading,
+            &horizontal,
+            &yaw,
+            &weight,
+            options.bias_band,
+            dt,
+            local,
+        ),
+        None => (0.0, 0.0),
+    };
+    let mut trace = vehicle_trace(&a, &w, &yaw.wz, &heading, dt);
+    let offsets = remove_means(&mut trace);
+    Ok(Conversion {
+        trace,
+        heading,
+        diagnostics: Diagnostics {
+            yaw_rate_bias: yaw.bias,
+            straight_fraction: yaw.straight as f64 / n as f64,
+            heading_offset: psi0,
+            correction_rms,
+            correction_max,
+            offsets,
+            reordered: [trip.accel.reordered, trip.gyro.reordered],
+            merged: [trip.accel.merged, trip.gyro.merged],
+        },
+    })
+}
+
+/// Number of output samples `t_k = k dt` up to the last time both sensors cover; a trip
+/// shorter than two samples is [`DbdError::TooShort`].
+fn sample_count(trip: &Trip, dt: f64) -> Result<usize, DbdError> {
     let t_end = trip.accel.t[trip.accel.t.len() - 1].min(trip.gyro.t[trip.gyro.t.len() - 1]);
     if t_end <= dt {
         return Err(DbdError::TooShort {
@@ -424,7 +468,17 @@ pub fn convert_holding_out(
             limit: 2,
         });
     }
-    let n = (t_end / dt + 1e-9).floor() as usize + 1;
+    Ok((t_end / dt + 1e-9).floor() as usize + 1)
+}
+
+/// Earth-frame acceleration and angular velocity, per channel (east, north, up), resampled to
+/// `n` samples every `dt` and low-passed forward and backward (method steps 2 and 3).
+fn filtered_channels(
+    trip: &Trip,
+    options: &Options,
+    dt: f64,
+    n: usize,
+) -> ([Vec<f64>; 3], [Vec<f64>; 3]) {
     let acc = resample_uniform(&trip.accel.t, &trip.accel.v, dt, n);
     let gyr = resample_uniform(&trip.gyro.t, &trip.gyro.v, dt, n);
     let lp = Butterworth2::low_pass(options.cutoff_hz, options.rate_hz);
@@ -433,21 +487,52 @@ pub fn convert_holding_out(
     for x in a.iter_mut().chain(w.iter_mut()) {
         lp.filtfilt(x);
     }
+    (a, w)
+}
 
-    // Yaw: bias, integrated heading change, the high-passed template.
-    let bias = yaw_rate_bias(&w[2], options.bias_band);
-    let straight = w[2]
-        .iter()
-        .filter(|&&x| (x - bias).abs() <= options.bias_band)
-        .count();
-    let theta = integrate(&w[2], bias, dt);
-    let wz: Vec<f64> = w[2].iter().map(|x| x - bias).collect();
-    let mut slow = wz.clone();
-    Butterworth2::low_pass(options.template_highpass_hz, options.rate_hz).filtfilt(&mut slow);
-    let template: Vec<f64> = wz.iter().zip(&slow).map(|(x, s)| x - s).collect();
+/// What the vertical (earth z) rate gives: bias, integrated heading change and the
+/// high-passed template (method steps 4 and 5).
+struct Yaw {
+    /// Yaw-rate bias, rad/s.
+    bias: f64,
+    /// Number of samples within the straight-driving band of the bias.
+    straight: usize,
+    /// Integrated bias-free yaw rate, rad, 0 at the first sample.
+    theta: Vec<f64>,
+    /// Bias-free yaw rate, rad/s.
+    wz: Vec<f64>,
+    /// `wz` high-passed at `template_highpass_hz`, rad/s.
+    template: Vec<f64>,
+}
 
-    let horizontal: Vec<[f64; 2]> = (0..n).map(|k| [a[0][k], a[1][k]]).collect();
-    let weight: Vec<f64> = (0..n)
+impl Yaw {
+    /// Estimates the bias of the low-passed vertical rate `wz_raw` (rad/s, every `dt`) and
+    /// derives the rest from it.
+    fn estimate(wz_raw: &[f64], options: &Options, dt: f64) -> Yaw {
+        let bias = yaw_rate_bias(wz_raw, options.bias_band);
+        let straight = wz_raw
+            .iter()
+            .filter(|&&x| (x - bias).abs() <= options.bias_band)
+            .count();
+        let theta = integrate(wz_raw, bias, dt);
+        let wz: Vec<f64> = wz_raw.iter().map(|x| x - bias).collect();
+        let mut slow = wz.clone();
+        Butterworth2::low_pass(options.template_highpass_hz, options.rate_hz).filtfilt(&mut slow);
+        let template: Vec<f64> = wz.iter().zip(&slow).map(|(x, s)| x - s).collect();
+        Yaw {
+            bias,
+            straight,
+            theta,
+            wz,
+            template,
+        }
+    }
+}
+
+/// Weight of each of the `n` samples (every `dt`) in the heading estimate: 0 inside one of
+/// the `held_out` intervals (trip time, s, ends included), 1 elsewhere.
+fn held_out_weight(n: usize, dt: f64, held_out: &[(f64, f64)]) -> Vec<f64> {
+    (0..n)
         .map(|k| {
             let t = k as f64 * dt;
             if held_out.iter().any(|&(a, b)| t >= a && t <= b) {
@@ -456,37 +541,59 @@ pub fn convert_holding_out(
                 1.0
             }
         })
+        .collect()
+}
+
+/// Adds the [`local_correction`] to `heading` (rad, per sample) and returns its RMS and
+/// largest magnitude, rad.
+fn apply_local_correction(
+    heading: &mut [f64],
+    horizontal: &[[f64; 2]],
+    yaw: &Yaw,
+    weight: &[f64],
+    bias_band: f64,
+    dt: f64,
+    local: &LocalSettings,
+) -> (f64, f64) {
+    let n = heading.len();
+    let body: Vec<[f64; 2]> = (0..n)
+        .map(|k| to_vehicle(horizontal[k][0], horizontal[k][1], heading[k]))
         .collect();
-    let psi0 = global_offset(&horizontal, &theta, &template, &weight).ok_or_else(|| {
-        DbdError::NoYawMotion {
-            path: trip.dir.clone(),
-        }
-    })?;
-    let mut heading: Vec<f64> = theta.iter().map(|th| psi0 + th).collect();
-    let (mut correction_rms, mut correction_max) = (0.0, 0.0);
-    if let Some(local) = &options.local {
-        let body: Vec<[f64; 2]> = (0..n)
-            .map(|k| to_vehicle(horizontal[k][0], horizontal[k][1], heading[k]))
-            .collect();
-        // Straight driving: no sample within +-1 s outside the yaw-rate band.
-        let reach = (1.0 / dt).round() as usize;
-        let turning: Vec<usize> = (0..n)
-            .filter(|&k| wz[k].abs() > options.bias_band)
-            .collect();
-        let mut straight_w = weight.clone();
-        for &k in &turning {
-            for g in &mut straight_w[k.saturating_sub(reach)..(k + reach + 1).min(n)] {
-                *g = 0.0;
-            }
-        }
-        let phi = local_correction(&body, &straight_w, &template, &weight, dt, local);
-        correction_rms = (phi.iter().map(|p| p * p).sum::<f64>() / n as f64).sqrt();
-        correction_max = phi.iter().fold(0.0f64, |m, p| m.max(p.abs()));
-        for (h, p) in heading.iter_mut().zip(&phi) {
-            *h += p;
+    let straight_w = straight_weight(&yaw.wz, weight, bias_band, dt);
+    let phi = local_correction(&body, &straight_w, &yaw.template, weight, dt, local);
+    let correction_rms = (phi.iter().map(|p| p * p).sum::<f64>() / n as f64).sqrt();
+    let correction_max = phi.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+    for (h, p) in heading.iter_mut().zip(&phi) {
+        *h += p;
+    }
+    (correction_rms, correction_max)
+}
+
+/// Straight-driving weight: `weight`, set to 0 within +-1 s of every sample whose bias-free
+/// yaw rate `wz` lies outside `bias_band`.
+fn straight_weight(wz: &[f64], weight: &[f64], bias_band: f64, dt: f64) -> Vec<f64> {
+    let n = wz.len();
+    let reach = (1.0 / dt).round() as usize;
+    let turning: Vec<usize> = (0..n).filter(|&k| wz[k].abs() > bias_band).collect();
+    let mut straight_w = weight.to_vec();
+    for &k in &turning {
+        for g in &mut straight_w[k.saturating_sub(reach)..(k + reach + 1).min(n)] {
+            *g = 0.0;
         }
     }
+    straight_w
+}
 
+/// The drive in the vehicle frame of `heading` (method step 6): earth-frame horizontal
+/// acceleration and rates turned by the heading, `az` as is, `wz` the bias-free yaw rate.
+fn vehicle_trace(
+    a: &[Vec<f64>; 3],
+    w: &[Vec<f64>; 3],
+    wz: &[f64],
+    heading: &[f64],
+    dt: f64,
+) -> VehicleTrace {
+    let n = heading.len();
     let mut trace = VehicleTrace::zeros(dt, n);
     for k in 0..n {
         let [ax, ay] = to_vehicle(a[0][k], a[1][k], heading[k]);
@@ -494,6 +601,12 @@ pub fn convert_holding_out(
         trace.accel[k] = [ax, ay, a[2][k]];
         trace.omega[k] = [wx, wy, wz[k]];
     }
+    trace
+}
+
+/// Removes the means of `ax ay az wx wy` from the trace (method step 7) and returns them.
+fn remove_means(trace: &mut VehicleTrace) -> [f64; 5] {
+    let n = trace.len();
     let mut offsets = [0.0; 5];
     for (c, o) in offsets.iter_mut().enumerate() {
         let x: Vec<f64> = (0..n).map(|k| trace.channels(k)[c]).collect();
@@ -507,20 +620,7 @@ pub fn convert_holding_out(
             *v -= o;
         }
     }
-    Ok(Conversion {
-        trace,
-        heading,
-        diagnostics: Diagnostics {
-            yaw_rate_bias: bias,
-            straight_fraction: straight as f64 / n as f64,
-            heading_offset: psi0,
-            correction_rms,
-            correction_max,
-            offsets,
-            reordered: [trip.accel.reordered, trip.gyro.reordered],
-            merged: [trip.accel.merged, trip.gyro.merged],
-        },
-    })
+    offsets
 }
 
 /// Mean of the six channels `[ax, ay, az, wx, wy, wz]` over the samples with
