@@ -151,92 +151,8 @@ pub fn parse_csv(text: &str, path: &Path, rate_hz: f64) -> Result<VehicleTrace, 
             header_seen = true;
             continue;
         }
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != HEADER.len() {
-            let detail = if fields.len() < HEADER.len() {
-                format!(
-                    "missing column {} (`{}`)",
-                    fields.len() + 1,
-                    HEADER[fields.len()]
-                )
-            } else {
-                format!(
-                    "extra column {} (`{}`) after `wz`",
-                    HEADER.len() + 1,
-                    fields[HEADER.len()]
-                )
-            };
-            return Err(ScenarioError::CsvFieldCount {
-                path: path.to_path_buf(),
-                line: lineno,
-                found: fields.len(),
-                expected: HEADER.len(),
-                detail,
-            });
-        }
-        let mut row = [0.0; 7];
-        for (c, field) in fields.iter().enumerate() {
-            let v: f64 = field.parse().map_err(|_| ScenarioError::CsvNotNumber {
-                path: path.to_path_buf(),
-                line: lineno,
-                column: c + 1,
-                name: HEADER[c].to_string(),
-                value: field.to_string(),
-            })?;
-            if !v.is_finite() {
-                return Err(ScenarioError::CsvNotFinite {
-                    path: path.to_path_buf(),
-                    line: lineno,
-                    column: c + 1,
-                    name: HEADER[c].to_string(),
-                    value: field.to_string(),
-                });
-            }
-            if c > 0 {
-                let (limit, unit) = if c <= 3 {
-                    (MAX_ACCEL, "m/s^2")
-                } else {
-                    (MAX_OMEGA, "rad/s")
-                };
-                if v.abs() > limit {
-                    return Err(ScenarioError::CsvOutOfRange {
-                        path: path.to_path_buf(),
-                        line: lineno,
-                        column: c + 1,
-                        name: HEADER[c].to_string(),
-                        value: v,
-                        limit,
-                        unit,
-                    });
-                }
-            }
-            row[c] = v;
-        }
-        if let Some(&previous) = times.last() {
-            let t = row[0];
-            let reason = if t == previous {
-                Some("duplicate time".to_string())
-            } else if t < previous {
-                Some("not increasing (times must be sorted)".to_string())
-            } else if t - previous > MAX_GAP_S {
-                Some(format!(
-                    "gap of {} s exceeds the limit {} s",
-                    t - previous,
-                    MAX_GAP_S
-                ))
-            } else {
-                None
-            };
-            if let Some(reason) = reason {
-                return Err(ScenarioError::CsvTime {
-                    path: path.to_path_buf(),
-                    line: lineno,
-                    value: t,
-                    previous,
-                    reason,
-                });
-            }
-        }
+        let row = parse_row(line, path, lineno)?;
+        check_time(&times, row[0], path, lineno)?;
         if times.len() == MAX_TICKS {
             return Err(ScenarioError::CsvTooManyRows {
                 path: path.to_path_buf(),
@@ -274,6 +190,108 @@ pub fn parse_csv(text: &str, path: &Path, rate_hz: f64) -> Result<VehicleTrace, 
     }
     check_ticks(times[times.len() - 1] - times[0], rate_hz, path)?;
     Ok(resample(&times, &values, 1.0 / rate_hz))
+}
+
+/// One data line: seven finite numbers within the input limits.
+fn parse_row(line: &str, path: &Path, lineno: usize) -> Result<[f64; 7], ScenarioError> {
+    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+    if fields.len() != HEADER.len() {
+        let detail = if fields.len() < HEADER.len() {
+            format!(
+                "missing column {} (`{}`)",
+                fields.len() + 1,
+                HEADER[fields.len()]
+            )
+        } else {
+            format!(
+                "extra column {} (`{}`) after `wz`",
+                HEADER.len() + 1,
+                fields[HEADER.len()]
+            )
+        };
+        return Err(ScenarioError::CsvFieldCount {
+            path: path.to_path_buf(),
+            line: lineno,
+            found: fields.len(),
+            expected: HEADER.len(),
+            detail,
+        });
+    }
+    let mut row = [0.0; 7];
+    for (c, field) in fields.iter().enumerate() {
+        row[c] = parse_field(field, c, path, lineno)?;
+    }
+    Ok(row)
+}
+
+/// Column `c` of a data line: a finite number, within the acceleration or rate limit.
+fn parse_field(field: &str, c: usize, path: &Path, lineno: usize) -> Result<f64, ScenarioError> {
+    let v: f64 = field.parse().map_err(|_| ScenarioError::CsvNotNumber {
+        path: path.to_path_buf(),
+        line: lineno,
+        column: c + 1,
+        name: HEADER[c].to_string(),
+        value: field.to_string(),
+    })?;
+    if !v.is_finite() {
+        return Err(ScenarioError::CsvNotFinite {
+            path: path.to_path_buf(),
+            line: lineno,
+            column: c + 1,
+            name: HEADER[c].to_string(),
+            value: field.to_string(),
+        });
+    }
+    if c > 0 {
+        let (limit, unit) = if c <= 3 {
+            (MAX_ACCEL, "m/s^2")
+        } else {
+            (MAX_OMEGA, "rad/s")
+        };
+        if v.abs() > limit {
+            return Err(ScenarioError::CsvOutOfRange {
+                path: path.to_path_buf(),
+                line: lineno,
+                column: c + 1,
+                name: HEADER[c].to_string(),
+                value: v,
+                limit,
+                unit,
+            });
+        }
+    }
+    Ok(v)
+}
+
+/// The time `t` of a data line after the previous ones: increasing, no larger gap than
+/// `MAX_GAP_S`.
+fn check_time(times: &[f64], t: f64, path: &Path, lineno: usize) -> Result<(), ScenarioError> {
+    let Some(&previous) = times.last() else {
+        return Ok(());
+    };
+    let reason = if t == previous {
+        Some("duplicate time".to_string())
+    } else if t < previous {
+        Some("not increasing (times must be sorted)".to_string())
+    } else if t - previous > MAX_GAP_S {
+        Some(format!(
+            "gap of {} s exceeds the limit {} s",
+            t - previous,
+            MAX_GAP_S
+        ))
+    } else {
+        None
+    };
+    match reason {
+        Some(reason) => Err(ScenarioError::CsvTime {
+            path: path.to_path_buf(),
+            line: lineno,
+            value: t,
+            previous,
+            reason,
+        }),
+        None => Ok(()),
+    }
 }
 
 fn check_header(line: &str, path: &Path, lineno: usize) -> Result<(), ScenarioError> {
