@@ -72,7 +72,7 @@ pub struct LinkCounters {
     pub frames_sent: u64,
     /// Sends the operating system refused.
     pub send_errors: u64,
-    /// Valid responses received.
+    /// Valid responses received (all of them, also those superseded within one poll).
     pub responses_ok: u64,
     /// Ignored: datagram not exactly 40 bytes.
     pub wrong_size: u64,
@@ -242,7 +242,6 @@ impl MoogLink {
     }
 
     fn accept(&mut self, r: &ResponseFrame) {
-        self.counters.responses_ok += 1;
         self.machine_state = Some(r.state);
         self.state = r.state.rig_state();
         self.faults = r.faults;
@@ -324,7 +323,12 @@ impl Actuator for MoogLink {
                         continue;
                     }
                     match ResponseFrame::decode(&buf[..n]) {
-                        Ok(r) => latest = Some(r),
+                        Ok(r) => {
+                            // Every valid response counts (the loss figure compares them with
+                            // the frames sent); only the newest is used.
+                            self.counters.responses_ok += 1;
+                            latest = Some(r);
+                        }
                         Err(ProtocolError::WrongLength { .. }) => self.counters.wrong_size += 1,
                         Err(_) => self.counters.bad_content += 1,
                     }
