@@ -730,6 +730,34 @@ mod tests {
         assert!(InputKey::new(b"short").is_err());
     }
 
+    #[cfg(unix)]
+    #[test]
+    fn key_files_must_be_private_and_long_enough() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("washout-key-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("input.key");
+        std::fs::write(&path, "0123456789abcdef0123456789abcdef\n").unwrap();
+        let mode =
+            |m: u32| std::fs::set_permissions(&path, std::fs::Permissions::from_mode(m)).unwrap();
+        mode(0o644);
+        let e = InputKey::from_file(&path).unwrap_err();
+        assert!(e.contains("readable by group or others (mode 644)"), "{e}");
+        mode(0o600);
+        // The trailing newline is not part of the key: tags match the in-memory key.
+        let k = InputKey::from_file(&path).unwrap();
+        assert_eq!(
+            packet(1).encode_authenticated(&k),
+            packet(1).encode_authenticated(&key())
+        );
+        std::fs::write(&path, "short\n").unwrap();
+        let e = InputKey::from_file(&path).unwrap_err();
+        assert!(e.contains("5 bytes long: at least 16"), "{e}");
+        let e = InputKey::from_file(&dir.join("missing.key")).unwrap_err();
+        assert!(e.contains("missing.key"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn random_payloads_with_the_right_magic_do_not_pass_the_key() {
         // The defect: 60 random bytes behind the magic were taken as motion.
