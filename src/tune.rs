@@ -647,11 +647,8 @@ mod tests {
 /// `washout tune --predictor`: the fitted reference prediction per channel.
 fn predictor_main(scenarios: &[Loaded], files: &[PathBuf]) -> Result<(), AppError> {
     let first = &scenarios[0];
-    let mpc = washout_cueing::mpc::MpcWashout::new(
-        &first.config.mpc,
-        &first.platform,
-        first.trace.dt,
-    )?;
+    let mpc =
+        washout_cueing::mpc::MpcWashout::new(&first.config.mpc, &first.platform, first.trace.dt)?;
     let grid = mpc.grid();
     let traces: Vec<_> = scenarios.iter().map(|l| l.trace.clone()).collect();
     eprintln!(

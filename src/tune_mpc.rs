@@ -83,9 +83,13 @@ pub fn search_mpc(
     mut progress: impl FnMut(&str),
 ) -> Result<MpcTuneResult, AppError> {
     let eval = |c: &MpcConfig| {
-        evaluate_mode(scenarios, Mode::Mpc, TILT_RATE_LIMIT_DEG_S, jobs, &|config| {
-            config.mpc = c.clone()
-        })
+        evaluate_mode(
+            scenarios,
+            Mode::Mpc,
+            TILT_RATE_LIMIT_DEG_S,
+            jobs,
+            &|config| config.mpc = c.clone(),
+        )
     };
     let mut current = start.clone();
     let mut best = eval(&current)?;
@@ -152,7 +156,12 @@ mod tests {
     #[test]
     fn search_only_accepts_feasible_improvements() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/scenarios");
-        let mut l = load(&MotionSource::scenario(&dir.join("accel-step.toml")), None, None).unwrap();
+        let mut l = load(
+            &MotionSource::scenario(&dir.join("accel-step.toml")),
+            None,
+            None,
+        )
+        .unwrap();
         l.trace.t.truncate(150);
         l.trace.accel.truncate(150);
         l.trace.omega.truncate(150);

@@ -129,17 +129,28 @@ fn fitted_predictor_config_reproduces_from_the_training_set() {
         .filter(|l| l.set == ScenarioSet::Training)
         .collect();
     assert!(training.iter().any(|l| l.name.contains("trip 17")));
-    assert_eq!(training.len(), files.len() - 2, "trips 20 and 21 are validation");
+    assert_eq!(
+        training.len(),
+        files.len() - 2,
+        "trips 20 and 21 are validation"
+    );
     let first = &training[0];
     let grid = washout_cueing::mpc::MpcWashout::new(&first.config.mpc, &first.platform, 0.01)
         .unwrap()
         .grid();
     let traces: Vec<_> = training.iter().map(|l| l.trace.clone()).collect();
     let fits = washout_sim::predictor::fit(&traces, &first.config.mpc, &grid);
-    let committed = CueingConfig::from_file(&root.join("problems/configs/mpc-fitted.toml")).unwrap();
+    let committed =
+        CueingConfig::from_file(&root.join("problems/configs/mpc-fitted.toml")).unwrap();
     for (c, f) in fits.iter().enumerate() {
-        assert_eq!(f.decay_s, committed.mpc.reference_decay_s[c], "channel {c}: {f:?}");
-        assert_eq!(f.trend_s, committed.mpc.reference_trend_s[c], "channel {c}: {f:?}");
+        assert_eq!(
+            f.decay_s, committed.mpc.reference_decay_s[c],
+            "channel {c}: {f:?}"
+        );
+        assert_eq!(
+            f.trend_s, committed.mpc.reference_trend_s[c],
+            "channel {c}: {f:?}"
+        );
         assert!(f.error < f.hold_error, "channel {c}: {f:?}");
     }
 }

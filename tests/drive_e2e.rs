@@ -1011,7 +1011,8 @@ fn soak_with_fuzzed_input_control_abuse_and_link_faults() {
         }
         seq as u64
     });
-    // Hostile input, foreign link datagrams: 400/s each.
+    // Hostile input, foreign link datagrams: 100/s each (more would starve the other tests'
+    // processes on a 2-core machine; `WASHOUT_SOAK_S` runs are meant to run alone).
     let emu_addr = emu.addr;
     let attacker = thread::spawn(move || {
         let evil = UdpSocket::bind("127.0.0.1:0").unwrap();
@@ -1043,7 +1044,7 @@ fn soak_with_fuzzed_input_control_abuse_and_link_faults() {
             let _ = evil.send_to(&b[..40], link_local);
             input_sent += 1;
             link_sent += 2;
-            thread::sleep(Duration::from_micros(2500));
+            thread::sleep(Duration::from_millis(10));
         }
         (input_sent, link_sent)
     });

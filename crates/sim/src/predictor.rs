@@ -137,7 +137,7 @@ mod tests {
         assert_eq!(y.decay_s, tau, "{y:?}");
         assert_eq!(y.trend_s, 0.0, "{y:?}");
         assert!(y.error < 0.7 * y.hold_error, "{y:?}"); // the jumps themselves are unpredictable
-        // A channel that never moves: hold is exact and is kept.
+                                                        // A channel that never moves: hold is exact and is kept.
         assert_eq!(fits[0].decay_s, f64::INFINITY);
         assert_eq!(fits[0].error, 0.0);
     }
