@@ -16,21 +16,9 @@ use std::time::{Duration, Instant};
 /// below the point where `Instant + Duration` overflows.
 pub const MAX_OPTION_S: f64 = 30.0 * 86_400.0;
 
-/// A number for a message: plain when it is short, in exponent form (`1e300`, `1e-308`) for
-/// extremes, so an absurd value never prints as hundreds of digits.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Compact(pub f64);
-
-impl std::fmt::Display for Compact {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let a = self.0.abs();
-        if a.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
-            write!(f, "{:e}", self.0)
-        } else {
-            write!(f, "{}", self.0)
-        }
-    }
-}
+/// A number for a message, compact for extremes (`1e300`): one definition, in the kinematics
+/// crate.
+pub use washout_kinematics::Compact;
 
 /// Validate a time option given in seconds: finite, `> 0` and at most `max_s`; the error names
 /// the option, the value and the limit.
