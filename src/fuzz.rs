@@ -264,6 +264,13 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
     let mut rng = Rng(seed | 1);
     let mut report = FuzzReport::default();
     let platform = Platform::default_ifv();
+    fuzz_files(files, &mut rng, &platform, &mut report);
+    fuzz_datagrams(datagrams, &mut rng, &platform, &mut report);
+    report
+}
+
+/// The file part of [`run`]: mutated platform, config, scenario and CSV texts.
+fn fuzz_files(files: u64, rng: &mut Rng, platform: &Platform, report: &mut FuzzReport) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let configs = [
         washout_cueing::BASELINE_CONFIG_TOML,
@@ -286,16 +293,16 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
         report.files += 1;
         let kind = k % 4;
         let text = match kind {
-            0 => mutate_text(&mut rng, DEFAULT_PLATFORM_TOML),
+            0 => mutate_text(rng, DEFAULT_PLATFORM_TOML),
             1 => {
                 let seed = configs[rng.below(configs.len())];
-                mutate_text(&mut rng, seed)
+                mutate_text(rng, seed)
             }
             2 => {
                 let seed = scenarios[rng.below(scenarios.len())];
-                mutate_text(&mut rng, seed)
+                mutate_text(rng, seed)
             }
-            _ => mutate_text(&mut rng, &csv),
+            _ => mutate_text(rng, &csv),
         };
         let mut sub = Rng(rng.next() | 1);
         let result = catch_unwind(AssertUnwindSafe(|| match kind {
@@ -303,7 +310,7 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
                 .map(|p| use_platform(&p, &mut sub))
                 .is_ok(),
             1 => CueingConfig::load_str(&text, "fuzz.toml")
-                .map(|c| use_config(&c, &platform))
+                .map(|c| use_config(&c, platform))
                 .is_ok(),
             2 => match Scenario::from_toml_str(&text, &scenario_dir) {
                 Ok(sc) => {
@@ -320,9 +327,12 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
         if let Ok(true) = result {
             report.files_accepted += 1;
         }
-        caught(&mut report, "file", || text.clone(), result.is_ok());
+        caught(report, "file", || text.clone(), result.is_ok());
     }
+}
 
+/// The datagram part of [`run`]: mutated input packets, link frames and control lines.
+fn fuzz_datagrams(datagrams: u64, rng: &mut Rng, platform: &Platform, report: &mut FuzzReport) {
     let key = InputKey::new(b"fuzzing key, 32 bytes long......").expect("a valid key");
     let packet = MotionPacket {
         seq: 7,
@@ -332,7 +342,7 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
     };
     let plain = packet.encode().to_vec();
     let authed = packet.encode_authenticated(&key).to_vec();
-    let lengths = lengths_from_displacements(&platform, &Vector6::repeat(0.02));
+    let lengths = lengths_from_displacements(platform, &Vector6::repeat(0.02));
     let command = CommandFrame {
         command: CommandWord::NewPosition,
         values: lengths,
@@ -370,7 +380,7 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
             3 => &response,
             _ => lines[rng.below(lines.len())],
         };
-        mutate_bytes(&mut rng, seed_bytes, &mut buf);
+        mutate_bytes(rng, seed_bytes, &mut buf);
         let bytes = &buf;
         let result = catch_unwind(AssertUnwindSafe(|| match kind {
             0 => MotionPacket::decode_with(bytes, None)
@@ -380,7 +390,7 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
             2 => CommandFrame::decode(bytes).is_ok(),
             3 => match ResponseFrame::decode(bytes) {
                 Ok(r) => {
-                    let v = displacements_from_lengths(&platform, &r.values);
+                    let v = displacements_from_lengths(platform, &r.values);
                     let _ = platform.forward_kinematics(&v, &Pose::NEUTRAL, &fk);
                     true
                 }
@@ -395,13 +405,12 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
             report.datagrams_accepted += 1;
         }
         caught(
-            &mut report,
+            report,
             "datagram",
             || format!("kind {kind}: {bytes:02x?}"),
             result.is_ok(),
         );
     }
-    report
 }
 
 #[cfg(test)]

@@ -65,6 +65,9 @@ impl RunArgs {
 
 /// Run one scenario and write its outputs.
 pub fn main(args: RunArgs) -> Result<(), AppError> {
+    if args.input.is_some() && !(args.rate.is_finite() && (1.0..=10_000.0).contains(&args.rate)) {
+        return Err(format!("--rate {:e} Hz: must lie in [1, 10000] Hz", args.rate).into());
+    }
     let mut l = load(&args.source(), args.files.platform(), args.files.config())?;
     if args.preview {
         l.config.mpc.preview = true;

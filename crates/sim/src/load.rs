@@ -55,6 +55,14 @@ pub enum LoadError {
     /// The controller configuration.
     #[error(transparent)]
     Config(#[from] CueingError),
+    /// The platform file's `[hydraulics]` table.
+    #[error("{file}: [hydraulics]: {source}")]
+    Hydraulics {
+        /// The platform file (`<embedded ifv-hydraulic.toml>` for the default).
+        file: String,
+        /// The problem.
+        source: washout_rig::RigError,
+    },
 }
 
 /// Load the motion, platform and config, with `platform` / `config` (files) taking precedence
@@ -94,10 +102,21 @@ pub fn load(
             )
         }
     };
-    let platform = match platform.map(Path::to_path_buf).or(sc_platform) {
-        Some(p) => Platform::from_file(&p)?,
+    let platform_file = platform.map(Path::to_path_buf).or(sc_platform);
+    let platform = match &platform_file {
+        Some(p) => Platform::from_file(p)?,
         None => Platform::default_ifv(),
     };
+    // Every table is checked at load, also the simulated rig's that only `drive --rig sim` uses.
+    washout_rig::HydraulicParams::from_platform(&platform).map_err(|source| {
+        LoadError::Hydraulics {
+            file: platform_file
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_else(|| "<embedded ifv-hydraulic.toml>".into()),
+            source,
+        }
+    })?;
     let config = match config.map(Path::to_path_buf).or(sc_config) {
         Some(p) => CueingConfig::load(&p)?,
         None => CueingConfig::baseline(),
