@@ -16,7 +16,7 @@
 //! starting from the configuration given (the baseline's `[mpc]`, or `--config`'s, e.g. a fitted
 //! reference prediction from `washout tune --predictor`). A candidate replaces the current value
 //! only when it lowers `J_xy` by more than [`crate::tune::TIE_TOLERANCE`] (relative), so ties
-//! keep the starting point; every MPC run lifts the wall-clock budget (deterministic).
+//! keep the starting point; no MPC run depends on the wall clock (deterministic).
 use washout_cueing::mpc::MpcConfig;
 use washout_cueing::Mode;
 use washout_sim::Loaded;

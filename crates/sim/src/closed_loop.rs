@@ -29,13 +29,10 @@ pub struct SimOptions {
     pub keep_rows: bool,
     /// Enforce the MPC's wall-clock budget (`mpc.budget_ms`) as the live loop does: a solve over
     /// budget is a fallback, so the result depends on the machine's speed and load. Off by
-    /// default: offline runs give the same trajectory on an idle and on a busy machine (the
-    /// budget is lifted to [`OFFLINE_BUDGET_MS`]).
+    /// default: offline runs give the same trajectory on an idle and on a busy machine (outside
+    /// real-time mode the MPC uses a slow solve and only counts it, `MpcStats::over_budget`).
     pub realtime_budget: bool,
 }
-
-/// The MPC budget of an offline run without `realtime_budget`, ms (no solve takes that long).
-pub const OFFLINE_BUDGET_MS: f64 = 1e9;
 
 /// What a run produced.
 #[derive(Debug, Clone)]
@@ -269,12 +266,8 @@ pub fn simulate(
         let mut mpc = washout_cueing::mpc::MpcWashout::new(&config.mpc, platform, dt)?;
         mpc.set_realtime(true);
         Box::new(mpc)
-    } else if opts.realtime_budget {
-        build(mode, config, platform, dt)?
     } else {
-        let mut offline = config.clone();
-        offline.mpc.budget_ms = OFFLINE_BUDGET_MS;
-        build(mode, &offline, platform, dt)?
+        build(mode, config, platform, dt)?
     };
     alg.reset(&PlatformMotion::neutral(), &motions[0])?;
     let mut tracker = PerceptionTracker::new(&config.perception, dt, platform.head)?;
@@ -396,7 +389,7 @@ mod tests {
     }
 
     /// Issue 10 item 6: the same MPC trajectory with and without two CPU hogs beside it (the
-    /// budget of 4 ms is lifted offline), while the real-time budget, when asked for, does make
+    /// 4 ms budget does not reject a slow solve offline), while the real-time budget, when asked for, does make
     /// a slow solve a fallback.
     #[test]
     fn offline_mpc_does_not_depend_on_machine_load() {
