@@ -30,6 +30,9 @@ enum Command {
     Drive(washout::drive::DriveArgs),
     /// Run an emulated Moog-compatible motion base on a UDP port.
     RigEmulator(washout::emulator_cmd::EmulatorArgs),
+    /// The live loop's reliability suite on loopback: a drive onto the emulated base under
+    /// hostile input, foreign link traffic, link faults and control-port abuse, with a report.
+    Soak(washout::soak::SoakArgs),
     /// Convert a trip of the Driver Behavior Dataset to a vehicle-frame drive (CSV).
     ConvertDbd(washout::convert_cmd::ConvertArgs),
 }
@@ -45,6 +48,7 @@ fn main() -> std::process::ExitCode {
         Command::Bench(args) => washout::bench::main(args),
         Command::Drive(args) => washout::drive::main(args),
         Command::RigEmulator(args) => washout::emulator_cmd::main(args),
+        Command::Soak(args) => washout::soak::main(args),
         Command::ConvertDbd(args) => washout::convert_cmd::main(args),
     };
     match result {

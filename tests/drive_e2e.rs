@@ -921,183 +921,74 @@ fn absurd_time_options_are_errors_not_panics() {
     }
 }
 
-/// Resident memory of a process, kB (Linux `/proc`; `None` elsewhere).
-fn rss_kb(pid: u32) -> Option<u64> {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    s.lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
-}
-
-/// The reliability soak: a live drive on loopback (pinned link, bound input, control port)
-/// under fuzzed and hostile input, control-port abuse and foreign link datagrams, for
-/// `WASHOUT_SOAK_S` seconds (default 20; e.g. 3600 for the hour of the acceptance). Prints the
-/// load held, the faults injected and what caught them, the datagram counters, the late ticks
-/// and the memory growth; asserts the drive ends normally, every recorded setpoint and feedback
-/// within the stroke, no base fault, and memory growth under 1 MB after the first quarter.
+/// The reliability suite `washout soak` (a live drive on loopback, pinned link, bound input,
+/// control port, under fuzzed and hostile input, foreign link frames, dropped responses and
+/// control-port abuse), short: `WASHOUT_SOAK_S` seconds (default 20; e.g. 3600 for the hour of
+/// the acceptance). Checks the soak's verdict and, independently of it, its report against what
+/// it injected and the recording against the stroke and the setpoints.
 #[test]
 fn soak_with_fuzzed_input_control_abuse_and_link_faults() {
-    use washout::drive::input::MotionPacket;
     let seconds: u64 = std::env::var("WASHOUT_SOAK_S")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(20);
     let platform_file = fast_platform_file("soak");
     let platform = Platform::from_file(&platform_file).unwrap();
-    let free_udp = || {
-        UdpSocket::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-    };
-    let link_local = free_udp();
-    let input_addr = free_udp();
-    let real = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let dir = tmp("soak");
     // The base's watchdog at 2 s instead of 0.5 s: on the shared 2-core development machine
     // (load 6, CPU pressure 94 %) the drive was once starved of the CPU for 525 ms, which a
     // 0.5 s watchdog turns into a fault that says nothing about the software; the lateness is
-    // reported in the summary either way.
-    let mut emu = Emu::start(
-        &platform_file,
-        &[
-            "--allowed-peer",
-            &link_local.to_string(),
-            "--watchdog-ms",
-            "2000",
-        ],
-    );
-    let ctl = free_tcp_port();
-    let csv = tmp("soak.csv");
-    let rig = format!(
-        "record:{},moog://{}?local={link_local}",
-        csv.display(),
-        emu.addr
-    );
-    let mut drive = DriveProc::start(
-        &[
-            "--rig",
-            &rig,
-            "--udp-input",
-            &input_addr.to_string(),
-            "--input-peer",
-            &real.local_addr().unwrap().to_string(),
-            "--control",
-            &ctl.to_string(),
-            "--duration-s",
-            &seconds.to_string(),
-            "--status-every-s",
-            "5",
-        ],
-        &platform_file,
-    );
-    drive.wait_for("engaged: driving", Duration::from_secs(20));
-    let start = Instant::now();
-    let end = start + Duration::from_secs(seconds);
-    let pid = drive.child.id();
-    // The real sender: 100 Hz, sinusoidal accelerations.
-    let sender = thread::spawn(move || {
-        let mut seq = 0u32;
-        while Instant::now() < end {
-            let t = seq as f64 * 0.01;
-            let p = MotionPacket {
-                seq,
-                t,
-                accel: [2.0 * (0.5 * t).sin(), 1.5 * (0.7 * t).sin(), 0.0],
-                omega: [0.0, 0.0, 0.1 * (0.3 * t).sin()],
-            };
-            let _ = real.send_to(&p.encode(), input_addr);
-            seq = seq.wrapping_add(1);
-            thread::sleep(Duration::from_millis(10));
-        }
-        seq as u64
-    });
-    // Hostile input, foreign link datagrams: 100/s each (more would starve the other tests'
-    // processes on a 2-core machine; `WASHOUT_SOAK_S` runs are meant to run alone).
-    let emu_addr = emu.addr;
-    let attacker = thread::spawn(move || {
-        let evil = UdpSocket::bind("127.0.0.1:0").unwrap();
-        let mut x = 0x2545_f491_4f6c_dd1du64;
-        let (mut input_sent, mut link_sent) = (0u64, 0u64);
-        let park = CommandFrame {
-            command: CommandWord::Park,
-            values: [0.0; 6],
-        }
-        .encode();
-        while Instant::now() < end {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            let mut b = MotionPacket {
-                seq: (x >> 32) as u32,
-                t: 0.0,
-                accel: [40.0, -40.0, 0.0],
-                omega: [0.0; 3],
-            }
-            .encode();
-            if x % 3 == 0 {
-                for (i, byte) in b.iter_mut().enumerate().skip(8) {
-                    *byte = (x >> (i % 56)) as u8;
-                }
-            }
-            let _ = evil.send_to(&b, input_addr);
-            let _ = evil.send_to(&park, emu_addr);
-            let _ = evil.send_to(&b[..40], link_local);
-            input_sent += 1;
-            link_sent += 2;
-            thread::sleep(Duration::from_millis(10));
-        }
-        (input_sent, link_sent)
-    });
-    // Control-port abuse: every second a flood of garbage lines, a refused second client.
-    let abuser = thread::spawn(move || {
-        let mut floods = 0u64;
-        while Instant::now() + Duration::from_secs(1) < end {
-            if let Ok(mut c) = TcpStream::connect(ctl) {
-                let _ = c.set_write_timeout(Some(Duration::from_millis(200)));
-                let garbage: Vec<u8> = (0..20_000u32)
-                    .map(|i| {
-                        if i % 37 == 0 {
-                            b'\n'
-                        } else {
-                            b'x' + (i % 3) as u8
-                        }
-                    })
-                    .collect();
-                let _ = c.write_all(&garbage);
-                let _ = TcpStream::connect(ctl);
-                floods += 1;
-                thread::sleep(Duration::from_millis(900));
-            }
-        }
-        floods
-    });
-    let mut rss_after_quarter = None;
-    while Instant::now() < end {
-        if rss_after_quarter.is_none() && start.elapsed() > Duration::from_secs(seconds / 4) {
-            rss_after_quarter = rss_kb(pid);
-        }
-        thread::sleep(Duration::from_millis(200));
-    }
-    let rss_end = rss_kb(pid);
-    let packets = sender.join().unwrap();
-    let (input_sent, link_sent) = attacker.join().unwrap();
-    let floods = abuser.join().unwrap();
-    let (status, out, err) = drive.finish(Duration::from_secs(30));
-    let (ok, counters) = emu.terminate();
-    let growth_kb = match (rss_after_quarter, rss_end) {
-        (Some(a), Some(b)) => b as i64 - a as i64,
-        _ => 0,
+    // reported either way.
+    let out = Command::new(EXE)
+        .args(["soak", "--duration-s", &seconds.to_string()])
+        .args(["--switch-every-s", "3", "--watchdog-ms", "2000", "--out"])
+        .arg(&dir)
+        .arg("--platform")
+        .arg(&platform_file)
+        .stderr(Stdio::null())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    println!("{text}");
+    assert!(out.status.success(), "soak failed:\n{text}");
+    assert!(text.contains("result: passed"), "{text}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("soak.json")).unwrap()).unwrap();
+    let n = |path: &str| {
+        report
+            .pointer(path)
+            .and_then(serde_json::Value::as_f64)
+            .unwrap_or_else(|| panic!("no number at {path} in {report}"))
     };
-    println!(
-        "soak {seconds} s: real packets {packets}, hostile input datagrams {input_sent}, foreign link datagrams {link_sent}, control floods {floods}, memory growth after the first quarter {growth_kb} kB\n{out}\nemulator:\n{counters}"
+    // Every hostile input datagram refused as foreign, every real one accepted (loopback).
+    assert!(n("/injected/hostile_input") > 0.0);
+    assert_eq!(n("/drive/input_foreign"), n("/injected/hostile_input"));
+    assert_eq!(n("/drive/input_accepted"), n("/injected/real_packets"));
+    // Every foreign datagram on the link socket counted; every foreign frame refused by the base.
+    assert_eq!(
+        n("/drive/link_foreign"),
+        n("/injected/foreign_link_datagrams")
     );
-    assert!(status.success(), "drive failed: {status}\n{err}");
-    assert!(ok);
-    assert_eq!(counter(&counters, "watchdog_trips"), 0.0, "{counters}");
-    assert_eq!(counter(&counters, "range_faults"), 0.0, "{counters}");
-    assert!(counter(&counters, "wrong_peer") > 0.0, "{counters}");
-    assert!(counters.contains("state parked"), "{counters}");
-    assert!(out.contains("late ticks"), "{out}");
-    assert!(growth_kb < 1024, "memory grew by {growth_kb} kB");
-    check_recording(&csv, &platform);
+    let base = report["base"].as_array().unwrap();
+    let base_n = |k: &str| -> f64 {
+        base.iter()
+            .find(|kv| kv[0] == k)
+            .and_then(|kv| kv[1].as_str()?.parse().ok())
+            .unwrap_or_else(|| panic!("no {k} in {base:?}"))
+    };
+    assert_eq!(base_n("wrong_peer"), n("/injected/foreign_base_frames"));
+    assert_eq!(base_n("watchdog_trips"), 0.0);
+    // Each dropped response counted lost (one may be in flight at the end).
+    let (dropped, lost) = (n("/injected/dropped_responses"), n("/drive/link_lost"));
+    assert!(
+        dropped >= 3.0 && (lost - dropped).abs() <= 1.0,
+        "dropped {dropped}, lost {lost}"
+    );
+    assert_eq!(n("/drive/link_feedback_lost"), 0.0);
+    // The owner switched modes through the abuse; both algorithms ran.
+    assert!(n("/drive/mode_switches") >= 2.0);
+    assert!(n("/drive/control_bad_lines") > 0.0 && n("/drive/control_refused_busy") > 0.0);
+    assert!(n("/drive/max_false_rate_deg_s") <= 3.01);
+    assert!(n("/memory_growth_kb") < 1024.0);
+    check_recording(&dir.join("recording.csv"), &platform);
 }

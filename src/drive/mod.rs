@@ -19,6 +19,7 @@
 pub mod control;
 pub mod input;
 pub mod rig_url;
+pub mod summary;
 pub mod timing;
 
 use std::net::SocketAddr;
@@ -104,6 +105,10 @@ pub struct DriveArgs {
     /// Interval of the status line, s.
     #[arg(long, default_value_t = 1.0)]
     pub status_every_s: f64,
+    /// Also write the end-of-drive summary as JSON to this file (fields: README, "Drive
+    /// summary").
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
 }
 
 /// Everything a drive needs, opened.
@@ -179,6 +184,8 @@ pub struct DriveStats {
     pub cue_errors: u64,
     /// Largest stroke fraction of any setpoint.
     pub max_stroke: f64,
+    /// Setpoints with a displacement outside the stroke.
+    pub stroke_violations: u64,
     /// Vehicle input counters.
     pub input: InputCounters,
     window_lateness: Histogram,
@@ -204,6 +211,7 @@ impl DriveStats {
             fallbacks: 0,
             cue_errors: 0,
             max_stroke: 0.0,
+            stroke_violations: 0,
             input: InputCounters::default(),
             window_lateness: Histogram::new(range),
             window_solve: Histogram::new(range),
@@ -255,6 +263,12 @@ impl DriveStats {
             let f = platform.stroke_fraction(setpoint.displacement[i]);
             self.window_stroke = self.window_stroke.max(f);
             self.max_stroke = self.max_stroke.max(f);
+        }
+        let d = &setpoint.displacement;
+        if d.iter()
+            .any(|&x| !(platform.stroke_min..=platform.stroke_max).contains(&x))
+        {
+            self.stroke_violations += 1;
         }
     }
 }
@@ -786,21 +800,23 @@ impl Drive {
             us(s.work.max())
         );
         println!(
-            "cueing: solve p50 {} µs · p99 {} µs · max {} µs · fallbacks {} · errors {}",
+            "cueing: solve p50 {} µs · p99 {} µs · max {} µs · fallbacks {} · errors {} · max false rotation {:.2} deg/s",
             us(s.solve.quantile(0.5)),
             us(s.solve.quantile(0.99)),
             us(s.solve.max()),
             s.fallbacks,
-            s.cue_errors
+            s.cue_errors,
+            self.pipeline.max_false_rate().to_degrees()
         );
         println!(
-            "supervisor: clamped ticks stroke {} · speed {} · accel {} · braking {} · rejected {} · max stroke used {:.0} %",
+            "supervisor: clamped ticks stroke {} · speed {} · accel {} · braking {} · rejected {} · max stroke used {:.0} % · setpoints outside the stroke {}",
             c.stroke_clamped,
             c.speed_clamped,
             c.accel_clamped,
             c.braking_clamped,
             c.rejected_non_finite + c.rejected_out_of_range,
-            100.0 * s.max_stroke
+            100.0 * s.max_stroke,
+            s.stroke_violations
         );
         println!(
             "input: accepted {} · rejected {} (size {}, magic {}, non-finite {}, range {}, order {}, jump {}, foreign {}, unauthenticated {}, bad tag {}) · sequence gaps {} · bindings {} · stale ticks {}",
@@ -845,6 +861,65 @@ impl Drive {
     }
 }
 
+impl Drive {
+    /// The end-of-drive figures as data (`--summary-json`).
+    pub fn summary(&self, s: &DriveStats) -> summary::DriveSummary {
+        let us = |d: Duration| d.as_micros() as u64;
+        let c = self.pipeline.supervisor().counters();
+        let i = s.input;
+        let l = self.rig.link_counters().unwrap_or_default();
+        let k = self
+            .control
+            .as_ref()
+            .map(ControlServer::counters)
+            .unwrap_or_default();
+        summary::DriveSummary {
+            ticks: s.ticks,
+            drive_ticks: s.drive_ticks,
+            rate_hz: 1.0 / self.period.as_secs_f64(),
+            final_mode: self.pipeline.mode().to_string(),
+            mode_switches: self.pipeline.switches(),
+            lateness_p50_us: us(s.lateness.quantile(0.5)),
+            lateness_p99_us: us(s.lateness.quantile(0.99)),
+            lateness_max_us: us(s.lateness.max()),
+            late_threshold_us: us(self.period.mul_f64(LATE_FRACTION)),
+            late_ticks: s.late,
+            skipped: s.skipped,
+            solve_p50_us: us(s.solve.quantile(0.5)),
+            solve_p99_us: us(s.solve.quantile(0.99)),
+            solve_max_us: us(s.solve.max()),
+            fallbacks: s.fallbacks,
+            cue_errors: s.cue_errors,
+            max_stroke: s.max_stroke,
+            stroke_violations: s.stroke_violations,
+            max_false_rate_deg_s: self.pipeline.max_false_rate().to_degrees(),
+            clamped_stroke: c.stroke_clamped,
+            clamped_speed: c.speed_clamped,
+            clamped_accel: c.accel_clamped,
+            clamped_braking: c.braking_clamped,
+            rejected_commands: c.rejected_non_finite + c.rejected_out_of_range,
+            input_accepted: i.accepted,
+            input_rejected: i.rejected(),
+            input_foreign: i.foreign,
+            input_seq_gaps: i.seq_gaps,
+            input_bindings: i.bindings,
+            input_stale_ticks: i.stale_ticks,
+            link_frames_sent: l.frames_sent,
+            link_responses: l.responses_ok,
+            link_lost: l.lost(),
+            link_foreign: l.wrong_peer,
+            link_malformed: l.malformed(),
+            link_feedback_lost: l.feedback_lost,
+            tracking_worst_m: self.tracking.worst_error(),
+            control_clients: k.clients,
+            control_commands: k.commands,
+            control_bad_lines: k.bad_lines,
+            control_refused_busy: k.refused_busy,
+            control_idle_drops: k.idle_drops,
+        }
+    }
+}
+
 /// `washout drive`.
 pub fn main(args: DriveArgs) -> Result<(), AppError> {
     let mut drive = Drive::open(&args)?;
@@ -858,5 +933,11 @@ pub fn main(args: DriveArgs) -> Result<(), AppError> {
     }
     let (stats, result) = drive.run();
     drive.print_summary(&stats);
+    if let Some(path) = &args.summary_json {
+        let text = serde_json::to_string_pretty(&drive.summary(&stats))
+            .map_err(|e| format!("cannot encode the drive summary: {e}"))?;
+        std::fs::write(path, text + "\n")
+            .map_err(|e| format!("cannot write the drive summary {}: {e}", path.display()))?;
+    }
     result
 }

@@ -123,8 +123,16 @@ impl Histogram {
     /// bin (their quantile reads as the exact maximum).
     pub fn new(range: Duration) -> Histogram {
         let n = (range.as_micros() as usize).max(1);
+        // Written, not `vec![0; n]`: zeroed allocations are mapped lazily, so the pages would be
+        // touched (faulted in, the resident memory growing) tick by tick as new bins fill.
+        #[allow(clippy::slow_vector_initialization)]
+        let bins = {
+            let mut b = Vec::with_capacity(n);
+            b.resize(n, 0);
+            b
+        };
         Histogram {
-            bins: vec![0; n],
+            bins,
             overflow: 0,
             count: 0,
             max_ns: 0,

@@ -802,3 +802,83 @@ fn the_whole_config_is_validated_whichever_mode_runs() {
     // Just inside the new bound.
     CueingConfig::load_str("[classical]\ntilt_gain = 2.0\n", "ok.toml").unwrap();
 }
+
+/// After a bumpless switch from a platform that yaws and is pitched (as the MPC leaves it),
+/// the classical tilt at its rate limit must keep the *body* rates within the tilt-rate
+/// threshold: `w_x = roll' - sin(pitch) yaw'` (hand-worked, [`Pose::body_rate_matrix`]). Without
+/// the coupling taken off the limit, roll' = 3 deg/s with pitch 4 deg and yaw' = -1 deg/s gives
+/// w_x = 3.07 deg/s.
+#[test]
+fn tilt_at_its_limit_keeps_body_rates_within_the_threshold_while_yawing() {
+    let cfg = CueingConfig::baseline().classical;
+    let limit = cfg.tilt_rate_limit_deg_s * DEG;
+    let mut cw = washout(&cfg);
+    let state = PlatformMotion {
+        pose: Pose {
+            pitch: -4.0 * DEG,
+            yaw: 3.0 * DEG,
+            ..Pose::default()
+        },
+        velocity: Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, -DEG),
+        acceleration: Vector6::zeros(),
+    };
+    // Sustained leftward and forward acceleration: both tilts run at their rate limit.
+    let v = vehicle([1.5, 2.0, 0.0], [0.0; 3]);
+    cw.reset(&state, &vehicle([1.5, 0.0, 0.0], [0.0; 3]))
+        .unwrap();
+    let (mut worst, mut roll_rate_max) = (0.0f64, 0.0f64);
+    for _ in 0..200 {
+        let c = tick(&mut cw, v).command;
+        let m = c.pose.body_rate_matrix();
+        let w = m * Vector3::new(c.velocity[3], c.velocity[4], c.velocity[5]);
+        worst = worst.max(w.x.abs()).max(w.y.abs());
+        roll_rate_max = roll_rate_max.max(c.velocity[3].abs());
+    }
+    assert!(
+        worst <= limit * (1.0 + 1e-9),
+        "body rate {} deg/s over the limit {} deg/s",
+        worst / DEG,
+        limit / DEG
+    );
+    // The tilt still runs close to its limit (the coupling is small).
+    assert!(
+        roll_rate_max > 0.95 * limit,
+        "roll rate {}",
+        roll_rate_max / DEG
+    );
+}
+
+/// A switch from the MPC can leave a tilt rate beyond the classical limit (here pitch' =
+/// -3.05 deg/s while the vehicle does not pitch); the reset gives the excess to the rotational
+/// channel, bumpless. From the tick after, the tilt must make room for it: the body pitch rate
+/// stays within the threshold (to 0.001 deg/s: the next rotational rate is predicted) while the
+/// excess decays.
+#[test]
+fn a_reset_beyond_the_tilt_limit_comes_back_within_the_threshold() {
+    let cfg = CueingConfig::baseline().classical;
+    let limit = cfg.tilt_rate_limit_deg_s * DEG;
+    let mut cw = washout(&cfg);
+    let state = PlatformMotion {
+        pose: Pose {
+            pitch: 3.0 * DEG,
+            ..Pose::default()
+        },
+        velocity: Vector6::new(0.0, 0.0, 0.0, 0.0, -3.05 * DEG, 0.0),
+        acceleration: Vector6::zeros(),
+    };
+    // Accelerating forward, tilt target nose up (negative pitch): the tilt keeps going.
+    let v = vehicle([2.5, 0.0, 0.0], [0.0; 3]);
+    cw.reset(&state, &v).unwrap();
+    let first = tick(&mut cw, v).command;
+    assert!((first.velocity[4] + 3.05 * DEG).abs() < 1e-12, "bumpless");
+    for k in 1..300 {
+        let c = tick(&mut cw, v).command;
+        let w =
+            c.pose.body_rate_matrix() * Vector3::new(c.velocity[3], c.velocity[4], c.velocity[5]);
+        assert!(
+            w.y.abs() <= limit + 0.001 * DEG || k == 1,
+            "tick {k}: body pitch rate {} deg/s",
+            w.y / DEG
+        );
+    }
+}

@@ -19,12 +19,13 @@
 //! at the switch.
 use std::time::{Duration, Instant};
 
-use nalgebra::Vector6;
+use nalgebra::{Vector3, Vector6};
 use washout_cueing::{
     build, CueInput, CueStatus, CueingAlgorithm, CueingConfig, CueingError, Mode, PlatformMotion,
     VehicleMotion,
 };
 use washout_kinematics::{Platform, LEGS};
+use washout_perception::false_rotation::false_rotation_rate;
 use washout_rig::{ClampFlags, Setpoint, Supervisor, SupervisorConfig};
 
 /// The outcome of one tick.
@@ -42,6 +43,9 @@ pub struct TickOutput {
     pub desired: Vector6<f64>,
     /// Time spent in the algorithm's `step`.
     pub solve: Duration,
+    /// The command's false rotation rate ([`false_rotation_rate`] of its body rates against the
+    /// vehicle's), rad/s; 0 when the step failed.
+    pub false_rate: f64,
     /// The algorithm's error, if its step failed: the supervisor washes to neutral this tick
     /// and the algorithm is restarted from its last command with the vehicle at rest.
     pub error: Option<CueingError>,
@@ -69,6 +73,7 @@ pub struct Pipeline {
     last_command: PlatformMotion,
     last_vehicle: VehicleMotion,
     switches: u64,
+    max_false_rate: f64,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -102,6 +107,7 @@ impl Pipeline {
             last_command: PlatformMotion::neutral(),
             last_vehicle: VehicleMotion::at_rest(),
             switches: 0,
+            max_false_rate: 0.0,
         })
     }
 
@@ -113,6 +119,12 @@ impl Pipeline {
     /// Mode switches so far.
     pub fn switches(&self) -> u64 {
         self.switches
+    }
+
+    /// The largest false rotation rate of any command so far, rad/s (see
+    /// [`TickOutput::false_rate`]).
+    pub fn max_false_rate(&self) -> f64 {
+        self.max_false_rate
     }
 
     /// The supervisor.
@@ -229,8 +241,13 @@ impl Pipeline {
                         setpoint.velocity[i] = ff[i].clamp(-v_max, v_max);
                     }
                 }
+                let mut false_rate = 0.0;
                 if command.is_finite() {
                     self.last_command = command;
+                    let v = &command.velocity;
+                    let w = command.pose.body_rate_matrix() * Vector3::new(v[3], v[4], v[5]);
+                    false_rate = false_rotation_rate(&w.into(), &vehicle.angular_velocity.into());
+                    self.max_false_rate = self.max_false_rate.max(false_rate);
                 }
                 TickOutput {
                     setpoint,
@@ -239,6 +256,7 @@ impl Pipeline {
                     command,
                     desired,
                     solve,
+                    false_rate,
                     error: None,
                 }
             }
@@ -254,9 +272,50 @@ impl Pipeline {
                     command: self.last_command,
                     desired: self.platform.displacements(&self.last_command.pose),
                     solve,
+                    false_rate: 0.0,
                     error: Some(e),
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sustained surge step: the classical washout's tilt coordination tilts the platform at
+    /// its rate limit while the vehicle does not rotate, so the command's false rotation rate
+    /// is the tilt rate, the configured `tilt_rate_limit_deg_s` (3 deg/s), and no more.
+    #[test]
+    fn false_rate_of_tilt_coordination_is_the_tilt_rate_limit() {
+        let platform = Platform::default_ifv();
+        let config = CueingConfig::baseline();
+        let limit = config.classical.tilt_rate_limit_deg_s;
+        let dt = 0.01;
+        let mut p = Pipeline::new(
+            &platform,
+            &config,
+            Mode::Classical,
+            dt,
+            SupervisorConfig::default(),
+        )
+        .unwrap();
+        let rest = VehicleMotion::at_rest();
+        p.start(&rest).unwrap();
+        let mut braking = rest;
+        braking.specific_force.x = -3.0;
+        let mut largest = 0.0f64;
+        for _ in 0..300 {
+            let out = p.step(&braking);
+            assert!(out.error.is_none());
+            largest = largest.max(out.false_rate);
+        }
+        assert_eq!(largest, p.max_false_rate());
+        let deg = largest.to_degrees();
+        assert!(
+            deg > 0.9 * limit && deg <= limit + 1e-6,
+            "false rate {deg} deg/s, tilt-rate limit {limit} deg/s"
+        );
     }
 }

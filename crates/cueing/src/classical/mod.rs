@@ -48,6 +48,7 @@ pub use tilt::{TiltLimiter, TiltSample};
 
 use nalgebra::{Vector3, Vector6};
 use washout_kinematics::{Platform, Pose, G};
+use washout_perception::false_rotation::false_rotation_excess;
 
 use crate::{
     CueInput, CueOutput, CueStatus, CueingAlgorithm, CueingError, PlatformMotion, VehicleMotion,
@@ -99,6 +100,8 @@ pub struct ClassicalWashout {
     roll_sin: (f64, f64),
     /// Allowed range of `sin(pitch)`, from the pitch limits.
     pitch_sin: (f64, f64),
+    /// The configured tilt-rate limit, rad/s.
+    tilt_rate: f64,
     diag: ClassicalDiagnostics,
 }
 
@@ -165,6 +168,7 @@ impl ClassicalWashout {
             tilt_gain: cfg.tilt_gain,
             roll_sin: sin_range(lim.min.roll, lim.max.roll),
             pitch_sin: sin_range(lim.min.pitch, lim.max.pitch),
+            tilt_rate: rate,
             diag: ClassicalDiagnostics::default(),
         };
         s.reset(&PlatformMotion::neutral(), &VehicleMotion::at_rest())?;
@@ -186,6 +190,36 @@ impl ClassicalWashout {
             .clamp(-self.pitch_sin.1, -self.pitch_sin.0)
             .asin();
         [roll, pitch]
+    }
+}
+
+impl ClassicalWashout {
+    /// The tilt rates are Euler-angle rates; the body rates the driver feels are
+    /// `w_x = roll' - sin(pitch) yaw'` and `w_y = cos(roll) pitch' + sin(roll) cos(pitch) yaw'`
+    /// ([`Pose::body_rate_matrix`]), where roll' and pitch' are the tilt's rate plus the
+    /// rotational channel's. Two shares are taken off each tilt-rate limit (at least half the
+    /// limit is kept), so the body rates of a tilt at its limit stay within the false-rotation
+    /// band of the tilt-rate threshold: the yaw rate's coupling, and the part of the rotational
+    /// channel's rate outside the interval between 0 and the vehicle's rate `w` about that axis
+    /// (its false rotation, [`false_rotation_excess`]; after a switch from the MPC it holds the
+    /// rate beyond the tilt limit, with a rotation gain the washout's return). The limiter
+    /// decides the next tick's rate now, so the shares are those of the next command, predicted
+    /// from this tick's angles, rates and accelerations (`r`: the rotational channels' output).
+    /// Without yaw and rotation the limits are the configured ones.
+    fn limit_tilt_rates_in_body_axes(&mut self, r: &[RotationOut; 3], w: &Vector3<f64>) {
+        let dt = self.dt;
+        let next_rate = |o: &RotationOut| o.rate + o.acc * dt;
+        let roll = self.tilt[0].angle() + r[0].angle + (self.tilt[0].rate() + r[0].rate) * dt;
+        let pitch = self.tilt[1].angle() + r[1].angle + (self.tilt[1].rate() + r[1].rate) * dt;
+        let yaw_rate = next_rate(&r[2]);
+        let coupling = [
+            (pitch.sin() * yaw_rate).abs(),
+            (roll.sin() * pitch.cos() * yaw_rate).abs(),
+        ];
+        for i in 0..2 {
+            let false_rotation = false_rotation_excess(next_rate(&r[i]), w[i]);
+            self.tilt[i].set_rate_max(self.tilt_rate - coupling[i] - false_rotation);
+        }
     }
 }
 
@@ -249,12 +283,13 @@ impl CueingAlgorithm for ClassicalWashout {
         let a_hf = Vector3::new(t[0].a_hf, t[1].a_hf, t[2].a_hf);
         let a_lf = a - a_hf;
         let target = self.tilt_targets(&a_lf);
-        let tilt = [self.tilt[0].step(target[0]), self.tilt[1].step(target[1])];
         let w = &input.now.angular_velocity;
         let mut r = [RotationOut::default(); 3];
         for (i, out) in r.iter_mut().enumerate() {
             *out = self.rotation[i].step(w[i]);
         }
+        self.limit_tilt_rates_in_body_axes(&r, w);
+        let tilt = [self.tilt[0].step(target[0]), self.tilt[1].step(target[1])];
         let pose = Pose {
             x: t[0].pos,
             y: t[1].pos,

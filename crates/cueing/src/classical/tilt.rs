@@ -29,6 +29,9 @@
 /// ```
 #[derive(Debug, Clone)]
 pub struct TiltLimiter {
+    /// The configured rate limit.
+    nominal_rate_max: f64,
+    /// The rate limit of the next tick (at most the configured one, see [`TiltLimiter::set_rate_max`]).
     rate_max: f64,
     accel_max: f64,
     dt: f64,
@@ -53,6 +56,7 @@ impl TiltLimiter {
     pub fn new(rate_max: f64, accel_max: f64, dt: f64) -> Option<Self> {
         let ok = |v: f64| v.is_finite() && v > 0.0;
         (ok(rate_max) && ok(accel_max) && ok(dt)).then_some(Self {
+            nominal_rate_max: rate_max,
             rate_max,
             accel_max,
             dt,
@@ -71,6 +75,19 @@ impl TiltLimiter {
         self.omega
     }
 
+    /// Lower the rate limit of the following ticks to `rate_max` (clamped to between half and all
+    /// of the configured limit; the configured limit again with `f64::INFINITY`). When the rate
+    /// is above the new limit it is brought to it at once, faster than the acceleration limit if
+    /// need be: the rate limit is the one that is never exceeded.
+    pub fn set_rate_max(&mut self, rate_max: f64) {
+        let nominal = self.nominal_rate_max;
+        self.rate_max = if rate_max.is_nan() {
+            nominal
+        } else {
+            rate_max.clamp(0.5 * nominal, nominal)
+        };
+    }
+
     /// Restart at `angle` with `rate` (clamped to the rate limit, which is never exceeded).
     pub fn reset(&mut self, angle: f64, rate: f64) {
         self.theta = angle;
@@ -86,8 +103,8 @@ impl TiltLimiter {
         let s = if e_signed < 0.0 { -1.0 } else { 1.0 };
         let e = s * e_signed;
         let w = s * self.omega;
-        let lo = (w - h).max(-self.rate_max);
         let hi = (w + h).min(self.rate_max);
+        let lo = (w - h).max(-self.rate_max).min(hi);
         let u = braking_rate(e, w, dt, h).clamp(lo, hi);
         let next = (s * u).clamp(-self.rate_max, self.rate_max);
         let out = TiltSample {
