@@ -728,6 +728,47 @@ mod tests {
         assert_eq!(appended, "[mpc]\n\n[classical]\na = 1\n");
     }
 
+    /// The committed baseline (`problems/configs/default.toml` `[classical]`, what `washout tune`
+    /// wrote) is where the search converged: on the training set it is feasible and no grid
+    /// neighbour of any parameter is feasible and better by more than the search's tie
+    /// tolerance, on that parameter's objective (a material improvement next to it would have
+    /// been taken by the last sweep). The full search (215 evaluations a sweep) is the command
+    /// `washout tune`, too slow for CI; this checks the neighbourhood of its result (22
+    /// evaluations).
+    #[test]
+    fn the_committed_baseline_is_a_local_optimum_of_the_search() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let files = washout_scenario::library(&root.join("problems/scenarios")).unwrap();
+        let training: Vec<Loaded> = files
+            .iter()
+            .map(|f| load(&MotionSource::scenario(f), None, None).unwrap())
+            .filter(|l| l.set == ScenarioSet::Training)
+            .collect();
+        let committed = washout_cueing::CueingConfig::baseline().classical;
+        let base = evaluate(&training, &committed, 2).unwrap();
+        assert!(base.feasible(), "violation {}", base.violation);
+        for p in params() {
+            let now = p.get(&committed);
+            let i = p
+                .grid
+                .iter()
+                .position(|v| *v == now)
+                .unwrap_or_else(|| panic!("{} = {now} is not on its grid", p.name));
+            for j in [i.wrapping_sub(1), i + 1] {
+                let Some(&v) = p.grid.get(j) else { continue };
+                let mut c = committed.clone();
+                p.set(&mut c, v);
+                let e = evaluate(&training, &c, 2).unwrap();
+                let (jn, jc) = (e.objective(p.objective), base.objective(p.objective));
+                assert!(
+                    !e.feasible() || jn >= jc * (1.0 - TIE_TOLERANCE),
+                    "{} = {v}: objective {jn:.5} against {jc:.5} at {now}",
+                    p.name
+                );
+            }
+        }
+    }
+
     #[test]
     fn grids_hold_valid_values() {
         for p in params() {

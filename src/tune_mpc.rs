@@ -6,6 +6,7 @@
 //!
 //! | parameter | grid |
 //! | --- | --- |
+//! | `reduced_vestibular` (the prediction model: 1 = reduced, 0 = full order) | 1, 0 |
 //! | `weights.perceived_f` x and y | 0.5, 1, 2 |
 //! | `weights.position` x and y | 1, 2, 4 |
 //! | `weights.perceived_discount_s` | 0.5, 1 s |
@@ -37,6 +38,12 @@ pub struct MpcParam {
 /// The searched parameters in sweep order (module documentation).
 pub fn mpc_params() -> Vec<MpcParam> {
     vec![
+        MpcParam {
+            name: "reduced_vestibular",
+            grid: &[1.0, 0.0],
+            get: |c| if c.reduced_vestibular { 1.0 } else { 0.0 },
+            set: |c, v| c.reduced_vestibular = v != 0.0,
+        },
         MpcParam {
             name: "weights.perceived_f[0..2]",
             grid: &[0.5, 1.0, 2.0],

@@ -260,7 +260,7 @@ fn check_run(name: &str, profile: impl Fn(f64) -> VehicleMotion, seconds: f64) -
         assert!(rep.is_ok(), "{name}: tick {k}: {rep}");
         let speed = (p.jacobian_pose(&c.pose) * c.velocity).amax();
         assert!(
-            speed <= p.max_speed + 1e-6,
+            speed <= p.max_speed,
             "{name}: piston speed {speed} at tick {k}"
         );
         let fr = false_rate(&c.pose, &c.velocity, &v.angular_velocity);

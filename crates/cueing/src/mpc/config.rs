@@ -85,6 +85,10 @@ pub struct MpcConfig {
     pub reduced_vestibular: bool,
     /// Margin subtracted from both stroke ends for the linearised leg constraints, m.
     pub stroke_margin_m: f64,
+    /// Share of the platform's `max_speed` kept free in the linearised piston-speed constraints
+    /// (covers the linearisation error of the speeds: without it the true speeds exceeded the
+    /// limit by up to 0.02 %), in [0, 0.5).
+    pub speed_margin: f64,
     /// False rotation rate limit (platform rate beyond the vehicle's own), roll, pitch, yaw, deg/s.
     pub false_rate_limit_deg_s: [f64; 3],
     /// Tilt (roll and pitch) acceleration limit beyond the vehicle's own, deg/s².
@@ -129,6 +133,7 @@ impl Default for MpcConfig {
             steps: 6,
             reduced_vestibular: true,
             stroke_margin_m: 0.005,
+            speed_margin: 0.01,
             false_rate_limit_deg_s: [3.0, 3.0, 3.0],
             tilt_accel_limit_deg_s2: 5.0,
             yaw_accel_limit_deg_s2: 60.0,
@@ -173,6 +178,13 @@ impl MpcConfig {
                 "stroke_margin_m",
                 self.stroke_margin_m,
                 "must be >= 0",
+            ));
+        }
+        if !(self.speed_margin.is_finite() && (0.0..0.5).contains(&self.speed_margin)) {
+            return Err(cfg_err(
+                "speed_margin",
+                self.speed_margin,
+                "must lie in [0, 0.5)",
             ));
         }
         for v in self.false_rate_limit_deg_s {

@@ -233,7 +233,8 @@ impl MpcWashout {
             let lo: [f64; 6] = std::array::from_fn(|leg| vmin - vbar[leg] + jq[leg]);
             let hi: [f64; 6] = std::array::from_fn(|leg| vmax - vbar[leg] + jq[leg]);
             self.qp.set_stroke_bounds(j, &lo, &hi);
-            self.qp.set_piston_speed_limit(j, p.max_speed);
+            self.qp
+                .set_piston_speed_limit(j, p.max_speed * (1.0 - self.cfg.speed_margin));
             self.qp.set_pose_box(j, &box_lo, &box_hi);
             let y = &self.reference.steps()[j - 1];
             for a in 0..3 {
