@@ -83,6 +83,9 @@ pub struct MpcConfig {
     /// Use reduced-order vestibular models in the prediction (drop poles faster than 20 rad/s and
     /// adaptation pole–zero pairs slower than 0.05 rad/s, irrelevant over a 2 s horizon).
     pub reduced_vestibular: bool,
+    /// With `reduced_vestibular`: real poles faster than this (rad/s) are dropped (replaced by
+    /// their DC gain); `inf` keeps them all and cancels only the slow adaptation pairs.
+    pub reduced_fast_pole_rad_s: f64,
     /// Margin subtracted from both stroke ends for the linearised leg constraints, m.
     pub stroke_margin_m: f64,
     /// Share of the platform's `max_speed` kept free in the linearised piston-speed constraints
@@ -132,6 +135,7 @@ impl Default for MpcConfig {
             horizon_s: 2.0,
             steps: 6,
             reduced_vestibular: true,
+            reduced_fast_pole_rad_s: 20.0,
             stroke_margin_m: 0.005,
             speed_margin: 0.01,
             false_rate_limit_deg_s: [3.0, 3.0, 3.0],
@@ -178,6 +182,13 @@ impl MpcConfig {
                 "stroke_margin_m",
                 self.stroke_margin_m,
                 "must be >= 0",
+            ));
+        }
+        if !(self.reduced_fast_pole_rad_s > 0.0) {
+            return Err(cfg_err(
+                "reduced_fast_pole_rad_s",
+                self.reduced_fast_pole_rad_s,
+                "must be positive (inf keeps every fast pole)",
             ));
         }
         if !(self.speed_margin.is_finite() && (0.0..0.5).contains(&self.speed_margin)) {

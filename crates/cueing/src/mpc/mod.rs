@@ -70,8 +70,6 @@ pub const POSE_BOX_MARGIN_RAD: f64 = 1e-3 * (std::f64::consts::PI / 180.0) * 50.
 /// Tolerance of the false-rotation band when a move is checked, rad/s (0.005 deg/s: the QP
 /// meets its band to the solver's tolerance, about 1e-5 rad/s).
 pub const BAND_CHECK_TOLERANCE_RAD_S: f64 = 0.005 * std::f64::consts::PI / 180.0;
-/// Poles faster than this (rad/s) are dropped from the reduced vestibular prediction model.
-pub const REDUCED_FAST_POLE_RAD_S: f64 = 20.0;
 /// Pole–zero pairs slower than this (rad/s) are cancelled in the reduced prediction model.
 pub const REDUCED_SLOW_PAIR_RAD_S: f64 = 0.05;
 
@@ -425,7 +423,7 @@ fn prediction_model(cfg: &MpcConfig, platform: &Platform) -> Result<PredictionMo
     });
     if cfg.reduced_vestibular {
         for tf in tfs.iter_mut() {
-            *tf = reduce_tf(tf, REDUCED_FAST_POLE_RAD_S, REDUCED_SLOW_PAIR_RAD_S);
+            *tf = reduce_tf(tf, cfg.reduced_fast_pole_rad_s, REDUCED_SLOW_PAIR_RAD_S);
         }
     }
     Ok(PredictionModel::new(&platform.head, &tfs))
