@@ -695,6 +695,11 @@ fn mpc_main(scenarios: &[Loaded], args: &TuneArgs) -> Result<(), AppError> {
     );
     println!("[mpc]");
     println!("horizon_s = {:?}", c.horizon_s);
+    println!("reduced_vestibular = {}", c.reduced_vestibular);
+    println!(
+        "reduced_fast_pole_rad_s = {}",
+        fmt_tau(c.reduced_fast_pole_rad_s)
+    );
     println!(
         "reference_decay_s = [{}]",
         c.reference_decay_s

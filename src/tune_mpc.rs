@@ -6,10 +6,10 @@
 //!
 //! | parameter | grid |
 //! | --- | --- |
-//! | `reduced_vestibular` (the prediction model: 1 = reduced, 0 = full order) | 1, 0 |
-//! | `weights.perceived_f` x and y | 0.5, 1, 2 |
+//! | the prediction model: 1 = reduced (`reduced_vestibular`, fast poles cut at 20 rad/s), 2 = reduced without the fast-pole cut (`reduced_fast_pole_rad_s = inf`: the otoliths' 16 ms pole kept, only the slow adaptation pairs dropped), 0 = full order | 1, 2, 0 |
+//! | `weights.perceived_f` x and y | 0.5, 1, 2, 4, 8 |
 //! | `weights.position` x and y | 1, 2, 4 |
-//! | `weights.perceived_discount_s` | 0.5, 1 s |
+//! | `weights.perceived_discount_s` | 0.5, 1, 2 s |
 //! | `horizon_s` | 2, 3 s |
 //!
 //! (small grids: one candidate is a full MPC run over the training set, minutes on 2 cores).
@@ -39,14 +39,21 @@ pub struct MpcParam {
 pub fn mpc_params() -> Vec<MpcParam> {
     vec![
         MpcParam {
-            name: "reduced_vestibular",
-            grid: &[1.0, 0.0],
-            get: |c| if c.reduced_vestibular { 1.0 } else { 0.0 },
-            set: |c, v| c.reduced_vestibular = v != 0.0,
+            name: "prediction model",
+            grid: &[1.0, 2.0, 0.0],
+            get: |c| match (c.reduced_vestibular, c.reduced_fast_pole_rad_s.is_infinite()) {
+                (false, _) => 0.0,
+                (true, false) => 1.0,
+                (true, true) => 2.0,
+            },
+            set: |c, v| {
+                c.reduced_vestibular = v != 0.0;
+                c.reduced_fast_pole_rad_s = if v == 2.0 { f64::INFINITY } else { 20.0 };
+            },
         },
         MpcParam {
             name: "weights.perceived_f[0..2]",
-            grid: &[0.5, 1.0, 2.0],
+            grid: &[0.5, 1.0, 2.0, 4.0, 8.0],
             get: |c| c.weights.perceived_f[0],
             set: |c, v| c.weights.perceived_f[..2].fill(v),
         },
@@ -58,7 +65,7 @@ pub fn mpc_params() -> Vec<MpcParam> {
         },
         MpcParam {
             name: "weights.perceived_discount_s",
-            grid: &[0.5, 1.0],
+            grid: &[0.5, 1.0, 2.0],
             get: |c| c.weights.perceived_discount_s,
             set: |c, v| c.weights.perceived_discount_s = v,
         },
