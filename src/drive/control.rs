@@ -117,9 +117,61 @@ pub fn parse(line: &str) -> Result<Command, &'static str> {
 }
 
 /// A fixed-size text buffer implementing [`std::fmt::Write`] (overlong text is cut).
+#[derive(Clone, Copy)]
 struct LineBuf {
     buf: [u8; REPLY_MAX],
     len: usize,
+}
+
+/// A command's answer, `ok <text>` or `err <text>`, in a fixed buffer (no allocation): the drive
+/// formats it once and hands it to whichever interface sent the command (the control port or
+/// the operator console).
+#[derive(Clone, Copy)]
+pub struct Answer {
+    ok: bool,
+    text: LineBuf,
+}
+
+impl Default for Answer {
+    fn default() -> Self {
+        Answer {
+            ok: false,
+            text: LineBuf {
+                buf: [0; REPLY_MAX],
+                len: 0,
+            },
+        }
+    }
+}
+
+impl std::fmt::Debug for Answer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}", if self.ok { "ok" } else { "err" }, self.text())
+    }
+}
+
+impl Answer {
+    /// Set the answer (replacing any earlier one).
+    pub fn set(&mut self, ok: bool, text: std::fmt::Arguments<'_>) {
+        use std::fmt::Write as _;
+        self.ok = ok;
+        self.text.len = 0;
+        let _ = self.text.write_fmt(text);
+    }
+
+    /// `ok` or `err`.
+    pub fn ok(&self) -> bool {
+        self.ok
+    }
+
+    /// The text after `ok ` / `err ` (cut at a character boundary when overlong).
+    pub fn text(&self) -> &str {
+        let b = &self.text.buf[..self.text.len];
+        match std::str::from_utf8(b) {
+            Ok(s) => s,
+            Err(e) => std::str::from_utf8(&b[..e.valid_up_to()]).unwrap_or(""),
+        }
+    }
 }
 
 impl std::fmt::Write for LineBuf {
@@ -271,6 +323,11 @@ impl ControlServer {
                 }
             }
         }
+    }
+
+    /// Answer the current client with `answer` (one line).
+    pub fn answer(&mut self, answer: &Answer) {
+        self.reply(answer.ok(), format_args!("{}", answer.text()));
     }
 
     /// Answer the current client with one line, `ok <text>` or `err <text>`.

@@ -16,6 +16,7 @@
 //!
 //! Tracing: a `tick` span per tick at debug level, state changes at info, faults at warn/error,
 //! and a status line every `--status-every-s` (default 1 s) at info.
+pub mod console;
 pub mod control;
 pub mod input;
 pub mod rig_url;
@@ -39,7 +40,8 @@ use washout_sim::{load, MotionSource};
 
 use crate::args::FileArgs;
 use crate::run::AppError;
-use control::{Command, ControlServer};
+use console::{Console, ConsoleSetup};
+use control::{Answer, Command, ControlServer};
 use input::{Input, InputConfig, InputCounters, InputKey, InputSample, Replay, UdpInput};
 use rig_url::RigUrl;
 use timing::{deadline_after, seconds_option, Histogram, Pacer, LATE_FRACTION, MAX_OPTION_S};
@@ -104,6 +106,14 @@ pub struct DriveArgs {
     /// Interval of the status line, s.
     #[arg(long, default_value_t = 1.0)]
     pub status_every_s: f64,
+    /// Operator console: serve the web page on this address (`PORT` alone: 127.0.0.1:PORT);
+    /// off by default. A non-loopback address requires an access token.
+    #[arg(long, value_parser = console::parse_http_addr)]
+    pub http: Option<SocketAddr>,
+    /// The console's access token, from this file (mode 600); default: the environment
+    /// variable `WASHOUT_HTTP_TOKEN`, if set.
+    #[arg(long, requires = "http")]
+    pub http_token_file: Option<PathBuf>,
 }
 
 /// Everything a drive needs, opened.
@@ -114,6 +124,7 @@ pub struct Drive {
     rig_url: RigUrl,
     input: Input,
     control: Option<ControlServer>,
+    console: Option<Console>,
     period: Duration,
     duration_s: Option<f64>,
     engage_timeout: Duration,
@@ -181,6 +192,12 @@ pub struct DriveStats {
     pub max_stroke: f64,
     /// Vehicle input counters.
     pub input: InputCounters,
+    /// Tick rate over the last status window, Hz.
+    pub last_rate_hz: f64,
+    /// Lateness p99 over the last status window, µs.
+    pub last_late_p99_us: u64,
+    /// Cueing solve time p99 over the last status window, µs.
+    pub last_solve_p99_us: u64,
     window_lateness: Histogram,
     window_solve: Histogram,
     window_ticks: u64,
@@ -205,6 +222,9 @@ impl DriveStats {
             cue_errors: 0,
             max_stroke: 0.0,
             input: InputCounters::default(),
+            last_rate_hz: 0.0,
+            last_late_p99_us: 0,
+            last_solve_p99_us: 0,
             window_lateness: Histogram::new(range),
             window_solve: Histogram::new(range),
             window_ticks: 0,
@@ -329,6 +349,22 @@ impl Drive {
         )?;
         let rig = args.rig.open(&l.platform)?;
         let control = args.control.map(ControlServer::bind).transpose()?;
+        let console = match args.http {
+            Some(addr) => Some(Console::open(ConsoleSetup {
+                addr,
+                token_file: args.http_token_file.as_deref(),
+                platform: &l.platform,
+                config: &l.config,
+                dt,
+                mode: args.mode,
+                input_source: if args.udp_input.is_some() {
+                    "udp"
+                } else {
+                    "replay"
+                },
+            })?),
+            None => None,
+        };
         Ok(Drive {
             platform: l.platform,
             pipeline,
@@ -336,6 +372,7 @@ impl Drive {
             rig_url: args.rig.clone(),
             input,
             control,
+            console,
             period: Duration::from_secs_f64(dt),
             duration_s: args.duration_s,
             engage_timeout,
@@ -349,6 +386,11 @@ impl Drive {
     /// second: park at once and end).
     pub fn signal_counter(&self) -> Arc<AtomicUsize> {
         Arc::clone(&self.signals)
+    }
+
+    /// The operator console's address, when enabled.
+    pub fn console_addr(&self) -> Option<SocketAddr> {
+        self.console.as_ref().map(Console::local_addr)
     }
 
     /// The control port's address, when enabled.
@@ -401,6 +443,25 @@ impl Drive {
             if self.follow_rig(&mut st, &fb, now)? {
                 return Ok(());
             }
+            if let Some(c) = self.console.as_mut() {
+                c.publish(&console::TickView {
+                    phase: st.phase.name(),
+                    rig: fb.state,
+                    mode: self.pipeline.mode(),
+                    elapsed: now.saturating_duration_since(start),
+                    drive_s: stats.drive_ticks as f64 * dt,
+                    driving: st.phase == Phase::Driving,
+                    setpoint: &setpoint,
+                    feedback: &fb,
+                    vehicle: &st.sample.motion,
+                    input_stale: st.sample.stale,
+                    command: self.pipeline.last_command(),
+                    stats,
+                    supervisor: self.pipeline.supervisor().counters(),
+                    input: self.input.counters(),
+                    link: self.rig.link_counters(),
+                });
+            }
             stats.work.record(now.elapsed());
             if now >= st.next_status {
                 st.next_status += self.status_every;
@@ -428,11 +489,22 @@ impl Drive {
 
     /// Control commands: a few per tick at most.
     fn handle_commands(&mut self, st: &mut LoopState, now: Instant, stats: &DriveStats) {
+        let mut ans = Answer::default();
         for _ in 0..4 {
             let Some(cmd) = self.control.as_mut().and_then(ControlServer::poll) else {
                 break;
             };
-            st.phase = self.command(cmd, st.phase, now, stats, &mut st.quit_now);
+            st.phase = self.command(cmd, st.phase, now, stats, &mut st.quit_now, &mut ans);
+            if let Some(ctl) = self.control.as_mut() {
+                ctl.answer(&ans);
+            }
+        }
+        // The operator console's commands take the same path (one per tick at most).
+        if let Some((cmd, id)) = self.console.as_mut().and_then(Console::poll_command) {
+            st.phase = self.command(cmd, st.phase, now, stats, &mut st.quit_now, &mut ans);
+            if let Some(c) = self.console.as_mut() {
+                c.answer(id, &ans);
+            }
         }
     }
 
@@ -640,27 +712,25 @@ impl Drive {
         now: Instant,
         stats: &DriveStats,
         quit_now: &mut bool,
+        ans: &mut Answer,
     ) -> Phase {
-        let Some(ctl) = self.control.as_mut() else {
-            return phase;
-        };
         match cmd {
             Command::Mode(m) => match self.pipeline.switch(m) {
                 Ok(true) => {
                     tracing::info!(mode = %m, "cueing switched (bumpless)");
-                    ctl.reply(true, format_args!("mode {m}"));
+                    ans.set(true, format_args!("mode {m}"));
                 }
-                Ok(false) => ctl.reply(true, format_args!("mode {m} (already active)")),
+                Ok(false) => ans.set(true, format_args!("mode {m} (already active)")),
                 Err(e) => {
                     tracing::warn!(mode = %m, error = %e, "mode switch refused");
-                    ctl.reply(false, format_args!("cannot switch to {m}: {e}"));
+                    ans.set(false, format_args!("cannot switch to {m}: {e}"));
                 }
             },
             Command::Status => {
                 let c = self.pipeline.supervisor().counters();
                 let inp = self.input.counters();
                 let link = self.rig.link_counters().unwrap_or_default();
-                ctl.reply(
+                ans.set(
                     true,
                     format_args!(
                         "state={} rig={} mode={} t={:.2} ticks={} late={} late_p99_us={} fallbacks={} clamps={} rejected_inputs={} stale_ticks={} switches={} link_foreign={} link_lost={}",
@@ -684,33 +754,33 @@ impl Drive {
             Command::Park => match phase {
                 Phase::Driving | Phase::Engaging { .. } => {
                     tracing::info!("park requested");
-                    ctl.reply(true, format_args!("parking"));
+                    ans.set(true, format_args!("parking"));
                     let mut q = false;
                     return self.request_end(phase, now, After::Hold, &mut q);
                 }
-                Phase::Parked => ctl.reply(true, format_args!("parked already")),
-                _ => ctl.reply(true, format_args!("parking")),
+                Phase::Parked => ans.set(true, format_args!("parked already")),
+                _ => ans.set(true, format_args!("parking")),
             },
             Command::Engage => match phase {
                 Phase::Parked => match self.rig.engage() {
                     Ok(()) => {
                         tracing::info!("engage requested");
-                        ctl.reply(true, format_args!("engaging"));
+                        ans.set(true, format_args!("engaging"));
                         return Phase::Engaging { since: now };
                     }
-                    Err(e) => ctl.reply(false, format_args!("cannot engage: {e}")),
+                    Err(e) => ans.set(false, format_args!("cannot engage: {e}")),
                 },
                 Phase::Driving | Phase::Engaging { .. } => {
-                    ctl.reply(true, format_args!("engaged already"))
+                    ans.set(true, format_args!("engaged already"))
                 }
-                _ => ctl.reply(
+                _ => ans.set(
                     false,
                     format_args!("busy {}: engage once parked", phase.name()),
                 ),
             },
             Command::Quit => {
                 tracing::info!("quit requested");
-                ctl.reply(true, format_args!("quitting"));
+                ans.set(true, format_args!("quitting"));
                 return self.request_end(phase, now, After::Exit, quit_now);
             }
         }
@@ -746,6 +816,9 @@ impl Drive {
             track_err_mm = format_args!("{:.1}", 1e3 * self.tracking.worst_error()),
             "status"
         );
+        stats.last_rate_hz = stats.window_ticks as f64 / elapsed.max(1e-9);
+        stats.last_late_p99_us = stats.window_lateness.quantile(0.99).as_micros() as u64;
+        stats.last_solve_p99_us = stats.window_solve.quantile(0.99).as_micros() as u64;
         stats.window_lateness.clear();
         stats.window_solve.clear();
         stats.window_ticks = 0;
@@ -836,6 +909,19 @@ impl Drive {
             1e3 * self.tracking.worst_error(),
             1e3 * self.tracking.config().max_error
         );
+        if let Some(c) = self.console.as_ref().map(Console::counters) {
+            let n = |a: &std::sync::atomic::AtomicU64| a.load(Ordering::Relaxed);
+            println!(
+                "console: connections {} · event streams {} · frames {} · dropped clients {} · refused {} · commands {} · snapshots skipped {}",
+                n(&c.connections),
+                n(&c.streams),
+                n(&c.frames),
+                n(&c.dropped),
+                n(&c.refused),
+                n(&c.commands),
+                n(&c.skipped_publish)
+            );
+        }
         if let Some(c) = self.control.as_ref().map(ControlServer::counters) {
             println!(
                 "control: clients {} · commands {} · bad lines {} · refused busy {} · idle drops {}",
@@ -856,7 +942,14 @@ pub fn main(args: DriveArgs) -> Result<(), AppError> {
     if let Some(addr) = drive.control_addr() {
         tracing::info!(%addr, "control port listening");
     }
+    if let Some(addr) = drive.console_addr() {
+        tracing::info!(url = %format_args!("http://{addr}/"), "operator console listening");
+    }
     let (stats, result) = drive.run();
     drive.print_summary(&stats);
+    if let Some(c) = drive.console.as_mut() {
+        let reason = result.as_ref().err().map(ToString::to_string);
+        c.finish(reason.as_deref());
+    }
     result
 }

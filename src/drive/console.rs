@@ -1,0 +1,1061 @@
+//! The operator console of `washout drive --http ADDR`: a web page served from the binary.
+//!
+//! # Threads and the loop
+//!
+//! The control loop never waits for a browser. Each tick it fills a fixed-size [`Snapshot`]
+//! (a `Copy` struct, no allocation) and copies it into a mutex with `try_lock`: when a server
+//! thread holds the lock at that instant (it only copies the snapshot out) the tick's snapshot
+//! is skipped, the next tick publishes again. The server runs in its own threads: one accepts
+//! connections, one thread per connection (at most [`MAX_CONNECTIONS`]) reads the request and
+//! answers it. A Server-Sent-Events client (`GET /events`) gets the latest snapshot every
+//! [`FRAME_PERIOD`] (25 Hz) from its own thread; frames are never queued, so a slow client
+//! simply misses frames, and a client that stops reading blocks only its own thread until the
+//! write timeout ([`WRITE_TIMEOUT`]) disconnects it.
+//!
+//! Commands (`POST /cmd`, body one control-port command line such as `mode mpc`) are parsed by
+//! [`control::parse`](super::control::parse) and queued (capacity one: a second command while
+//! one is pending is refused busy); the loop takes at most one per tick and runs it through the
+//! same code as the control port (`Drive::command`: the supervisor is never bypassed), then
+//! posts its answer, which the request thread returns (`ok ...` / `err ...`).
+//!
+//! # Security
+//!
+//! * Without a token the server must bind a loopback address, requests must come from a
+//!   loopback peer and name a loopback `Host` (`127.0.0.1`, `localhost`, `[::1]`: a DNS name
+//!   rebound to 127.0.0.1 by a foreign page is refused).
+//! * With a token (`--http-token-file FILE`, mode 600, or the environment variable
+//!   `WASHOUT_HTTP_TOKEN`; at least 16 printable characters) every request must carry it: the
+//!   header `Authorization: Bearer TOKEN`, the cookie `washout_token` (set by opening
+//!   `/?token=TOKEN` once) or, for `GET /` only, the query `?token=TOKEN`. Binding a non-loopback
+//!   address requires a token.
+//! * A request with an `Origin` header must come from the page itself (`http://` + its `Host`),
+//!   and one marked `Sec-Fetch-Site: cross-site` is refused: another web site open in the same
+//!   browser can neither send a command nor read the stream. Commands are `POST` only.
+use std::io::{ErrorKind, Read, Write};
+use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+use washout_cueing::{CueingConfig, Mode, PlatformMotion, VehicleMotion};
+use washout_kinematics::{Platform, Pose, LEGS};
+use washout_perception::{false_rotation_rate, PerceptionTracker};
+use washout_rig::{Feedback, LinkCounters, RigState, Setpoint, SupervisorCounters};
+
+use super::control::{parse, Answer, Command};
+use super::input::InputCounters;
+use super::DriveStats;
+use crate::run::AppError;
+
+/// Interval between two frames of one event-stream client (25 Hz).
+pub const FRAME_PERIOD: Duration = Duration::from_millis(40);
+/// A client whose socket accepts no data for this long is disconnected.
+pub const WRITE_TIMEOUT: Duration = Duration::from_secs(2);
+/// A client must send its request headers within this time.
+pub const READ_TIMEOUT: Duration = Duration::from_secs(5);
+/// Connections served at once; more are answered 503 and closed.
+pub const MAX_CONNECTIONS: usize = 16;
+/// Longest wait of a command request for the loop's answer.
+pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(3);
+/// Largest request head (request line and headers), bytes.
+const HEAD_MAX: usize = 8192;
+/// Largest request body, bytes.
+const BODY_MAX: usize = 256;
+/// After the drive ends, the final state stays served this long (when a client is connected).
+pub const LINGER: Duration = Duration::from_millis(1500);
+/// Shortest access token, characters.
+pub const TOKEN_MIN: usize = 16;
+/// Name of the token's environment variable.
+pub const TOKEN_ENV: &str = "WASHOUT_HTTP_TOKEN";
+
+const PAGE_HTML: &str = include_str!("console/index.html");
+const PAGE_JS: &str = include_str!("console/console.js");
+const PAGE_CSS: &str = include_str!("console/console.css");
+
+/// Longest fault reason kept in a snapshot, bytes.
+const REASON_MAX: usize = 240;
+
+/// `--http` value: `ADDR:PORT`, or a port alone for the loopback address.
+pub fn parse_http_addr(s: &str) -> Result<SocketAddr, String> {
+    if let Ok(port) = s.parse::<u16>() {
+        return Ok(SocketAddr::from(([127, 0, 0, 1], port)));
+    }
+    s.parse::<SocketAddr>()
+        .map_err(|e| format!("{s:?}: expected ADDR:PORT or a port number ({e})"))
+}
+
+/// What the loop shows the console each tick (everything borrowed, nothing allocated).
+pub struct TickView<'a> {
+    /// Phase name (`engaging`, `driving`, `washing-out`, `parking`, `parked`).
+    pub phase: &'static str,
+    /// The base's state.
+    pub rig: RigState,
+    /// Active cueing mode.
+    pub mode: Mode,
+    /// Time since the drive started.
+    pub elapsed: Duration,
+    /// Driving time, s.
+    pub drive_s: f64,
+    /// The cueing pipeline is active this tick (the command below is this tick's).
+    pub driving: bool,
+    /// The setpoint sent.
+    pub setpoint: &'a Setpoint,
+    /// The base's feedback.
+    pub feedback: &'a Feedback,
+    /// The vehicle motion cued.
+    pub vehicle: &'a VehicleMotion,
+    /// The input is stale.
+    pub input_stale: bool,
+    /// The cueing algorithm's last platform command.
+    pub command: &'a PlatformMotion,
+    /// The drive's figures.
+    pub stats: &'a DriveStats,
+    /// The supervisor's counters.
+    pub supervisor: SupervisorCounters,
+    /// Vehicle input counters.
+    pub input: InputCounters,
+    /// Motion-base link counters (network backends).
+    pub link: Option<LinkCounters>,
+}
+
+/// The state published to the page, fixed size.
+#[derive(Debug, Clone, Copy)]
+pub struct Snapshot {
+    /// Publication counter.
+    pub seq: u64,
+    /// `engaging`, `driving`, ..., or `fault` / `ended` after the end.
+    pub phase: &'static str,
+    rig: RigState,
+    mode: Mode,
+    elapsed_s: f64,
+    drive_s: f64,
+    /// Upper joints in O1 for the measured pose (feedback), m.
+    upper: [[f64; 3]; LEGS],
+    pose: [f64; 6],
+    setpoint: [f64; LEGS],
+    feedback: [f64; LEGS],
+    pref_f: [f64; 3],
+    psim_f: [f64; 3],
+    false_rate_deg_s: f64,
+    rate_hz: f64,
+    late_p99_us: u64,
+    solve_p99_us: u64,
+    late: u64,
+    ticks: u64,
+    skipped: u64,
+    fallbacks: u64,
+    clamps: u64,
+    input_accepted: u64,
+    input_rejected: u64,
+    input_stale_ticks: u64,
+    input_stale: bool,
+    link: Option<LinkCounters>,
+    reason: [u8; REASON_MAX],
+    reason_len: usize,
+}
+
+impl Snapshot {
+    fn new(platform: &Platform, mode: Mode) -> Snapshot {
+        let pose = Pose::default();
+        let r = pose.rotation();
+        let o = pose.origin(platform.z0);
+        Snapshot {
+            seq: 0,
+            phase: "starting",
+            rig: RigState::Parked,
+            mode,
+            elapsed_s: 0.0,
+            drive_s: 0.0,
+            upper: std::array::from_fn(|i| (r * platform.top[i] + o).into()),
+            pose: [0.0; 6],
+            setpoint: [0.0; LEGS],
+            feedback: [0.0; LEGS],
+            pref_f: [0.0; 3],
+            psim_f: [0.0; 3],
+            false_rate_deg_s: 0.0,
+            rate_hz: 0.0,
+            late_p99_us: 0,
+            solve_p99_us: 0,
+            late: 0,
+            ticks: 0,
+            skipped: 0,
+            fallbacks: 0,
+            clamps: 0,
+            input_accepted: 0,
+            input_rejected: 0,
+            input_stale_ticks: 0,
+            input_stale: false,
+            link: None,
+            reason: [0; REASON_MAX],
+            reason_len: 0,
+        }
+    }
+
+    /// The fault reason (empty unless `phase == "fault"`).
+    pub fn reason(&self) -> &str {
+        let b = &self.reason[..self.reason_len];
+        std::str::from_utf8(b)
+            .or_else(|e| std::str::from_utf8(&b[..e.valid_up_to()]))
+            .unwrap_or("")
+    }
+
+    /// The snapshot as one JSON object (in the server's threads, never in the loop).
+    pub fn to_json(&self, input_source: &str) -> String {
+        let link = self.link.map(|l| {
+            serde_json::json!({
+                "sent": l.frames_sent, "responses": l.responses_ok, "lost": l.lost(),
+                "foreign": l.wrong_peer, "malformed": l.malformed(),
+            })
+        });
+        serde_json::json!({
+            "seq": self.seq,
+            "state": self.phase,
+            "rig": self.rig.to_string(),
+            "mode": self.mode.to_string(),
+            "elapsed_s": self.elapsed_s,
+            "drive_s": self.drive_s,
+            "reason": self.reason(),
+            "pose": self.pose,
+            "upper": self.upper,
+            "setpoint": self.setpoint,
+            "feedback": self.feedback,
+            "pref_f": self.pref_f,
+            "psim_f": self.psim_f,
+            "false_rate_deg_s": self.false_rate_deg_s,
+            "health": {
+                "rate_hz": self.rate_hz, "late_p99_us": self.late_p99_us,
+                "solve_p99_us": self.solve_p99_us, "late": self.late, "ticks": self.ticks,
+                "skipped": self.skipped, "fallbacks": self.fallbacks, "clamps": self.clamps,
+            },
+            "input": {
+                "source": input_source, "accepted": self.input_accepted,
+                "rejected": self.input_rejected, "stale_ticks": self.input_stale_ticks,
+                "stale": self.input_stale,
+            },
+            "link": link,
+        })
+        .to_string()
+    }
+}
+
+/// Counters of the console's server.
+#[derive(Debug, Default)]
+pub struct ConsoleCounters {
+    /// Connections accepted.
+    pub connections: AtomicU64,
+    /// Event-stream clients served.
+    pub streams: AtomicU64,
+    /// Frames sent to event-stream clients.
+    pub frames: AtomicU64,
+    /// Clients disconnected because they did not read (write timeout or error).
+    pub dropped: AtomicU64,
+    /// Requests refused (token, origin, host, peer, method, size).
+    pub refused: AtomicU64,
+    /// Commands passed to the loop.
+    pub commands: AtomicU64,
+    /// Snapshots skipped because a reader held the lock at that tick.
+    pub skipped_publish: AtomicU64,
+}
+
+/// State shared by the loop and the server threads.
+struct Shared {
+    snapshot: Mutex<Snapshot>,
+    answers: Mutex<[Option<(u64, Answer)>; 4]>,
+    answered: Condvar,
+    commands: SyncSender<(Command, u64)>,
+    next_id: AtomicU64,
+    /// One command from the console at a time (held by the request thread while it waits).
+    command_slot: Mutex<()>,
+    geometry: String,
+    input_source: &'static str,
+    token: Option<String>,
+    loopback_only: bool,
+    open: AtomicUsize,
+    closing: AtomicBool,
+    counters: ConsoleCounters,
+}
+
+/// What [`Console::open`] needs.
+pub struct ConsoleSetup<'a> {
+    /// Address to listen on.
+    pub addr: SocketAddr,
+    /// `--http-token-file`, if given.
+    pub token_file: Option<&'a Path>,
+    /// The platform.
+    pub platform: &'a Platform,
+    /// The controller configuration (perception model, false-rotation limit).
+    pub config: &'a CueingConfig,
+    /// Tick, s.
+    pub dt: f64,
+    /// Mode at start.
+    pub mode: Mode,
+    /// `replay` or `udp`.
+    pub input_source: &'static str,
+}
+
+/// The loop's side of the console (see the module documentation).
+pub struct Console {
+    shared: Arc<Shared>,
+    commands: Receiver<(Command, u64)>,
+    tracker: PerceptionTracker,
+    platform: Platform,
+    snap: Snapshot,
+    pose: Pose,
+    addr: SocketAddr,
+}
+
+/// Read the access token: `file` (mode 600, trailing white space dropped), else the
+/// environment variable [`TOKEN_ENV`]; `None` when neither is set.
+pub fn read_token(file: Option<&Path>) -> Result<Option<String>, AppError> {
+    let (text, origin) = match file {
+        Some(path) => {
+            let shown = path.display();
+            let meta =
+                std::fs::metadata(path).map_err(|e| format!("--http-token-file {shown}: {e}"))?;
+            if meta.len() > 4096 {
+                return Err(format!(
+                    "--http-token-file {shown}: {} bytes, longer than the 4096 accepted",
+                    meta.len()
+                )
+                .into());
+            }
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                let mode = meta.permissions().mode();
+                if mode & 0o077 != 0 {
+                    return Err(format!(
+                        "--http-token-file {shown}: readable by group or others (mode {:o}); `chmod 600` it",
+                        mode & 0o777
+                    )
+                    .into());
+                }
+            }
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("--http-token-file {shown}: {e}"))?;
+            (text, format!("--http-token-file {shown}"))
+        }
+        None => match std::env::var(TOKEN_ENV) {
+            Ok(t) => (t, TOKEN_ENV.to_string()),
+            Err(std::env::VarError::NotPresent) => return Ok(None),
+            Err(e) => return Err(format!("{TOKEN_ENV}: {e}").into()),
+        },
+    };
+    let token = text.trim_end().to_string();
+    if token.len() < TOKEN_MIN || !token.bytes().all(|b| b.is_ascii_graphic()) {
+        return Err(format!(
+            "{origin}: the token must be at least {TOKEN_MIN} printable ASCII characters without spaces (got {} characters)",
+            token.chars().count()
+        )
+        .into());
+    }
+    Ok(Some(token))
+}
+
+fn geometry_json(platform: &Platform, config: &CueingConfig, dt: f64) -> String {
+    let v3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
+    serde_json::json!({
+        "name": platform.name,
+        "base": platform.base.iter().map(v3).collect::<Vec<_>>(),
+        "z0": platform.z0,
+        "stroke_min": platform.stroke_min,
+        "stroke_max": platform.stroke_max,
+        "false_rate_limit_deg_s": config.mpc.false_rate_limit_deg_s.iter().copied().fold(f64::INFINITY, f64::min),
+        "rate_hz": 1.0 / dt,
+        "frame_period_ms": FRAME_PERIOD.as_millis() as u64,
+    })
+    .to_string()
+}
+
+impl Console {
+    /// Read the token, check the bind rule, listen, and start the server thread.
+    pub fn open(setup: ConsoleSetup<'_>) -> Result<Console, AppError> {
+        let token = read_token(setup.token_file)?;
+        if token.is_none() && !setup.addr.ip().is_loopback() {
+            return Err(format!(
+                "--http {}: serving beyond loopback requires an access token (--http-token-file FILE or {TOKEN_ENV})",
+                setup.addr
+            )
+            .into());
+        }
+        let listener = TcpListener::bind(setup.addr)
+            .map_err(|e| format!("--http {}: cannot listen: {e}", setup.addr))?;
+        let addr = listener
+            .local_addr()
+            .map_err(|e| format!("--http {}: {e}", setup.addr))?;
+        let mut tracker =
+            PerceptionTracker::new(&setup.config.perception, setup.dt, setup.platform.head)
+                .map_err(|e| format!("console perception model: {e}"))?;
+        let rest = VehicleMotion::at_rest();
+        tracker
+            .reset_steady(rest.specific_force, rest.angular_velocity, &Pose::default())
+            .map_err(|e| format!("console perception model: {e}"))?;
+        let (tx, rx) = sync_channel(1);
+        let snap = Snapshot::new(setup.platform, setup.mode);
+        let shared = Arc::new(Shared {
+            snapshot: Mutex::new(snap),
+            answers: Mutex::new([None; 4]),
+            answered: Condvar::new(),
+            commands: tx,
+            next_id: AtomicU64::new(1),
+            command_slot: Mutex::new(()),
+            geometry: geometry_json(setup.platform, setup.config, setup.dt),
+            input_source: setup.input_source,
+            loopback_only: token.is_none(),
+            token,
+            open: AtomicUsize::new(0),
+            closing: AtomicBool::new(false),
+            counters: ConsoleCounters::default(),
+        });
+        let server = Arc::clone(&shared);
+        std::thread::Builder::new()
+            .name("console-accept".into())
+            .spawn(move || accept_loop(listener, server))
+            .map_err(|e| format!("console thread: {e}"))?;
+        Ok(Console {
+            shared,
+            commands: rx,
+            tracker,
+            platform: setup.platform.clone(),
+            snap,
+            pose: Pose::default(),
+            addr,
+        })
+    }
+
+    /// The address served.
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The server's counters.
+    pub fn counters(&self) -> &ConsoleCounters {
+        &self.shared.counters
+    }
+
+    /// A command from the page, if one is waiting (never blocks).
+    pub fn poll_command(&mut self) -> Option<(Command, u64)> {
+        self.commands.try_recv().ok()
+    }
+
+    /// Post the loop's answer to command `id`.
+    pub fn answer(&mut self, id: u64, answer: &Answer) {
+        // Request threads hold this lock only to look at the slots.
+        if let Ok(mut slots) = self.shared.answers.lock() {
+            let i = (id % slots.len() as u64) as usize;
+            slots[i] = Some((id, *answer));
+        }
+        self.shared.answered.notify_all();
+    }
+
+    /// Fill this tick's snapshot and publish it if no reader holds the lock (see the module
+    /// documentation). Allocation-free.
+    pub fn publish(&mut self, v: &TickView<'_>) {
+        let s = &mut self.snap;
+        s.seq += 1;
+        s.phase = v.phase;
+        s.rig = v.rig;
+        s.mode = v.mode;
+        s.elapsed_s = v.elapsed.as_secs_f64();
+        s.drive_s = v.drive_s;
+        if let Some(p) = v.feedback.pose.filter(Pose::is_finite) {
+            self.pose = p;
+        }
+        let r = self.pose.rotation();
+        let o = self.pose.origin(self.platform.z0);
+        for i in 0..LEGS {
+            s.upper[i] = (r * self.platform.top[i] + o).into();
+            s.setpoint[i] = v.setpoint.displacement[i];
+            s.feedback[i] = v.feedback.displacement[i];
+        }
+        s.pose = self.pose.to_array();
+        // Perceived motion: the vehicle's, and the one felt in the cab for the cueing command
+        // (the platform held at neutral while not driving), as `washout run` evaluates it.
+        let neutral = PlatformMotion::neutral();
+        let c = if v.driving { v.command } else { &neutral };
+        let p = self.tracker.step(
+            v.vehicle.specific_force,
+            v.vehicle.angular_velocity,
+            &c.pose,
+            &c.velocity,
+            &c.acceleration,
+        );
+        s.pref_f = p.vehicle.f.into();
+        s.psim_f = p.simulator.f.into();
+        s.false_rate_deg_s =
+            false_rotation_rate(&p.felt.w.into(), &v.vehicle.angular_velocity.into()).to_degrees();
+        let st = v.stats;
+        s.rate_hz = st.last_rate_hz;
+        s.late_p99_us = st.last_late_p99_us;
+        s.solve_p99_us = st.last_solve_p99_us;
+        s.late = st.late;
+        s.ticks = st.ticks;
+        s.skipped = st.skipped;
+        s.fallbacks = st.fallbacks;
+        let c = v.supervisor;
+        s.clamps = c.stroke_clamped + c.speed_clamped + c.accel_clamped + c.braking_clamped;
+        s.input_accepted = v.input.accepted;
+        s.input_rejected = v.input.rejected();
+        s.input_stale_ticks = v.input.stale_ticks;
+        s.input_stale = v.input_stale;
+        s.link = v.link;
+        self.store();
+    }
+
+    fn store(&self) {
+        match self.shared.snapshot.try_lock() {
+            Ok(mut shown) => *shown = self.snap,
+            Err(_) => {
+                self.shared
+                    .counters
+                    .skipped_publish
+                    .fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// The drive has ended: publish the final state (`fault` with `error`, else `ended`), keep
+    /// it served for [`LINGER`] while a client is connected, then stop the event streams.
+    pub fn finish(&mut self, error: Option<&str>) {
+        self.snap.seq += 1;
+        match error {
+            Some(e) => {
+                self.snap.phase = "fault";
+                let n = floor_char_boundary(e, REASON_MAX);
+                self.snap.reason[..n].copy_from_slice(&e.as_bytes()[..n]);
+                self.snap.reason_len = n;
+            }
+            None => self.snap.phase = "ended",
+        }
+        if let Ok(mut shown) = self.shared.snapshot.lock() {
+            *shown = self.snap;
+        }
+        if self.shared.open.load(Ordering::Relaxed) > 0 {
+            std::thread::sleep(LINGER);
+        }
+        self.shared.closing.store(true, Ordering::Relaxed);
+    }
+}
+
+fn floor_char_boundary(s: &str, max: usize) -> usize {
+    if s.len() <= max {
+        return s.len();
+    }
+    (0..=max)
+        .rev()
+        .find(|&i| s.is_char_boundary(i))
+        .unwrap_or(0)
+}
+
+fn accept_loop(listener: TcpListener, shared: Arc<Shared>) {
+    for stream in listener.incoming() {
+        let Ok(stream) = stream else {
+            std::thread::sleep(Duration::from_millis(10));
+            continue;
+        };
+        shared.counters.connections.fetch_add(1, Ordering::Relaxed);
+        if shared.open.fetch_add(1, Ordering::AcqRel) >= MAX_CONNECTIONS {
+            shared.open.fetch_sub(1, Ordering::AcqRel);
+            let mut s = stream;
+            let _ = s.set_write_timeout(Some(Duration::from_millis(200)));
+            let _ = respond(&mut s, 503, "text/plain", b"too many connections\n", "");
+            continue;
+        }
+        let conn = Arc::clone(&shared);
+        let spawned = std::thread::Builder::new()
+            .name("console-client".into())
+            .spawn(move || {
+                let _ = serve(stream, &conn);
+                conn.open.fetch_sub(1, Ordering::AcqRel);
+            });
+        if spawned.is_err() {
+            shared.open.fetch_sub(1, Ordering::AcqRel);
+        }
+    }
+}
+
+/// A parsed request.
+#[derive(Debug)]
+pub struct Request {
+    /// `GET`, `POST`, ...
+    pub method: String,
+    /// The path without the query.
+    pub path: String,
+    /// The query (after `?`), if any.
+    pub query: Option<String>,
+    /// Headers, names in lower case.
+    pub headers: Vec<(String, String)>,
+    /// The body.
+    pub body: Vec<u8>,
+}
+
+impl Request {
+    /// The first header named `name` (lower case).
+    pub fn header(&self, name: &str) -> Option<&str> {
+        self.headers
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+/// Why a request could not be read: the status code and a message.
+type Refusal = (u16, &'static str);
+
+/// Read one request (head at most 8 KB, body at most 256 bytes).
+pub fn read_request(stream: &mut impl Read) -> Result<Request, Refusal> {
+    let mut buf = Vec::with_capacity(1024);
+    let mut chunk = [0u8; 1024];
+    let head_end = loop {
+        if let Some(i) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
+            break i;
+        }
+        if buf.len() > HEAD_MAX {
+            return Err((431, "request head too large"));
+        }
+        match stream.read(&mut chunk) {
+            Ok(0) => return Err((400, "connection closed")),
+            Ok(n) => buf.extend_from_slice(&chunk[..n]),
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(_) => return Err((408, "request timeout")),
+        }
+    };
+    let head = std::str::from_utf8(&buf[..head_end]).map_err(|_| (400, "head not UTF-8"))?;
+    let mut lines = head.split("\r\n");
+    let mut first = lines.next().unwrap_or("").split(' ');
+    let (Some(method), Some(target), Some(version)) = (first.next(), first.next(), first.next())
+    else {
+        return Err((400, "bad request line"));
+    };
+    if !version.starts_with("HTTP/1.") {
+        return Err((400, "HTTP/1.x only"));
+    }
+    let (path, query) = match target.split_once('?') {
+        Some((p, q)) => (p.to_string(), Some(q.to_string())),
+        None => (target.to_string(), None),
+    };
+    let mut headers = Vec::new();
+    for line in lines {
+        let Some((n, v)) = line.split_once(':') else {
+            return Err((400, "bad header"));
+        };
+        headers.push((n.trim().to_ascii_lowercase(), v.trim().to_string()));
+    }
+    let mut req = Request {
+        method: method.to_string(),
+        path,
+        query,
+        headers,
+        body: buf[head_end + 4..].to_vec(),
+    };
+    let len = match req.header("content-length") {
+        Some(v) => v
+            .parse::<usize>()
+            .map_err(|_| (400, "bad content-length"))?,
+        None => 0,
+    };
+    if len > BODY_MAX {
+        return Err((413, "body too large"));
+    }
+    while req.body.len() < len {
+        match stream.read(&mut chunk) {
+            Ok(0) => return Err((400, "body cut short")),
+            Ok(n) => req.body.extend_from_slice(&chunk[..n]),
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(_) => return Err((408, "request timeout")),
+        }
+    }
+    req.body.truncate(len);
+    Ok(req)
+}
+
+/// Compare without an early exit on the first difference.
+fn same(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
+}
+
+/// The token a request carries (header, cookie or, for `GET /`, the query).
+fn presented_token(req: &Request) -> Option<&str> {
+    if let Some(t) = req
+        .header("authorization")
+        .and_then(|v| v.strip_prefix("Bearer "))
+    {
+        return Some(t.trim());
+    }
+    if let Some(c) = req.header("cookie") {
+        for part in c.split(';') {
+            if let Some(t) = part.trim().strip_prefix("washout_token=") {
+                return Some(t);
+            }
+        }
+    }
+    if req.path == "/" {
+        if let Some(q) = &req.query {
+            return q.split('&').find_map(|kv| kv.strip_prefix("token="));
+        }
+    }
+    None
+}
+
+/// Is `host` (a `Host` header) a loopback name or address, with or without a port?
+pub fn loopback_host(host: &str) -> bool {
+    let name = if let Some(rest) = host.strip_prefix('[') {
+        rest.split(']').next().unwrap_or("")
+    } else {
+        host.rsplit_once(':').map_or(host, |(h, _)| h)
+    };
+    name.eq_ignore_ascii_case("localhost")
+        || name.parse::<IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+/// The access rules of the module documentation; `Err` gives the status and the reason.
+fn check_access(
+    req: &Request,
+    peer: Option<SocketAddr>,
+    token: Option<&str>,
+    loopback_only: bool,
+) -> Result<(), Refusal> {
+    let host = req.header("host").unwrap_or("");
+    if loopback_only {
+        if !peer.is_some_and(|p| p.ip().is_loopback()) {
+            return Err((403, "loopback clients only"));
+        }
+        if !loopback_host(host) {
+            return Err((403, "Host must be a loopback name or address"));
+        }
+    }
+    if let Some(origin) = req.header("origin") {
+        if origin != format!("http://{host}") {
+            return Err((403, "cross-origin request refused"));
+        }
+    }
+    if req.header("sec-fetch-site") == Some("cross-site") {
+        return Err((403, "cross-site request refused"));
+    }
+    if let Some(t) = token {
+        match presented_token(req) {
+            Some(p) if same(p.as_bytes(), t.as_bytes()) => {}
+            _ => return Err((401, "access token required")),
+        }
+    }
+    Ok(())
+}
+
+fn respond(
+    s: &mut TcpStream,
+    code: u16,
+    kind: &str,
+    body: &[u8],
+    extra: &str,
+) -> std::io::Result<()> {
+    let reason = match code {
+        200 => "OK",
+        400 => "Bad Request",
+        401 => "Unauthorized",
+        403 => "Forbidden",
+        404 => "Not Found",
+        405 => "Method Not Allowed",
+        408 => "Request Timeout",
+        409 => "Conflict",
+        413 => "Payload Too Large",
+        431 => "Request Header Fields Too Large",
+        503 => "Service Unavailable",
+        504 => "Gateway Timeout",
+        _ => "Error",
+    };
+    let head = format!(
+        "HTTP/1.1 {code} {reason}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\n\
+         Cache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nX-Frame-Options: DENY\r\n\
+         Content-Security-Policy: default-src 'none'; script-src 'self'; style-src 'self'; \
+         connect-src 'self'; img-src 'self'; frame-ancestors 'none'\r\n\
+         Referrer-Policy: no-referrer\r\n{extra}Connection: close\r\n\r\n",
+        body.len()
+    );
+    s.write_all(head.as_bytes())?;
+    s.write_all(body)?;
+    s.flush()
+}
+
+fn serve(mut stream: TcpStream, shared: &Shared) -> std::io::Result<()> {
+    stream.set_read_timeout(Some(READ_TIMEOUT))?;
+    stream.set_write_timeout(Some(WRITE_TIMEOUT))?;
+    let _ = stream.set_nodelay(true);
+    let peer = stream.peer_addr().ok();
+    let req = match read_request(&mut stream) {
+        Ok(r) => r,
+        Err((code, msg)) => {
+            shared.counters.refused.fetch_add(1, Ordering::Relaxed);
+            return respond(&mut stream, code, "text/plain", msg.as_bytes(), "");
+        }
+    };
+    if let Err((code, msg)) =
+        check_access(&req, peer, shared.token.as_deref(), shared.loopback_only)
+    {
+        shared.counters.refused.fetch_add(1, Ordering::Relaxed);
+        tracing::info!(?peer, path = %req.path, code, msg, "console request refused");
+        return respond(&mut stream, code, "text/plain", msg.as_bytes(), "");
+    }
+    let text = "text/plain; charset=utf-8";
+    match (req.method.as_str(), req.path.as_str()) {
+        ("GET", "/") => {
+            // Opened with ?token=...: keep it in a cookie for the page's own requests.
+            let cookie = match (&shared.token, req.query.is_some()) {
+                (Some(t), true) => {
+                    format!("Set-Cookie: washout_token={t}; HttpOnly; SameSite=Strict; Path=/\r\n")
+                }
+                _ => String::new(),
+            };
+            respond(
+                &mut stream,
+                200,
+                "text/html; charset=utf-8",
+                PAGE_HTML.as_bytes(),
+                &cookie,
+            )
+        }
+        ("GET", "/console.js") => respond(
+            &mut stream,
+            200,
+            "text/javascript; charset=utf-8",
+            PAGE_JS.as_bytes(),
+            "",
+        ),
+        ("GET", "/console.css") => respond(
+            &mut stream,
+            200,
+            "text/css; charset=utf-8",
+            PAGE_CSS.as_bytes(),
+            "",
+        ),
+        ("GET", "/geometry") => respond(
+            &mut stream,
+            200,
+            "application/json",
+            shared.geometry.as_bytes(),
+            "",
+        ),
+        ("GET", "/state") => {
+            let snap = shared.snapshot.lock().map(|s| *s).ok();
+            let json = snap.map_or_else(String::new, |s| s.to_json(shared.input_source));
+            respond(&mut stream, 200, "application/json", json.as_bytes(), "")
+        }
+        ("GET", "/events") => stream_events(stream, shared),
+        ("POST", "/cmd") => {
+            let (code, body) = run_command(&req.body, shared);
+            respond(&mut stream, code, text, body.as_bytes(), "")
+        }
+        (_, "/cmd") => respond(&mut stream, 405, text, b"POST only\n", "Allow: POST\r\n"),
+        ("GET", _) => respond(&mut stream, 404, text, b"not found\n", ""),
+        _ => respond(&mut stream, 405, text, b"GET or POST only\n", ""),
+    }
+}
+
+/// Queue one command for the loop and wait for its answer; returns the status and the body.
+fn run_command(body: &[u8], shared: &Shared) -> (u16, String) {
+    let Ok(line) = std::str::from_utf8(body) else {
+        return (400, "err not ASCII\n".into());
+    };
+    let cmd = match parse(line.trim()) {
+        Ok(c) => c,
+        Err(msg) => return (400, format!("err {msg}\n")),
+    };
+    let Ok(_one) = shared.command_slot.try_lock() else {
+        return (409, "err busy: another console command is pending\n".into());
+    };
+    let id = shared.next_id.fetch_add(1, Ordering::Relaxed);
+    match shared.commands.try_send((cmd, id)) {
+        Ok(()) => {}
+        Err(TrySendError::Full(_)) => {
+            return (409, "err busy: another console command is pending\n".into())
+        }
+        Err(TrySendError::Disconnected(_)) => return (503, "err the drive has ended\n".into()),
+    }
+    shared.counters.commands.fetch_add(1, Ordering::Relaxed);
+    let deadline = Instant::now() + ANSWER_TIMEOUT;
+    let Ok(mut slots) = shared.answers.lock() else {
+        return (503, "err console state poisoned\n".into());
+    };
+    loop {
+        let i = (id % slots.len() as u64) as usize;
+        if let Some((_, ans)) = slots[i].filter(|(got, _)| *got == id) {
+            slots[i] = None;
+            let word = if ans.ok() { "ok" } else { "err" };
+            return (200, format!("{word} {}\n", ans.text()));
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            return (504, "err no answer from the drive\n".into());
+        }
+        match shared.answered.wait_timeout(slots, deadline - now) {
+            Ok((s, _)) => slots = s,
+            Err(_) => return (503, "err console state poisoned\n".into()),
+        }
+    }
+}
+
+/// Server-Sent Events: the latest snapshot every [`FRAME_PERIOD`] until the client goes away,
+/// stops reading ([`WRITE_TIMEOUT`]) or the drive ends.
+fn stream_events(mut stream: TcpStream, shared: &Shared) -> std::io::Result<()> {
+    shared.counters.streams.fetch_add(1, Ordering::Relaxed);
+    let head = "HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-store\r\n\
+                X-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\nretry: 1000\n\n";
+    stream.write_all(head.as_bytes())?;
+    let mut last = u64::MAX;
+    let mut next = Instant::now();
+    loop {
+        let snap = match shared.snapshot.lock() {
+            Ok(s) => *s,
+            Err(_) => return Ok(()),
+        };
+        if snap.seq != last {
+            last = snap.seq;
+            let frame = format!("data: {}\n\n", snap.to_json(shared.input_source));
+            if let Err(e) = stream.write_all(frame.as_bytes()) {
+                shared.counters.dropped.fetch_add(1, Ordering::Relaxed);
+                return Err(e);
+            }
+            shared.counters.frames.fetch_add(1, Ordering::Relaxed);
+        }
+        if shared.closing.load(Ordering::Relaxed) {
+            return Ok(());
+        }
+        next += FRAME_PERIOD;
+        let now = Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        } else {
+            next = now;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn req(head: &str) -> Request {
+        read_request(&mut head.as_bytes()).unwrap()
+    }
+
+    #[test]
+    fn parses_a_request_with_a_body() {
+        let r = req(
+            "POST /cmd?x=1 HTTP/1.1\r\nHost: 127.0.0.1:8\r\nContent-Length: 8\r\n\r\nmode mpcEXTRA",
+        );
+        assert_eq!(r.method, "POST");
+        assert_eq!(r.path, "/cmd");
+        assert_eq!(r.query.as_deref(), Some("x=1"));
+        assert_eq!(r.header("host"), Some("127.0.0.1:8"));
+        assert_eq!(r.body, b"mode mpc");
+        let big = format!("GET / HTTP/1.1\r\nX: {}\r\n\r\n", "a".repeat(9000));
+        assert_eq!(read_request(&mut big.as_bytes()).unwrap_err().0, 431);
+        let body = "POST /cmd HTTP/1.1\r\nContent-Length: 9999\r\n\r\n";
+        assert_eq!(read_request(&mut body.as_bytes()).unwrap_err().0, 413);
+        assert_eq!(read_request(&mut &b"GET /\r\n\r\n"[..]).unwrap_err().0, 400);
+    }
+
+    #[test]
+    fn loopback_hosts() {
+        for h in [
+            "127.0.0.1:80",
+            "localhost:1",
+            "LOCALHOST",
+            "[::1]:9",
+            "127.1.2.3",
+        ] {
+            assert!(loopback_host(h), "{h}");
+        }
+        for h in [
+            "evil.example:80",
+            "10.0.0.1:80",
+            "[fe80::1]:80",
+            "",
+            "127.0.0.1.evil:80",
+        ] {
+            assert!(!loopback_host(h), "{h}");
+        }
+    }
+
+    #[test]
+    fn access_rules() {
+        let lo: Option<SocketAddr> = Some("127.0.0.1:5000".parse().unwrap());
+        let far: Option<SocketAddr> = Some("10.1.2.3:5000".parse().unwrap());
+        let get = req("GET /state HTTP/1.1\r\nHost: 127.0.0.1:8000\r\n\r\n");
+        // No token: loopback peers naming a loopback host only.
+        assert!(check_access(&get, lo, None, true).is_ok());
+        assert_eq!(check_access(&get, far, None, true).unwrap_err().0, 403);
+        let rebound = req("GET /state HTTP/1.1\r\nHost: attacker.example:8000\r\n\r\n");
+        assert_eq!(check_access(&rebound, lo, None, true).unwrap_err().0, 403);
+        // Cross-origin POST refused, same-origin accepted.
+        let foreign = req("POST /cmd HTTP/1.1\r\nHost: 127.0.0.1:8000\r\nOrigin: http://evil.example\r\nContent-Length: 4\r\n\r\npark");
+        assert_eq!(check_access(&foreign, lo, None, true).unwrap_err().0, 403);
+        let own = req("POST /cmd HTTP/1.1\r\nHost: 127.0.0.1:8000\r\nOrigin: http://127.0.0.1:8000\r\nContent-Length: 4\r\n\r\npark");
+        assert!(check_access(&own, lo, None, true).is_ok());
+        let site =
+            req("POST /cmd HTTP/1.1\r\nHost: 127.0.0.1:8000\r\nSec-Fetch-Site: cross-site\r\n\r\n");
+        assert_eq!(check_access(&site, lo, None, true).unwrap_err().0, 403);
+        // A token: required from every peer, by header, cookie or (for the page) the query.
+        let t = "0123456789abcdef";
+        let host = "Host: 192.168.1.5:8000\r\n";
+        let none = req(&format!("GET /state HTTP/1.1\r\n{host}\r\n"));
+        assert_eq!(check_access(&none, far, Some(t), false).unwrap_err().0, 401);
+        assert_eq!(check_access(&none, lo, Some(t), false).unwrap_err().0, 401);
+        let wrong = req(&format!(
+            "GET /state HTTP/1.1\r\n{host}Authorization: Bearer 0123456789abcdeX\r\n\r\n"
+        ));
+        assert_eq!(
+            check_access(&wrong, far, Some(t), false).unwrap_err().0,
+            401
+        );
+        for ok in [
+            format!("GET /state HTTP/1.1\r\n{host}Authorization: Bearer {t}\r\n\r\n"),
+            format!("GET /events HTTP/1.1\r\n{host}Cookie: a=b; washout_token={t}\r\n\r\n"),
+            format!("GET /?token={t} HTTP/1.1\r\n{host}\r\n"),
+        ] {
+            assert!(check_access(&req(&ok), far, Some(t), false).is_ok(), "{ok}");
+        }
+        // The query counts for the page only.
+        let q = req(&format!("GET /state?token={t} HTTP/1.1\r\n{host}\r\n"));
+        assert_eq!(check_access(&q, far, Some(t), false).unwrap_err().0, 401);
+    }
+
+    #[test]
+    fn http_addresses() {
+        assert_eq!(
+            parse_http_addr("8080").unwrap(),
+            "127.0.0.1:8080".parse::<SocketAddr>().unwrap()
+        );
+        assert_eq!(
+            parse_http_addr("0.0.0.0:9").unwrap(),
+            "0.0.0.0:9".parse::<SocketAddr>().unwrap()
+        );
+        assert!(parse_http_addr("localhost").is_err());
+    }
+
+    #[test]
+    fn tokens_are_checked() {
+        let dir = std::env::temp_dir().join(format!("washout-token-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("token");
+        std::fs::write(&f, "0123456789abcdef\n").unwrap();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o644)).unwrap();
+            let e = read_token(Some(&f)).unwrap_err().to_string();
+            assert!(e.contains("mode 644"), "{e}");
+            std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o600)).unwrap();
+        }
+        assert_eq!(
+            read_token(Some(&f)).unwrap().as_deref(),
+            Some("0123456789abcdef")
+        );
+        std::fs::write(&f, "short").unwrap();
+        let e = read_token(Some(&f)).unwrap_err().to_string();
+        assert!(e.contains("at least 16"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
