@@ -1101,3 +1101,361 @@ fn soak_with_fuzzed_input_control_abuse_and_link_faults() {
     assert!(growth_kb < 1024, "memory grew by {growth_kb} kB");
     check_recording(&csv, &platform);
 }
+
+// --- operator console (`--http`) --------------------------------------------------------------
+
+/// One HTTP/1.1 exchange over a fresh connection (`Connection: close`); returns the status code
+/// and the body (plain or chunked).
+fn http(
+    addr: SocketAddr,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: &str,
+) -> (u16, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    let mut req = format!("{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n");
+    for (k, v) in headers {
+        req.push_str(&format!("{k}: {v}\r\n"));
+    }
+    req.push_str(&format!("Content-Length: {}\r\n\r\n{body}", body.len()));
+    s.write_all(req.as_bytes()).unwrap();
+    // Read the head, then the body by its Content-Length (a server may keep the connection).
+    let mut raw = Vec::new();
+    let mut chunk = [0u8; 8192];
+    loop {
+        if let Some(i) = raw.windows(4).position(|w| w == b"\r\n\r\n") {
+            let head = String::from_utf8_lossy(&raw[..i]).to_ascii_lowercase();
+            let len = head
+                .lines()
+                .find_map(|l| l.strip_prefix("content-length:"))
+                .and_then(|v| v.trim().parse::<usize>().ok());
+            if len.is_some_and(|n| raw.len() >= i + 4 + n) {
+                break;
+            }
+        }
+        match s.read(&mut chunk) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => raw.extend_from_slice(&chunk[..n]),
+        }
+    }
+    let text = String::from_utf8_lossy(&raw).into_owned();
+    let (head, rest) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+    let code = head
+        .split(' ')
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or_else(|| panic!("no status in {head:?}"));
+    let body = if head
+        .to_ascii_lowercase()
+        .contains("transfer-encoding: chunked")
+    {
+        let mut out = String::new();
+        let mut r = rest;
+        while let Some((size, tail)) = r.split_once("\r\n") {
+            let n = usize::from_str_radix(size.trim(), 16).unwrap_or(0);
+            if n == 0 {
+                break;
+            }
+            out.push_str(&tail[..n]);
+            r = &tail[n + 2..];
+        }
+        out
+    } else {
+        rest.to_string()
+    };
+    (code, body)
+}
+
+/// A minimal W3C WebDriver client (chromedriver's JSON protocol).
+struct WebDriver {
+    addr: SocketAddr,
+    session: String,
+}
+
+impl WebDriver {
+    fn call(&self, method: &str, path: &str, body: serde_json::Value) -> serde_json::Value {
+        let path = format!("/session/{}{path}", self.session);
+        let b = if method == "GET" {
+            String::new()
+        } else {
+            body.to_string()
+        };
+        let (code, text) = http(
+            self.addr,
+            method,
+            &path,
+            &[("Content-Type", "application/json")],
+            &b,
+        );
+        let v: serde_json::Value =
+            serde_json::from_str(&text).unwrap_or_else(|e| panic!("webdriver {path}: {e}: {text}"));
+        assert_eq!(code, 200, "webdriver {method} {path}: {v}");
+        v["value"].clone()
+    }
+
+    fn script(&self, js: &str) -> serde_json::Value {
+        self.call(
+            "POST",
+            "/execute/sync",
+            serde_json::json!({"script": js, "args": []}),
+        )
+    }
+
+    fn text(&self, id: &str) -> String {
+        let js =
+            format!("const e = document.getElementById('{id}'); return e ? e.textContent : null;");
+        self.script(&js).as_str().unwrap_or("").to_string()
+    }
+
+    /// Wait until `#id`'s text satisfies `ok`.
+    fn wait_text(&self, id: &str, limit: Duration, ok: impl Fn(&str) -> bool) -> String {
+        let end = Instant::now() + limit;
+        loop {
+            let t = self.text(id);
+            if ok(&t) {
+                return t;
+            }
+            assert!(Instant::now() < end, "#{id} is {t:?} after {limit:?}");
+            thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    fn click(&self, css: &str) {
+        let e = self.call(
+            "POST",
+            "/element",
+            serde_json::json!({"using": "css selector", "value": css}),
+        );
+        let id = e
+            .as_object()
+            .and_then(|o| o.values().next())
+            .and_then(|v| v.as_str())
+            .unwrap_or_else(|| panic!("no element {css}: {e}"))
+            .to_string();
+        self.call(
+            "POST",
+            &format!("/element/{id}/click"),
+            serde_json::json!({}),
+        );
+    }
+
+    /// Accept the confirmation the last click opened; returns its text.
+    fn accept_confirm(&self) -> String {
+        let end = Instant::now() + Duration::from_secs(5);
+        loop {
+            let path = format!("/session/{}/alert/text", self.session);
+            let (code, text) = http(self.addr, "GET", &path, &[], "");
+            if code == 200 {
+                let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                self.call("POST", "/alert/accept", serde_json::json!({}));
+                return v["value"].as_str().unwrap_or("").to_string();
+            }
+            assert!(Instant::now() < end, "no confirmation dialog: {text}");
+            thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+/// Standard base64 (for the screenshot).
+fn base64_decode(s: &str) -> Vec<u8> {
+    let val = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        _ => panic!("not base64: {c}"),
+    };
+    let clean: Vec<u8> = s
+        .bytes()
+        .filter(|c| !c.is_ascii_whitespace() && *c != b'=')
+        .collect();
+    let mut out = Vec::with_capacity(clean.len() * 3 / 4);
+    for chunk in clean.chunks(4) {
+        let mut acc = 0u32;
+        for (i, &c) in chunk.iter().enumerate() {
+            acc |= (val(c) as u32) << (18 - 6 * i);
+        }
+        let bytes = acc.to_be_bytes();
+        out.extend_from_slice(&bytes[1..chunk.len()]);
+    }
+    out
+}
+
+#[test]
+fn base64_round_trip_of_known_strings() {
+    assert_eq!(base64_decode("TWFu"), b"Man");
+    assert_eq!(base64_decode("TWE="), b"Ma");
+    assert_eq!(base64_decode("TQ=="), b"M");
+    assert_eq!(base64_decode("aGVsbG8gd29ybGQ="), b"hello world");
+}
+
+/// The operator console in a real headless Chromium (Debian's `chromium` and `chromium-driver`):
+/// the page shows the drive's state and live values, "MPC" and "Park" (each confirmed) act on
+/// the drive, which the control port's `status` confirms, and a 1280x800 screenshot is written
+/// to `target/console.png`. Without Chromium the test says so and passes, except under CI.
+#[test]
+fn operator_console_in_a_headless_browser() {
+    let (chromium, driver) = (
+        Path::new("/usr/bin/chromium"),
+        Path::new("/usr/bin/chromedriver"),
+    );
+    if !chromium.exists() || !driver.exists() {
+        let msg = "operator console browser test: /usr/bin/chromium or /usr/bin/chromedriver missing (apt-get install chromium chromium-driver)";
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "{msg}");
+        eprintln!("skipped: {msg}");
+        return;
+    }
+    let platform_file = fast_platform_file("console");
+    let (web, ctl, wd) = (free_tcp_port(), free_tcp_port(), free_tcp_port());
+    let mut drive = DriveProc::start(
+        &[
+            "--rig",
+            "sim",
+            "--loop",
+            "--scenario",
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/problems/scenarios/multisine.toml"
+            ),
+            "--http",
+            &web.to_string(),
+            "--control",
+            &ctl.to_string(),
+        ],
+        &platform_file,
+    );
+    drive.wait_for("operator console listening", Duration::from_secs(20));
+    let mut chromedriver = Command::new(driver)
+        .arg(format!("--port={}", wd.port()))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let _kill = KillOnDrop(&mut chromedriver);
+    let end = Instant::now() + Duration::from_secs(10);
+    while TcpStream::connect(wd).is_err() {
+        assert!(Instant::now() < end, "chromedriver does not listen on {wd}");
+        thread::sleep(Duration::from_millis(50));
+    }
+    let caps = serde_json::json!({"capabilities": {"alwaysMatch": {
+        "browserName": "chrome",
+        "goog:chromeOptions": {"binary": chromium, "args": [
+            "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+            "--window-size=1280,800", "--hide-scrollbars"]}}}});
+    let (code, text) = http(
+        wd,
+        "POST",
+        "/session",
+        &[("Content-Type", "application/json")],
+        &caps.to_string(),
+    );
+    assert_eq!(code, 200, "new session: {text}");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let session = v["value"]["sessionId"].as_str().unwrap().to_string();
+    let b = WebDriver { addr: wd, session };
+    b.call(
+        "POST",
+        "/url",
+        serde_json::json!({"url": format!("http://{web}/")}),
+    );
+    // The state reaches "driving" and the live values move.
+    b.wait_text("state", Duration::from_secs(15), |t| t == "driving");
+    assert_eq!(b.text("mode"), "classical");
+    let (t0, legs0) = (b.text("elapsed"), b.text("leg1"));
+    b.wait_text("elapsed", Duration::from_secs(3), |t| t != t0);
+    b.wait_text("leg1", Duration::from_secs(5), |t| {
+        t != legs0 && t.ends_with('%')
+    });
+    b.wait_text("h-rate", Duration::from_secs(3), |t| {
+        t.starts_with("100.0 Hz") || t.starts_with("99.")
+    });
+    let polyline = b.script("return document.querySelectorAll('#chart-fx polyline').length");
+    assert_eq!(
+        polyline,
+        serde_json::json!(2),
+        "vehicle and simulator curves"
+    );
+    assert!(
+        b.script("return document.querySelector('#chart-fr line[id$=limit]') !== null")
+            == serde_json::json!(true)
+    );
+    // MPC, confirmed.
+    b.click("#btn-mpc");
+    let q = b.accept_confirm();
+    assert!(q.contains("MPC"), "{q}");
+    b.wait_text("answer", Duration::from_secs(5), |t| {
+        t == "mode mpc: ok mode mpc"
+    });
+    b.wait_text("mode", Duration::from_secs(2), |t| t == "mpc");
+    let mut stream = TcpStream::connect(ctl).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let mut reader = BufReader::new(stream.try_clone().unwrap());
+    let s = control(&mut stream, &mut reader, "status");
+    assert!(
+        s.starts_with("ok state=driving ")
+            && s.contains(" mode=mpc ")
+            && s.contains(" switches=1 "),
+        "{s}"
+    );
+    // Park, confirmed: the drive washes out and parks (and keeps running).
+    b.click("#btn-park");
+    let q = b.accept_confirm();
+    assert!(q.contains("park"), "{q}");
+    b.wait_text("answer", Duration::from_secs(5), |t| {
+        t == "park: ok parking"
+    });
+    let s = poll_state(&mut stream, &mut reader, "parked", Duration::from_secs(15));
+    assert!(s.contains("rig=parked") && s.contains(" mode=mpc "), "{s}");
+    b.wait_text("state", Duration::from_secs(3), |t| t == "parked");
+    // Screenshot of the page at 1280x800.
+    // The window includes the browser's frame: size it so that the page's viewport is 1280x800.
+    let rect = |w: i64, h: i64| {
+        b.call(
+            "POST",
+            "/window/rect",
+            serde_json::json!({"width": w, "height": h}),
+        );
+    };
+    rect(1280, 800);
+    let inner = b.script("return [window.innerWidth, window.innerHeight]");
+    let (iw, ih) = (inner[0].as_i64().unwrap(), inner[1].as_i64().unwrap());
+    rect(1280 + (1280 - iw), 800 + (800 - ih));
+    let png = base64_decode(
+        b.call("GET", "/screenshot", serde_json::json!({}))
+            .as_str()
+            .unwrap(),
+    );
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let (w, h) = (
+        u32::from_be_bytes(png[16..20].try_into().unwrap()),
+        u32::from_be_bytes(png[20..24].try_into().unwrap()),
+    );
+    let shot = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .parent()
+        .unwrap()
+        .join("console.png");
+    std::fs::write(&shot, &png).unwrap();
+    println!("wrote {} ({w}x{h})", shot.display());
+    assert_eq!((w, h), (1280, 800), "screenshot size");
+    let _ = http(wd, "DELETE", &format!("/session/{}", b.session), &[], "");
+    assert_eq!(control(&mut stream, &mut reader, "quit"), "ok quitting");
+    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    println!("{out}");
+    assert!(status.success(), "drive failed: {status}\n{err}");
+    assert!(out.contains("console: connections"), "{out}");
+    assert!(err.contains("park requested"), "{err}");
+}
+
+struct KillOnDrop<'a>(&'a mut Child);
+
+impl Drop for KillOnDrop<'_> {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
