@@ -1459,3 +1459,118 @@ impl Drop for KillOnDrop<'_> {
         let _ = self.0.wait();
     }
 }
+
+/// A non-loopback address of this machine, if it has one (found without sending anything).
+fn non_loopback_ip() -> Option<std::net::IpAddr> {
+    let s = UdpSocket::bind("0.0.0.0:0").ok()?;
+    s.connect("192.0.2.1:9").ok()?;
+    let ip = s.local_addr().ok()?.ip();
+    (!ip.is_loopback() && !ip.is_unspecified()).then_some(ip)
+}
+
+/// Serving beyond loopback: refused without a token; with `WASHOUT_HTTP_TOKEN` every request
+/// needs it (refused 401 without, accepted with), from loopback and, where the machine has a
+/// non-loopback address, from that address too.
+#[test]
+fn console_beyond_loopback_needs_the_token() {
+    let platform_file = fast_platform_file("token");
+    let port = free_tcp_port().port();
+    let any = format!("0.0.0.0:{port}");
+    let out = Command::new(EXE)
+        .args(["drive", "--rig", "sim", "--duration-s", "1", "--http", &any])
+        .arg("--platform")
+        .arg(&platform_file)
+        .env_remove("WASHOUT_HTTP_TOKEN")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains(&format!(
+            "--http {any}: serving beyond loopback requires an access token"
+        )),
+        "{err}"
+    );
+    let token = "s3cret-token-0123456789";
+    let mut child = Command::new(EXE)
+        .args([
+            "drive",
+            "--rig",
+            "sim",
+            "--loop",
+            "--duration-s",
+            "30",
+            "--http",
+            &any,
+        ])
+        .arg("--platform")
+        .arg(&platform_file)
+        .env("WASHOUT_HTTP_TOKEN", token)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let _kill = KillOnDrop(&mut child);
+    let local = SocketAddr::from(([127, 0, 0, 1], port));
+    let end = Instant::now() + Duration::from_secs(20);
+    while TcpStream::connect(local).is_err() {
+        assert!(Instant::now() < end, "the console does not listen");
+        thread::sleep(Duration::from_millis(50));
+    }
+    let bearer = format!("Bearer {token}");
+    let mut targets = vec![local];
+    match non_loopback_ip() {
+        Some(ip) => targets.push(SocketAddr::new(ip, port)),
+        None => eprintln!("no non-loopback address on this machine: checked over loopback only"),
+    }
+    for addr in targets {
+        let (code, body) = http(addr, "GET", "/state", &[], "");
+        assert_eq!(code, 401, "{addr} without the token: {body}");
+        let (code, _) = http(
+            addr,
+            "GET",
+            "/state",
+            &[("Authorization", "Bearer wrong-token-0123456789")],
+            "",
+        );
+        assert_eq!(code, 401, "{addr} with a wrong token");
+        let (code, body) = http(addr, "GET", "/state", &[("Authorization", &bearer)], "");
+        assert_eq!(code, 200, "{addr} with the token: {body}");
+        let v: serde_json::Value = serde_json::from_str(&body).unwrap();
+        assert!(
+            v["state"].is_string() && v["upper"].as_array().map(Vec::len) == Some(6),
+            "{v}"
+        );
+        // The page by its query sets the cookie the page's own requests then carry.
+        let (code, _) = http(addr, "GET", &format!("/?token={token}"), &[], "");
+        assert_eq!(code, 200);
+        let cookie = format!("washout_token={token}");
+        let (code, _) = http(addr, "GET", "/geometry", &[("Cookie", &cookie)], "");
+        assert_eq!(code, 200);
+        // A command without the token is refused; with it, run (status changes nothing).
+        let (code, _) = http(addr, "POST", "/cmd", &[], "status");
+        assert_eq!(code, 401);
+        let (code, body) = http(
+            addr,
+            "POST",
+            "/cmd",
+            &[("Authorization", &bearer)],
+            "status",
+        );
+        assert_eq!(code, 200, "{body}");
+        assert!(body.starts_with("ok state="), "{body}");
+        // Cross-origin, even with the token: refused.
+        let (code, _) = http(
+            addr,
+            "POST",
+            "/cmd",
+            &[
+                ("Authorization", &bearer),
+                ("Origin", "http://evil.example"),
+            ],
+            "park",
+        );
+        assert_eq!(code, 403);
+    }
+}
