@@ -14,8 +14,11 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use washout_cueing::Mode;
 use washout_scenario::ScenarioSet;
-pub use washout_sim::compare::{compare_runs, stem, CompareRow, CompareSetup};
+pub use washout_sim::compare::{
+    compare_runs, compare_runs_with_rows, stem, CompareRow, CompareSetup,
+};
 use washout_sim::Summary;
+use washout_sim::TickRecord;
 
 use crate::args::FileArgs;
 use crate::run::AppError;
@@ -41,6 +44,10 @@ pub struct CompareArgs {
     /// Also write the table as CSV (one line per run, same figures, SI units except `_deg_s`).
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Also write a self-contained HTML report: the table and each scenario's plots (perceived
+    /// specific force of every mode, stroke used, false rotation).
+    #[arg(long)]
+    pub html: Option<PathBuf>,
     /// Runs at once (1 = sequential: undisturbed compute times).
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
@@ -170,6 +177,18 @@ pub fn run_all(
     setup: &CompareSetup<'_>,
     progress: bool,
 ) -> Result<Vec<CompareRow>, AppError> {
+    let runs = run_all_kept(files, modes, setup, progress, false)?;
+    Ok(runs.into_iter().map(|(r, _)| r).collect())
+}
+
+/// [`run_all`], with each run's time series when `keep_rows`.
+pub fn run_all_kept(
+    files: &[PathBuf],
+    modes: &[Mode],
+    setup: &CompareSetup<'_>,
+    progress: bool,
+    keep_rows: bool,
+) -> Result<Vec<(CompareRow, Vec<TickRecord>)>, AppError> {
     let bar = if progress && std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new((files.len() * modes.len()) as u64);
         if let Ok(style) =
@@ -185,7 +204,12 @@ pub fn run_all(
         bar.set_message(format!("{} {mode}", stem(file)));
         bar.inc(1);
     };
-    let rows = compare_runs(files, modes, setup, &done);
+    let rows = if keep_rows {
+        compare_runs_with_rows(files, modes, setup, &done)
+    } else {
+        compare_runs(files, modes, setup, &done)
+            .map(|r| r.into_iter().map(|r| (r, Vec::new())).collect())
+    };
     bar.finish_and_clear();
     Ok(rows?)
 }
@@ -312,6 +336,12 @@ fn line(name: &str, mode: &str, g: &Figures, change: Option<[Option<f64>; 2]>) -
 
 /// The comparison table (plain text, aligned columns) with a legend of the units.
 pub fn format_table(rows: &[CompareRow]) -> String {
+    let (lines, n_runs) = table_lines(rows);
+    render(&lines, n_runs)
+}
+
+/// The table's lines: one per run, then the mean lines (from `n_runs` on).
+fn table_lines(rows: &[CompareRow]) -> (Vec<Line>, usize) {
     let classical = |file: &str| {
         rows.iter()
             .find(|r| r.file == file && r.summary.mode == Mode::Classical.to_string())
@@ -331,7 +361,7 @@ pub fn format_table(rows: &[CompareRow]) -> String {
     }
     let n_runs = lines.len();
     lines.extend(mean_lines(rows));
-    render(&lines, n_runs)
+    (lines, n_runs)
 }
 
 /// The mean rows: per set (`mean` alone when every run is in one set, else `mean-training` and
@@ -379,6 +409,17 @@ fn mean_lines(rows: &[CompareRow]) -> Vec<Line> {
     lines
 }
 
+/// The legend of the table's columns.
+const LEGEND: &str =
+        "rmse_f: perceived specific force RMSE, m/s²; corr: Pearson correlation of perceived f \
+         (- = a constant signal); rmse_w: perceived angular velocity RMSE roll/pitch/yaw, deg/s;\n\
+         stroke%: largest stroke fraction used; viol: ticks outside the stroke; false_w: largest \
+         false rotation rate, deg/s; fallbk: MPC fallback ticks; p99_us: 99th percentile tick time;\n\
+         lag: cross-correlation lag of the simulator's perceived f behind the vehicle's, s; exc%: share of ticks \
+         with a perceived f error above [perception] error_threshold;\n\
+         dfx%/dfy%: MPC rmse_f change vs classical (negative = better; - = no classical cue). mean rows: means per set \
+         (training, validation), counts (viol, fallbk) summed.\n";
+
 /// The table text: header, run lines, a rule, the mean lines, the legend.
 fn render(lines: &[Line], n_runs: usize) -> String {
     let mut width = HEADER.map(str::len);
@@ -413,16 +454,7 @@ fn render(lines: &[Line], n_runs: usize) -> String {
         }
         fmt_row(&mut out, &l.cells);
     }
-    out.push_str(
-        "rmse_f: perceived specific force RMSE, m/s²; corr: Pearson correlation of perceived f \
-         (- = a constant signal); rmse_w: perceived angular velocity RMSE roll/pitch/yaw, deg/s;\n\
-         stroke%: largest stroke fraction used; viol: ticks outside the stroke; false_w: largest \
-         false rotation rate, deg/s; fallbk: MPC fallback ticks; p99_us: 99th percentile tick time;\n\
-         lag: cross-correlation lag of the simulator's perceived f behind the vehicle's, s; exc%: share of ticks \
-         with a perceived f error above [perception] error_threshold;\n\
-         dfx%/dfy%: MPC rmse_f change vs classical (negative = better; - = no classical cue). mean rows: means per set \
-         (training, validation), counts (viol, fallbk) summed.\n",
-    );
+    out.push_str(LEGEND);
     out
 }
 
@@ -469,6 +501,34 @@ pub fn write_csv(path: &Path, rows: &[CompareRow]) -> Result<(), AppError> {
     std::fs::write(path, s).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
 }
 
+/// The HTML report of a comparison: the table and, per scenario, its plots from the runs'
+/// time series (`series[i]` of `rows[i]`).
+pub fn write_html(
+    path: &Path,
+    rows: &[CompareRow],
+    series: &[Vec<TickRecord>],
+) -> Result<(), AppError> {
+    let (lines, n_runs) = table_lines(rows);
+    let table: Vec<Vec<String>> = lines.into_iter().map(|l| l.cells).collect();
+    let mut figures = Vec::new();
+    let mut seen: Vec<&str> = Vec::new();
+    for r in rows {
+        if seen.contains(&r.file.as_str()) {
+            continue;
+        }
+        seen.push(&r.file);
+        let runs: Vec<(&str, &[TickRecord])> = rows
+            .iter()
+            .zip(series)
+            .filter(|(o, _)| o.file == r.file)
+            .map(|(o, s)| (o.summary.mode.as_str(), s.as_slice()))
+            .collect();
+        let title = format!("{} ({})", r.file, r.summary.scenario);
+        figures.push((title, crate::plot::compare_figures(&r.file, &runs)?));
+    }
+    crate::report::write_compare_report(path, &HEADER, &table, n_runs, LEGEND, &figures)
+}
+
 /// `washout compare`.
 pub fn main(args: CompareArgs) -> Result<(), AppError> {
     if args.modes.is_empty() {
@@ -484,8 +544,13 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
         jobs: args.jobs,
         preview: args.preview,
     };
-    let rows = run_all(&files, &args.modes, &setup, true)?;
+    let kept = run_all_kept(&files, &args.modes, &setup, true, args.html.is_some())?;
+    let (rows, series): (Vec<CompareRow>, Vec<Vec<TickRecord>>) = kept.into_iter().unzip();
     print!("{}", format_table(&rows));
+    if let Some(p) = &args.html {
+        write_html(p, &rows, &series)?;
+        println!("wrote {}", p.display());
+    }
     if args.preview_share {
         let oracle_setup = CompareSetup {
             preview: true,

@@ -11,6 +11,7 @@ pub mod error;
 #[cfg(test)]
 mod fuzz;
 pub mod plot;
+pub mod report;
 pub mod run;
 pub mod tune;
 pub mod tune_mpc;

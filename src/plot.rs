@@ -119,7 +119,25 @@ fn draw_err(path: &Path, e: impl std::fmt::Display) -> AppError {
 
 /// Draw `panels` stacked vertically into an SVG file, with a figure title.
 fn figure(path: &Path, title: &str, t_max: f64, panels: &[Panel]) -> Result<(), AppError> {
-    let root = SVGBackend::new(path, SIZE).into_drawing_area();
+    let svg = figure_svg(path, title, t_max, panels)?;
+    std::fs::write(path, svg).map_err(|e| AppError::io("write", path, e))
+}
+
+/// Draw `panels` stacked vertically into SVG text (`path` names the figure in errors).
+fn figure_svg(path: &Path, title: &str, t_max: f64, panels: &[Panel]) -> Result<String, AppError> {
+    let mut svg = String::new();
+    draw_figure(&mut svg, path, title, t_max, panels)?;
+    Ok(svg)
+}
+
+fn draw_figure(
+    svg: &mut String,
+    path: &Path,
+    title: &str,
+    t_max: f64,
+    panels: &[Panel],
+) -> Result<(), AppError> {
+    let root = SVGBackend::with_string(svg, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
     let root = root
         .titled(title, ("sans-serif", 26))
@@ -342,6 +360,94 @@ fn pose_plot(out: &Path, s: &Series<'_>) -> Result<(), AppError> {
             },
         ],
     )
+}
+
+/// The figures of one scenario in a comparison (`washout compare --html`): the perceived
+/// specific force x, y, z of the vehicle against the simulator in every mode, and the largest
+/// stroke fraction and the false rotation rate of every mode. SVG text, `runs` as (mode, rows).
+pub fn compare_figures(
+    scenario: &str,
+    runs: &[(&str, &[TickRecord])],
+) -> Result<Vec<String>, AppError> {
+    let Some((_, first)) = runs.iter().find(|(_, r)| !r.is_empty()) else {
+        return Ok(Vec::new());
+    };
+    let series: Vec<(&str, Series<'_>)> = runs
+        .iter()
+        .map(|(m, rows)| {
+            let t: Vec<f64> = rows.iter().map(|r| r.t).collect();
+            let t_max = t.last().copied().unwrap_or(1.0);
+            (*m, Series { rows, t, t_max })
+        })
+        .collect();
+    let t_max = series.iter().map(|(_, s)| s.t_max).fold(0.0, f64::max);
+    let vehicle = Series {
+        rows: first,
+        t: first.iter().map(|r| r.t).collect(),
+        t_max,
+    };
+    let f: [(Column, Column); 3] = [
+        (|r| r.pref_fx, |r| r.psim_fx),
+        (|r| r.pref_fy, |r| r.psim_fy),
+        (|r| r.pref_fz, |r| r.psim_fz),
+    ];
+    let panels: Vec<Panel> = ["x (surge)", "y (sway)", "z (heave)"]
+        .iter()
+        .zip(f)
+        .map(|(axis, (veh, sim))| {
+            let mut curves = vec![vehicle.curve("vehicle", veh, 1.0, 0)];
+            for (i, (m, s)) in series.iter().enumerate() {
+                curves.push(s.curve(&format!("simulator, {m}"), sim, 1.0, i + 1));
+            }
+            Panel {
+                title: format!("axis {axis}"),
+                y_label: "perceived f, m/s²".into(),
+                curves,
+            }
+        })
+        .collect();
+    let name = Path::new(scenario);
+    let perceived = figure_svg(
+        name,
+        &format!("{scenario}: perceived specific force, vehicle vs simulator"),
+        t_max,
+        &panels,
+    )?;
+    let per_mode = |column: Column, scale: f64| -> Vec<Curve> {
+        series
+            .iter()
+            .enumerate()
+            .map(|(i, (m, s))| s.curve(m, column, scale, i + 1))
+            .collect()
+    };
+    let limits = figure_svg(
+        name,
+        &format!("{scenario}: stroke used and false rotation"),
+        t_max,
+        &[
+            Panel {
+                title: "largest stroke fraction of any leg (100 % = a stroke limit)".into(),
+                y_label: "stroke used, %".into(),
+                curves: per_mode(|r| r.max_stroke_fraction, 100.0),
+            },
+            Panel {
+                title: "false rotation rate (platform rate beyond the vehicle's)".into(),
+                y_label: "false rate, deg/s".into(),
+                curves: per_mode(|r| r.false_rate_deg_s, 1.0),
+            },
+        ],
+    )?;
+    Ok(vec![perceived, limits])
+}
+
+/// An SVG document as an element to inline in HTML: without the XML declaration and the
+/// namespace attribute (implied inside HTML), so the page names no URL at all.
+pub fn inline_svg(svg: &str) -> String {
+    let body = match svg.find("<svg") {
+        Some(i) => &svg[i..],
+        None => svg,
+    };
+    body.replacen(" xmlns=\"http://www.w3.org/2000/svg\"", "", 1)
 }
 
 #[cfg(test)]

@@ -124,7 +124,8 @@ pub fn slug(name: &str) -> String {
     }
 }
 
-/// Write `timeseries.csv`, `summary.json` and the plots into `out`.
+/// Write `timeseries.csv`, `summary.json`, the plots and `report.html` (the summary and the
+/// plots in one self-contained page) into `out`.
 pub fn write_outputs(
     out: &Path,
     res: &SimResult,
@@ -145,7 +146,7 @@ pub fn write_outputs(
     if plots {
         crate::plot::write_plots(out, &res.rows, platform)?;
     }
-    Ok(())
+    crate::report::write_run_report(out, &res.summary)
 }
 
 fn print_summary(res: &SimResult) {

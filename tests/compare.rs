@@ -29,6 +29,7 @@ fn compare_prints_one_table_with_both_modes() {
     let b = scenario(&dir, "tiny-sway.toml", "ay", -0.8);
     let json = dir.join("all.json");
     let csv = dir.join("all.csv");
+    let html = dir.join("report.html");
     let o = Command::new(env!("CARGO_BIN_EXE_washout"))
         .args([
             "compare",
@@ -39,6 +40,8 @@ fn compare_prints_one_table_with_both_modes() {
         .arg(&json)
         .arg("--csv")
         .arg(&csv)
+        .arg("--html")
+        .arg(&html)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -97,6 +100,34 @@ fn compare_prints_one_table_with_both_modes() {
     let c = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(c.lines().count(), 5);
     assert!(c.starts_with("file,scenario,mode,"));
+    // HTML: the same table (each run's printed cells in one row), both scenarios' plots, and no
+    // URL of any kind (self-contained).
+    let h = std::fs::read_to_string(&html).unwrap();
+    assert!(h.starts_with("<!DOCTYPE html>"));
+    for l in out
+        .lines()
+        .filter(|l| l.starts_with("tiny-") || l.starts_with("mean "))
+    {
+        let cells: Vec<&str> = l.split_whitespace().collect();
+        let row = format!(
+            "<td class=\"l\">{}</td><td class=\"l\">{}</td>",
+            cells[0], cells[1]
+        );
+        let at = h.find(&row).unwrap_or_else(|| panic!("no row {row}"));
+        let tr = &h[at..at + h[at..].find("</tr>").unwrap()];
+        for c in &cells[2..] {
+            assert!(tr.contains(&format!(">{c}</td>")), "{c} missing in {tr}");
+        }
+    }
+    for scenario in ["tiny-surge (tiny ax)", "tiny-sway (tiny ay)"] {
+        assert!(h.contains(&format!("<h2>{scenario}</h2>")), "{scenario}");
+    }
+    assert_eq!(h.matches("<svg").count(), 4, "two figures per scenario");
+    assert!(h.contains("simulator, classical") && h.contains("simulator, mpc"));
+    assert!(
+        !h.contains("http:") && !h.contains("https:") && !h.contains("src="),
+        "external reference"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -150,6 +150,53 @@ fn assert_svg(path: &Path) {
     assert!(s.contains("<polyline"), "{} has no curve", path.display());
 }
 
+/// `report.html`: every figure of `summary.json` in its table, the four plots inlined (the same
+/// SVG elements as the files), and no URL of any kind.
+fn assert_report(out: &Path) {
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "rmse_perceived_f",
+        "max_stroke_fraction",
+        "fallbacks",
+        "scenario",
+    ] {
+        let v = &summary[key];
+        let shown = match v {
+            serde_json::Value::Array(a) => a
+                .iter()
+                .map(|x| {
+                    if x.is_null() {
+                        "-".to_string()
+                    } else {
+                        x.to_string()
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join(", "),
+            serde_json::Value::String(s) => s.clone(),
+            x => x.to_string(),
+        };
+        let row = format!("<th class=\"l\">{key}</th><td class=\"l\">{shown}</td>");
+        assert!(html.contains(&row), "no {row} in report.html");
+    }
+    for plot in ["perceived_f", "perceived_w", "strokes", "pose"] {
+        let svg = std::fs::read_to_string(out.join(format!("{plot}.svg"))).unwrap();
+        let polylines = svg.matches("<polyline").count();
+        let at = html
+            .find(&format!("<figure id=\"{plot}\">"))
+            .unwrap_or_else(|| panic!("{plot}"));
+        let fig = &html[at..at + html[at..].find("</figure>").unwrap()];
+        assert_eq!(
+            fig.matches("<polyline").count(),
+            polylines,
+            "{plot}: the same curves"
+        );
+    }
+    assert!(!html.contains("http:") && !html.contains("https:") && !html.contains("src="));
+}
+
 #[test]
 fn run_writes_consistent_outputs_for_both_modes() {
     let dir = temp_dir("modes");
@@ -175,6 +222,7 @@ fn run_writes_consistent_outputs_for_both_modes() {
         );
         let csv = Csv::read(&out.join("timeseries.csv"));
         assert_eq!(csv.header, DOCUMENTED, "{mode}: column names and order");
+        assert_report(&out);
         // 3 s at 100 Hz: ticks at 0, 0.01, ..., 3.0.
         assert_eq!(csv.rows.len(), 301, "{mode}");
         for r in &csv.rows {
@@ -333,6 +381,8 @@ fn no_plots_skips_the_svg_files() {
     assert!(o.status.success());
     assert!(out.join("timeseries.csv").is_file());
     assert!(!out.join("strokes.svg").exists());
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("max_stroke_fraction") && !html.contains("<svg"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

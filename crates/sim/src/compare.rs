@@ -9,6 +9,7 @@ use crate::closed_loop::{simulate, SimError, SimOptions};
 use crate::load::{load, LoadError, MotionSource};
 use crate::metrics::Summary;
 use crate::parallel::map_in_order;
+use crate::record::TickRecord;
 
 /// One run of a comparison.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -73,10 +74,31 @@ pub fn compare_runs(
     setup: &CompareSetup<'_>,
     done: &(dyn Fn(&Path, Mode) + Sync),
 ) -> Result<Vec<CompareRow>, CompareError> {
+    let runs = runs(files, modes, setup, false, done)?;
+    Ok(runs.into_iter().map(|(row, _)| row).collect())
+}
+
+/// [`compare_runs`], each run with its time series (for plots; memory grows with the library).
+pub fn compare_runs_with_rows(
+    files: &[PathBuf],
+    modes: &[Mode],
+    setup: &CompareSetup<'_>,
+    done: &(dyn Fn(&Path, Mode) + Sync),
+) -> Result<Vec<(CompareRow, Vec<TickRecord>)>, CompareError> {
+    runs(files, modes, setup, true, done)
+}
+
+fn runs(
+    files: &[PathBuf],
+    modes: &[Mode],
+    setup: &CompareSetup<'_>,
+    keep_rows: bool,
+    done: &(dyn Fn(&Path, Mode) + Sync),
+) -> Result<Vec<(CompareRow, Vec<TickRecord>)>, CompareError> {
     let work: Vec<(usize, usize)> = (0..files.len())
         .flat_map(|s| (0..modes.len()).map(move |m| (s, m)))
         .collect();
-    let one = |&(s, m): &(usize, usize)| -> Result<CompareRow, CompareError> {
+    let one = |&(s, m): &(usize, usize)| -> Result<(CompareRow, Vec<TickRecord>), CompareError> {
         let (file, mode) = (&files[s], modes[m]);
         let mut l = load(&MotionSource::scenario(file), setup.platform, setup.config).map_err(
             |source| CompareError::Load {
@@ -89,6 +111,7 @@ pub fn compare_runs(
         }
         let opts = SimOptions {
             preview: setup.preview,
+            keep_rows,
             ..SimOptions::default()
         };
         let res =
@@ -99,11 +122,12 @@ pub fn compare_runs(
                     source: Box::new(source),
                 }
             })?;
-        Ok(CompareRow {
+        let row = CompareRow {
             file: stem(file),
             set: l.set,
             summary: res.summary,
-        })
+        };
+        Ok((row, res.rows))
     };
     let finished = |i: usize| {
         let (s, m) = work[i];
