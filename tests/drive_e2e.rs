@@ -1574,3 +1574,80 @@ fn console_beyond_loopback_needs_the_token() {
         assert_eq!(code, 403);
     }
 }
+
+/// Three event-stream clients on the console, one stalled (sends its request, never reads):
+/// the two readers still get every frame at 25 Hz, the stalled one is disconnected once its
+/// socket buffers are full, the drive keeps its schedule and ends normally. (The lateness
+/// against a drive without a browser is measured by `tests/scripts/console_load.sh`; a shared CI
+/// machine is too noisy to assert it.)
+#[test]
+fn a_stalled_console_client_drops_frames_not_ticks() {
+    let platform_file = fast_platform_file("stall");
+    let web = free_tcp_port();
+    let mut drive = DriveProc::start(
+        &[
+            "--rig",
+            "sim",
+            "--loop",
+            "--duration-s",
+            "11",
+            "--http",
+            &web.to_string(),
+        ],
+        &platform_file,
+    );
+    drive.wait_for("operator console listening", Duration::from_secs(20));
+    let request = format!("GET /events HTTP/1.1\r\nHost: {web}\r\n\r\n");
+    let mut stalled = TcpStream::connect(web).unwrap();
+    stalled.write_all(request.as_bytes()).unwrap();
+    let readers: Vec<JoinHandle<(usize, f64)>> = (0..2)
+        .map(|_| {
+            let request = request.clone();
+            thread::spawn(move || {
+                let mut s = TcpStream::connect(web).unwrap();
+                s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+                s.write_all(request.as_bytes()).unwrap();
+                let (mut frames, mut first, mut last) = (0usize, None, Instant::now());
+                for line in BufReader::new(s).lines().map_while(Result::ok) {
+                    if let Some(json) = line.strip_prefix("data: ") {
+                        let v: serde_json::Value = serde_json::from_str(json).unwrap();
+                        if v["state"] == "driving" {
+                            frames += 1;
+                            first.get_or_insert_with(Instant::now);
+                            last = Instant::now();
+                        }
+                    }
+                }
+                let span = first.map_or(0.0, |f| (last - f).as_secs_f64());
+                (frames, span)
+            })
+        })
+        .collect();
+    let (status, out, err) = drive.finish(Duration::from_secs(40));
+    drop(stalled);
+    println!("{out}");
+    assert!(status.success(), "drive failed: {status}\n{err}");
+    for r in readers {
+        let (frames, span) = r.join().unwrap();
+        let hz = (frames as f64 - 1.0) / span;
+        assert!(
+            span > 9.0 && hz >= 20.0,
+            "{frames} frames over {span:.1} s ({hz:.1} Hz)"
+        );
+    }
+    let console = out.lines().find(|l| l.starts_with("console:")).unwrap();
+    assert!(console.contains("event streams 3 "), "{console}");
+    assert!(
+        console.contains("dropped clients 1 "),
+        "the stalled client: {console}"
+    );
+    // The loop kept its schedule: 11 s of driving at 100 Hz, no deadline skipped by the
+    // hundred (a generous bound for a shared machine).
+    let skipped: f64 = out
+        .lines()
+        .find(|l| l.starts_with("timing:"))
+        .and_then(|l| l.split("skipped ").nth(1))
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap();
+    assert!(skipped < 100.0, "{out}");
+}

@@ -10,7 +10,9 @@
 //! answers it. A Server-Sent-Events client (`GET /events`) gets the latest snapshot every
 //! [`FRAME_PERIOD`] (25 Hz) from its own thread; frames are never queued, so a slow client
 //! simply misses frames, and a client that stops reading blocks only its own thread until the
-//! write timeout ([`WRITE_TIMEOUT`]) disconnects it.
+//! write timeout ([`WRITE_TIMEOUT`]) disconnects it (once the socket's buffers are full, a few
+//! seconds: [`STREAM_SNDBUF`]).
+//! The server threads run at the lowest priority (nice 19, Linux), below the loop's thread.
 //!
 //! Commands (`POST /cmd`, body one control-port command line such as `mode mpc`) are parsed by
 //! [`control::parse`](super::control::parse) and queued (capacity one: a second command while
@@ -60,6 +62,10 @@ pub const READ_TIMEOUT: Duration = Duration::from_secs(5);
 pub const MAX_CONNECTIONS: usize = 16;
 /// Longest wait of a command request for the loop's answer.
 pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(3);
+/// Send buffer of an event stream, bytes (the kernel doubles it): with the never-growing
+/// receive buffer of a client that does not read (about 128 KB), a stalled client is blocked
+/// after some 200 KB, 6 to 8 s of frames, and dropped [`WRITE_TIMEOUT`] later.
+pub const STREAM_SNDBUF: i32 = 32 * 1024;
 /// Largest request head (request line and headers), bytes.
 const HEAD_MAX: usize = 8192;
 /// Largest request body, bytes.
@@ -550,7 +556,43 @@ fn floor_char_boundary(s: &str, max: usize) -> usize {
         .unwrap_or(0)
 }
 
+/// Give the calling (server) thread the lowest scheduling priority (nice 19; Linux only), so
+/// that on a busy CPU the loop thread is served first.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: two system calls on the calling thread, with no pointers involved.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        libc::setpriority(libc::PRIO_PROCESS, tid, 19);
+    }
+}
+
+/// Bound the kernel's send buffer of an event stream ([`STREAM_SNDBUF`]; Linux only; no
+/// autotuning then), so that a client that stops reading fills it within seconds and is then
+/// disconnected by the write timeout.
+fn bound_send_buffer(stream: &TcpStream) {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        let size: libc::c_int = STREAM_SNDBUF;
+        // SAFETY: `size` outlives the call and its length is passed with it; the descriptor is
+        // the open socket borrowed from `stream`.
+        unsafe {
+            libc::setsockopt(
+                stream.as_raw_fd(),
+                libc::SOL_SOCKET,
+                libc::SO_SNDBUF,
+                (&size as *const libc::c_int).cast(),
+                std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+            );
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = stream;
+}
+
 fn accept_loop(listener: TcpListener, shared: Arc<Shared>) {
+    lower_priority();
     for stream in listener.incoming() {
         let Ok(stream) = stream else {
             std::thread::sleep(Duration::from_millis(10));
@@ -568,6 +610,7 @@ fn accept_loop(listener: TcpListener, shared: Arc<Shared>) {
         let spawned = std::thread::Builder::new()
             .name("console-client".into())
             .spawn(move || {
+                lower_priority();
                 let _ = serve(stream, &conn);
                 conn.open.fetch_sub(1, Ordering::AcqRel);
             });
@@ -900,6 +943,7 @@ fn run_command(body: &[u8], shared: &Shared) -> (u16, String) {
 /// stops reading ([`WRITE_TIMEOUT`]) or the drive ends.
 fn stream_events(mut stream: TcpStream, shared: &Shared) -> std::io::Result<()> {
     shared.counters.streams.fetch_add(1, Ordering::Relaxed);
+    bound_send_buffer(&stream);
     let head = "HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-store\r\n\
                 X-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\nretry: 1000\n\n";
     stream.write_all(head.as_bytes())?;
