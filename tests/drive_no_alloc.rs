@@ -173,3 +173,95 @@ fn input_control_and_timing_do_not_allocate() {
     assert!(line.starts_with("ok ticks=7 p99_us="), "{line}");
     assert!(input.counters().accepted >= 2);
 }
+
+/// The operator console's per-tick hook (perception models, the snapshot, its publication)
+/// allocates nothing, also while a client streams the snapshots from its own thread.
+#[test]
+fn console_publication_does_not_allocate() {
+    use washout::drive::console::{Console, ConsoleSetup, TickView};
+    use washout::drive::DriveStats;
+    use washout_rig::{Faults, Feedback, RigState, Setpoint, SupervisorCounters};
+    let platform = Platform::default_ifv();
+    let cfg = CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "default").unwrap();
+    let mut console = Console::open(ConsoleSetup {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        token_file: None,
+        platform: &platform,
+        config: &cfg,
+        dt: 0.01,
+        mode: Mode::Classical,
+        input_source: "replay",
+    })
+    .unwrap();
+    let addr = console.local_addr();
+    let mut client = TcpStream::connect(addr).unwrap();
+    client
+        .write_all(format!("GET /events HTTP/1.1\r\nHost: {addr}\r\n\r\n").as_bytes())
+        .unwrap();
+    client
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let mut reader = BufReader::new(client);
+    let stats = DriveStats::new(Instant::now());
+    let mut p = Pipeline::new(
+        &platform,
+        &cfg,
+        Mode::Classical,
+        0.01,
+        SupervisorConfig::default(),
+    )
+    .unwrap();
+    p.start(&vehicle(0)).unwrap();
+    let mut tick = |k: usize, console: &mut Console| {
+        let v = vehicle(k);
+        let out = p.step(&v);
+        let sp: Setpoint = out.setpoint;
+        let fb = Feedback {
+            state: RigState::Engaged,
+            displacement: sp.displacement,
+            pose: Some(out.command.pose),
+            faults: Faults::default(),
+            fresh: true,
+        };
+        console.publish(&TickView {
+            phase: "driving",
+            rig: RigState::Engaged,
+            mode: Mode::Classical,
+            elapsed: Duration::from_millis(10 * k as u64),
+            drive_s: 0.01 * k as f64,
+            driving: true,
+            setpoint: &sp,
+            feedback: &fb,
+            vehicle: &v,
+            input_stale: false,
+            command: p.last_command(),
+            stats: &stats,
+            supervisor: SupervisorCounters::default(),
+            input: Default::default(),
+            link: None,
+        });
+    };
+    for k in 0..50 {
+        tick(k, &mut console);
+    }
+    let mut published = 0;
+    let n = allocations(|| {
+        for k in 50..150 {
+            let t0 = Instant::now();
+            tick(k, &mut console);
+            published += 1;
+            while t0.elapsed() < Duration::from_millis(1) {}
+        }
+    });
+    assert_eq!(published, 100);
+    // The pipeline's own step is counted too: the classical one allocates nothing.
+    assert_eq!(n, 0, "{n} allocations in 100 published ticks");
+    // The client saw the stream.
+    let mut line = String::new();
+    let end = Instant::now() + Duration::from_secs(5);
+    while !line.starts_with("data: ") && Instant::now() < end {
+        line.clear();
+        reader.read_line(&mut line).unwrap();
+    }
+    assert!(line.contains("\"state\":\"driving\""), "{line}");
+}

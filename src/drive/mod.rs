@@ -208,7 +208,8 @@ pub struct DriveStats {
 }
 
 impl DriveStats {
-    fn new(now: Instant) -> DriveStats {
+    /// Empty figures, the status window starting at `now`.
+    pub fn new(now: Instant) -> DriveStats {
         let range = Duration::from_millis(100);
         DriveStats {
             ticks: 0,
