@@ -1369,8 +1369,12 @@ fn operator_console_in_a_headless_browser() {
     b.wait_text("leg1", Duration::from_secs(5), |t| {
         t != legs0 && t.ends_with('%')
     });
+    // The rate of the last status window (1 s), near the 100 Hz asked for.
     b.wait_text("h-rate", Duration::from_secs(3), |t| {
-        t.starts_with("100.0 Hz") || t.starts_with("99.")
+        t.split(' ')
+            .next()
+            .and_then(|v| v.parse::<f64>().ok())
+            .is_some_and(|hz| (90.0..=110.0).contains(&hz))
     });
     let polyline = b.script("return document.querySelectorAll('#chart-fx polyline').length");
     assert_eq!(

@@ -666,6 +666,9 @@ pub fn read_request(stream: &mut impl Read) -> Result<Request, Refusal> {
             Err(_) => return Err((408, "request timeout")),
         }
     };
+    if head_end > HEAD_MAX {
+        return Err((431, "request head too large"));
+    }
     let head = std::str::from_utf8(&buf[..head_end]).map_err(|_| (400, "head not UTF-8"))?;
     let mut lines = head.split("\r\n");
     let mut first = lines.next().unwrap_or("").split(' ');
