@@ -16,6 +16,7 @@
 //! below neutral, to keep the tests short.
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::sync::mpsc;
@@ -1328,13 +1329,15 @@ fn operator_console_in_a_headless_browser() {
         &platform_file,
     );
     drive.wait_for("operator console listening", Duration::from_secs(20));
-    let mut chromedriver = Command::new(driver)
+    // In a process group of its own, with the browsers it starts: ended as a group at the end.
+    let chromedriver = Command::new(driver)
         .arg(format!("--port={}", wd.port()))
+        .process_group(0)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let _kill = KillOnDrop(&mut chromedriver);
+    let _group = ProcessGroup(chromedriver);
     let end = Instant::now() + Duration::from_secs(10);
     while TcpStream::connect(wd).is_err() {
         assert!(Instant::now() < end, "chromedriver does not listen on {wd}");
@@ -1446,13 +1449,29 @@ fn operator_console_in_a_headless_browser() {
     std::fs::write(&shot, &png).unwrap();
     println!("wrote {} ({w}x{h})", shot.display());
     assert_eq!((w, h), (1280, 800), "screenshot size");
-    let _ = http(wd, "DELETE", &format!("/session/{}", b.session), &[], "");
+    let (code, _) = http(wd, "DELETE", &format!("/session/{}", b.session), &[], "");
+    assert_eq!(code, 200, "session closed");
     assert_eq!(control(&mut stream, &mut reader, "quit"), "ok quitting");
     let (status, out, err) = drive.finish(Duration::from_secs(30));
     println!("{out}");
     assert!(status.success(), "drive failed: {status}\n{err}");
     assert!(out.contains("console: connections"), "{out}");
     assert!(err.contains("park requested"), "{err}");
+}
+
+/// A child leading its own process group; on drop the whole group gets SIGTERM, then SIGKILL.
+struct ProcessGroup(Child);
+
+impl Drop for ProcessGroup {
+    fn drop(&mut self) {
+        let group = -(self.0.id() as i32);
+        // SAFETY: kill(2) on the process group this test created (its leader is our child).
+        unsafe { libc::kill(group, libc::SIGTERM) };
+        let _ = wait_timeout(&mut self.0, Duration::from_secs(2));
+        thread::sleep(Duration::from_millis(300));
+        unsafe { libc::kill(group, libc::SIGKILL) };
+        let _ = self.0.wait();
+    }
 }
 
 struct KillOnDrop<'a>(&'a mut Child);
