@@ -8,11 +8,14 @@
 #      4 KB receive buffer, sends its request and never reads; python3).
 # The drive's server threads share the pinned CPU with the loop (worst case).
 #
-#   tests/scripts/console_load.sh [BINARY] [SECONDS] [CPU]
-# defaults: target/release/washout, 60, 1.
+# ROUNDS > 1 repeats the three, interleaved, so that a change of the machine's load spreads
+# over all three.
+#
+#   tests/scripts/console_load.sh [BINARY] [SECONDS] [CPU] [ROUNDS]
+# defaults: target/release/washout, 60, 1, 1.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-bin=${1:-target/release/washout} secs=${2:-60} cpu=${3:-1}
+bin=${1:-target/release/washout} secs=${2:-60} cpu=${3:-1} rounds=${4:-1}
 work=$(mktemp -d)
 pids=()
 trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; rm -rf "$work"' EXIT
@@ -23,13 +26,15 @@ drive() { # name, extra args...
     > "$work/$name.out"
 }
 echo "uptime before: $(uptime)"
+for round in $(seq "$rounds"); do
+echo "round $round: $(uptime)"
 drive none
 drive idle --http "$port"
 drive clients --http "$port" &
 dpid=$!
 for _ in $(seq 100); do curl -s -o /dev/null "http://127.0.0.1:$port/geometry" && break; sleep 0.1; done
 for i in 1 2; do
-  curl -s -N "http://127.0.0.1:$port/events" > "$work/reader$i.txt" &
+  curl -s -N "http://127.0.0.1:$port/events" > "$work/reader$i.txt.$round" &
   pids+=($!)
 done
 python3 - "$port" <<'PY' &
@@ -43,11 +48,14 @@ time.sleep(10_000)  # never reads
 PY
 pids+=($!)
 wait "$dpid"
-echo "uptime after:  $(uptime)"
+for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+pids=()
 for name in none idle clients; do
   echo "== $name"
-  grep -E '^(timing|tick work|cueing|console):' "$work/$name.out"
+  grep -E '^(timing|cueing|console):' "$work/$name.out"
 done
 for i in 1 2; do
-  echo "reader $i received $(grep -c '^data: ' "$work/reader$i.txt") frames in ${secs} s of driving"
+  echo "reader $i received $(grep -c '^data: ' "$work/reader$i.txt.$round") frames"
 done
+done
+echo "uptime after:  $(uptime)"
