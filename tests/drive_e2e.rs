@@ -1674,3 +1674,59 @@ fn a_stalled_console_client_drops_frames_not_ticks() {
         .unwrap();
     assert!(skipped < 100.0, "{out}");
 }
+
+/// A drive that ends in a fault shows `fault` with its reason on the console's stream (kept
+/// served briefly after the end): here the simulated base (2 s engage) against a 0.5 s engage
+/// timeout.
+#[test]
+fn console_shows_a_fault_with_its_reason() {
+    let web = free_tcp_port();
+    let mut child = Command::new(EXE)
+        .args([
+            "drive",
+            "--rig",
+            "sim",
+            "--engage-timeout-s",
+            "0.5",
+            "--http",
+            &web.to_string(),
+        ])
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let _kill = KillOnDrop(&mut child);
+    let end = Instant::now() + Duration::from_secs(20);
+    let mut s = loop {
+        if let Ok(s) = TcpStream::connect(web) {
+            break s;
+        }
+        assert!(Instant::now() < end, "the console does not listen");
+        thread::sleep(Duration::from_millis(20));
+    };
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    s.write_all(format!("GET /events HTTP/1.1\r\nHost: {web}\r\n\r\n").as_bytes())
+        .unwrap();
+    let mut states = Vec::new();
+    for line in BufReader::new(s).lines().map_while(Result::ok) {
+        if let Some(json) = line.strip_prefix("data: ") {
+            let v: serde_json::Value = serde_json::from_str(json).unwrap();
+            let state = v["state"].as_str().unwrap().to_string();
+            if states.last() != Some(&state) {
+                states.push(state.clone());
+            }
+            if state == "fault" {
+                let reason = v["reason"].as_str().unwrap();
+                assert!(reason.contains("did not engage within"), "{reason}");
+                break;
+            }
+        }
+    }
+    assert_eq!(
+        states.last().map(String::as_str),
+        Some("fault"),
+        "{states:?}"
+    );
+    assert!(states.contains(&"engaging".to_string()), "{states:?}");
+}
