@@ -41,7 +41,10 @@ pub fn mpc_params() -> Vec<MpcParam> {
         MpcParam {
             name: "prediction model",
             grid: &[1.0, 2.0, 0.0],
-            get: |c| match (c.reduced_vestibular, c.reduced_fast_pole_rad_s.is_infinite()) {
+            get: |c| match (
+                c.reduced_vestibular,
+                c.reduced_fast_pole_rad_s.is_infinite(),
+            ) {
                 (false, _) => 0.0,
                 (true, false) => 1.0,
                 (true, true) => 2.0,

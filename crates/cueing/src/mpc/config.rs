@@ -184,7 +184,7 @@ impl MpcConfig {
                 "must be >= 0",
             ));
         }
-        if !(self.reduced_fast_pole_rad_s > 0.0) {
+        if self.reduced_fast_pole_rad_s.is_nan() || self.reduced_fast_pole_rad_s <= 0.0 {
             return Err(cfg_err(
                 "reduced_fast_pole_rad_s",
                 self.reduced_fast_pole_rad_s,
