@@ -67,6 +67,7 @@ use washout_scenario::{VehicleTrace, MAX_ACCEL, MAX_OMEGA};
 use hmac::{Hmac, Mac};
 use sha2::Sha256;
 
+use super::formats::{decode_beamng, decode_outsim, AxisMap, InputFormat, RawMotion};
 use crate::run::AppError;
 
 /// Packet magic: the bytes `W V M 1` read as a little-endian u32.
@@ -416,6 +417,10 @@ pub struct InputConfig {
     pub peer: Option<SocketAddr>,
     /// Require authenticated `WVM2` packets with this key (`--input-key`).
     pub key: Option<InputKey>,
+    /// The telemetry format decoded ([`super::formats`]).
+    pub format: InputFormat,
+    /// Its channels → our vehicle frame.
+    pub map: AxisMap,
 }
 
 impl InputConfig {
@@ -425,6 +430,8 @@ impl InputConfig {
             timeout,
             peer: None,
             key: None,
+            format: InputFormat::Wvm1,
+            map: AxisMap::identity(),
         }
     }
 }
@@ -445,6 +452,8 @@ pub struct UdpInput {
     timeout: Duration,
     peer: Option<SocketAddr>,
     key: Option<InputKey>,
+    format: InputFormat,
+    map: AxisMap,
     last: Option<Last>,
     counters: InputCounters,
     was_stale: bool,
@@ -468,6 +477,8 @@ impl UdpInput {
             timeout: config.timeout,
             peer: config.peer,
             key: config.key,
+            format: config.format,
+            map: config.map,
             last: None,
             counters: InputCounters::default(),
             was_stale: true,
@@ -525,6 +536,24 @@ impl UdpInput {
             .filter(|l| now.saturating_duration_since(l.at) <= self.timeout)
     }
 
+    /// A simulator's packet in our frame, validated as a `WVM1` packet is; `false`: its sequence
+    /// number is not a packet counter (OutSim's is its time in ms), so gaps are not counted.
+    fn mapped(map: &AxisMap, r: RawMotion) -> Result<(MotionPacket, bool), PacketError> {
+        let (accel, omega) = map.apply(&r.channels);
+        if accel.iter().any(|a| a.abs() > MAX_ACCEL) || omega.iter().any(|w| w.abs() > MAX_OMEGA) {
+            return Err(PacketError::OutOfRange);
+        }
+        Ok((
+            MotionPacket {
+                seq: r.seq.unwrap_or(0),
+                t: r.t.unwrap_or(f64::NAN),
+                accel,
+                omega,
+            },
+            false,
+        ))
+    }
+
     fn accept(&mut self, bytes: &[u8], from: SocketAddr, now: Instant) {
         let c = &mut self.counters;
         // The source first: a foreign sender costs no MAC computation.
@@ -535,7 +564,15 @@ impl UdpInput {
         if bound.is_some_and(|b| b != from) {
             return c.foreign += 1;
         }
-        let p = match MotionPacket::decode_with(bytes, self.key.as_ref()) {
+        let map = self.map;
+        let decoded = match self.format {
+            InputFormat::Wvm1 => {
+                MotionPacket::decode_with(bytes, self.key.as_ref()).map(|p| (p, true))
+            }
+            InputFormat::BeamNg => decode_beamng(bytes).and_then(|r| Self::mapped(&map, r)),
+            InputFormat::OutSim => decode_outsim(bytes).and_then(|r| Self::mapped(&map, r)),
+        };
+        let (p, counted) = match decoded {
             Ok(p) => p,
             Err(PacketError::WrongSize) => return c.wrong_size += 1,
             Err(PacketError::BadMagic) => return c.bad_magic += 1,
@@ -545,6 +582,8 @@ impl UdpInput {
             Err(PacketError::BadTag) => return c.bad_tag += 1,
         };
         match live {
+            // A format without a sequence number (BeamNG) cannot be checked for order.
+            Some(_) if self.format == InputFormat::BeamNg => {}
             Some(l) => {
                 let step = p.seq.wrapping_sub(l.seq);
                 if (step as i32) <= 0 {
@@ -553,7 +592,9 @@ impl UdpInput {
                 if step > MAX_SEQ_JUMP {
                     return c.seq_jump += 1;
                 }
-                c.seq_gaps += u64::from(step - 1);
+                if counted {
+                    c.seq_gaps += u64::from(step - 1);
+                }
             }
             None => {
                 c.bindings += 1;
@@ -852,6 +893,7 @@ mod tests {
             timeout: Duration::from_millis(100),
             peer: Some(real.local_addr().unwrap()),
             key: Some(key()),
+            ..InputConfig::open(Duration::from_millis(100))
         };
         let mut input = UdpInput::bind_with("127.0.0.1:0".parse().unwrap(), config).unwrap();
         let to = input.local_addr().unwrap();
@@ -873,6 +915,54 @@ mod tests {
         );
         assert!(!s.stale);
         assert_eq!(s.motion, packet(4).motion());
+    }
+
+    #[test]
+    fn beamng_stream_is_validated_and_counted_as_wvm1() {
+        use super::super::formats::InputFormat;
+        let fmt = InputFormat::BeamNg;
+        let config = InputConfig {
+            format: fmt,
+            map: fmt.default_map(),
+            ..InputConfig::open(Duration::from_millis(100))
+        };
+        let mut input = UdpInput::bind_with("127.0.0.1:0".parse().unwrap(), config).unwrap();
+        let to = input.local_addr().unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        // BNG1 by hand: magic, 21 f32; accY is field 7 (byte 32), accX field 6 (byte 28).
+        let bng = |acc_x: f32, acc_y: f32| {
+            let mut b = b"BNG1".to_vec();
+            for i in 0..21 {
+                let v = match i {
+                    6 => acc_x,
+                    7 => acc_y,
+                    _ => 0.0,
+                };
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+            b
+        };
+        let t0 = Instant::now();
+        tx.send_to(&bng(0.0, 60.0), to).unwrap(); // 60 m/s²: out of range
+        tx.send_to(&packet(1).encode(), to).unwrap(); // a WVM1 packet: wrong size here
+        tx.send_to(&bng(0.0, 6.0), to).unwrap(); // braking
+        let s = drain(&mut input, 3, t0);
+        let c = input.counters();
+        assert_eq!(
+            (c.out_of_range, c.wrong_size, c.accepted),
+            (1, 1, 1),
+            "{c:?}"
+        );
+        assert!(
+            (s.motion.specific_force.x + 6.0).abs() < 1e-6,
+            "{:?}",
+            s.motion
+        );
+        // No sequence number: every later packet of the bound sender is taken in arrival order.
+        tx.send_to(&bng(2.0, 0.0), to).unwrap();
+        let s = drain(&mut input, 4, t0);
+        assert_eq!(input.counters().accepted, 2);
+        assert!((s.motion.specific_force.y - 2.0).abs() < 1e-6);
     }
 
     #[test]

@@ -17,6 +17,7 @@
 //! Tracing: a `tick` span per tick at debug level, state changes at info, faults at warn/error,
 //! and a status line every `--status-every-s` (default 1 s) at info.
 pub mod control;
+pub mod formats;
 pub mod input;
 pub mod rig_url;
 pub mod timing;
@@ -40,6 +41,7 @@ use washout_sim::{load, MotionSource};
 use crate::args::FileArgs;
 use crate::run::AppError;
 use control::{Command, ControlServer};
+use formats::{InputFormat, InputUrl};
 use input::{Input, InputConfig, InputCounters, InputKey, InputSample, Replay, UdpInput};
 use rig_url::RigUrl;
 use timing::{deadline_after, seconds_option, Histogram, Pacer, LATE_FRACTION, MAX_OPTION_S};
@@ -54,10 +56,11 @@ pub struct DriveArgs {
     /// Repeat the scenario from its start when it ends (otherwise the drive ends with it).
     #[arg(long = "loop", conflicts_with = "udp_input")]
     pub repeat: bool,
-    /// Live vehicle motion: listen for 64-byte UDP packets on this address (README, "Live
-    /// driving").
+    /// Live vehicle motion: listen for UDP telemetry on this address: `ADDR` or `wvm1://ADDR`
+    /// (our WVM1/WVM2), `beamng://ADDR` (BeamNG MotionSim), `outsim://ADDR` (Live for Speed
+    /// OutSim), with an optional axis mapping query (README, "Simulator inputs").
     #[arg(long)]
-    pub udp_input: Option<SocketAddr>,
+    pub udp_input: Option<InputUrl>,
     /// Input older than this is stale: the vehicle at rest is cued instead, ms.
     #[arg(long, default_value_t = 100)]
     pub input_timeout_ms: u64,
@@ -309,15 +312,25 @@ impl Drive {
             args.files.platform(),
             args.files.config(),
         )?;
-        let input = match args.udp_input {
-            Some(addr) => Input::Udp(Box::new(UdpInput::bind_with(
-                addr,
-                InputConfig {
-                    timeout: Duration::from_millis(args.input_timeout_ms),
-                    peer: args.input_peer,
-                    key,
-                },
-            )?)),
+        let input = match &args.udp_input {
+            Some(url) => {
+                if key.is_some() && url.format != InputFormat::Wvm1 {
+                    return Err(format!(
+                        "--input-key with --udp-input {url}: only wvm1:// input is authenticated"
+                    )
+                    .into());
+                }
+                Input::Udp(Box::new(UdpInput::bind_with(
+                    url.addr,
+                    InputConfig {
+                        timeout: Duration::from_millis(args.input_timeout_ms),
+                        peer: args.input_peer,
+                        key,
+                        format: url.format,
+                        map: url.map,
+                    },
+                )?))
+            }
             None => Input::Replay(Replay::new(l.trace, args.repeat)?),
         };
         let pipeline = Pipeline::new(
