@@ -27,7 +27,7 @@ enum Command {
     /// the per-tick time distribution and deadline misses.
     Bench(washout::bench::BenchArgs),
     /// Drive a motion base live at a fixed rate (scenario replay or UDP vehicle input).
-    Drive(washout::drive::DriveArgs),
+    Drive(Box<washout::drive::DriveArgs>),
     /// Run an emulated Moog-compatible motion base on a UDP port.
     RigEmulator(washout::emulator_cmd::EmulatorArgs),
     /// Convert a trip of the Driver Behavior Dataset to a vehicle-frame drive (CSV).
@@ -43,7 +43,7 @@ fn main() -> std::process::ExitCode {
         Command::Bound(args) => washout::bound_cmd::main(args),
         Command::Tune(args) => washout::tune::main(args),
         Command::Bench(args) => washout::bench::main(args),
-        Command::Drive(args) => washout::drive::main(args),
+        Command::Drive(args) => washout::drive::main(*args),
         Command::RigEmulator(args) => washout::emulator_cmd::main(args),
         Command::ConvertDbd(args) => washout::convert_cmd::main(args),
     };
