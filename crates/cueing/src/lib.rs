@@ -125,8 +125,9 @@ pub struct CueInput<'a> {
     /// Tick length, s; must equal the rate the algorithm was built for.
     pub dt: f64,
     /// Optional preview: the vehicle's motion at the following ticks (`preview[0]` one tick
-    /// ahead). Empty when the future is unknown (live driving). Using it is an oracle, for
-    /// research comparisons only.
+    /// ahead). Empty when the future is unknown. Offline from the trace itself it is an oracle
+    /// (research); live it comes from the host's preview channel (`WVP1`), weighted by
+    /// [`CueingAlgorithm::set_preview_weight`].
     pub preview: &'a [VehicleMotion],
 }
 
@@ -231,6 +232,13 @@ pub trait CueingAlgorithm: Send {
 
     /// One control tick.
     fn step(&mut self, input: &CueInput<'_>) -> Result<CueOutput, CueingError>;
+
+    /// How much a given [`CueInput::preview`] replaces the algorithm's own (causal) prediction
+    /// from the next tick on, in `[0, 1]` (clamped; NaN counts as 0): 1 (the default) takes the
+    /// preview as it is, 0 ignores it, in between blends the two predictions linearly. The live
+    /// preview channel (`washout_sim::preview`) moves it gradually so that starting or dropping
+    /// a preview causes no jump. Algorithms without a prediction ignore it.
+    fn set_preview_weight(&mut self, _weight: f64) {}
 
     /// Write the optimisation problem of the last tick to `path` in the solver's own format,
     /// if the algorithm solves one (returns `Ok(false)` otherwise).

@@ -7,6 +7,8 @@
 //! * [`compare`]: cueing modes over a scenario library, on a few threads ([`parallel`]);
 //! * [`bound`]: the clairvoyant lower bound of a vehicle motion prepared for
 //!   [`washout_cueing::bound`];
+//! * [`preview`]: the preview channel (the host's prediction of the vehicle's motion, its
+//!   staleness, time alignment, consistency check and blending);
 //! * [`live`]: one tick of the live loop (cueing → inverse kinematics → supervisor →
 //!   feed-forward), independent of timing and I/O.
 #![deny(missing_docs)]
@@ -19,6 +21,7 @@ pub mod load;
 pub mod metrics;
 pub mod parallel;
 pub mod predictor;
+pub mod preview;
 pub mod record;
 
 pub use closed_loop::{simulate, SimError, SimOptions, SimResult};

@@ -458,6 +458,10 @@ impl CueingAlgorithm for MpcWashout {
         self.export_qp(path).map(|()| true)
     }
 
+    fn set_preview_weight(&mut self, weight: f64) {
+        self.reference.set_preview_weight(weight);
+    }
+
     fn reset(
         &mut self,
         state: &PlatformMotion,

@@ -12,7 +12,9 @@
 //! the reference's rate of change per tick through the first-order filter
 //! `ẏ ← ẏ + g (Δy / dt - ẏ)`, `g = dt / (τ_filter + dt)` (`reference_slope_filter_s`). With
 //! `preview` (an oracle) step k is instead the vehicle's motion at the preview sample nearest to
-//! `t_k`.
+//! `t_k`. With a preview weight `w < 1` ([`ReferencePredictor::set_preview_weight`]) step k is
+//! `w · y_preview + (1 − w) · y_closed_form` (the slope filter runs on every tick either way, so
+//! the closed form is current when the preview is dropped).
 //!
 //! The predictor also gives the reference's angular acceleration per step
 //! ([`ReferencePredictor::alpha`]): `(ω_0 - ω_prev) / dt` for step 0 (ω_prev: step 0's rate at the
@@ -35,6 +37,10 @@ pub struct ReferencePredictor {
     trend_s: [f64; 6],
     slope_filter_s: f64,
     preview: bool,
+    /// Weight of a given preview against the closed form, [0, 1].
+    preview_weight: f64,
+    /// The preview's prediction per step while blending.
+    y_preview: Vec<DVector<f64>>,
     /// The reference now.
     now: DVector<f64>,
     /// The reference at the previous tick and its filtered rate of change.
@@ -60,6 +66,8 @@ impl ReferencePredictor {
             trend_s: cfg.reference_trend_s,
             slope_filter_s: cfg.reference_slope_filter_s,
             preview: cfg.preview,
+            preview_weight: 1.0,
+            y_preview: vec![DVector::zeros(6); n],
             now: DVector::zeros(6),
             last: [0.0; 6],
             slope: [0.0; 6],
@@ -90,12 +98,31 @@ impl ReferencePredictor {
     /// update the slope and predict every step and its angular acceleration.
     pub fn update(&mut self, input: &CueInput<'_>) {
         self.observe(&input.now);
-        if self.preview && !input.preview.is_empty() {
+        let w = self.preview_weight;
+        if !self.preview || input.preview.is_empty() || w <= 0.0 {
+            self.predict_closed_form();
+        } else if w >= 1.0 {
             self.predict_from_preview(input.preview);
         } else {
+            self.predict_from_preview(input.preview);
+            std::mem::swap(&mut self.y, &mut self.y_preview);
             self.predict_closed_form();
+            for (y, p) in self.y.iter_mut().zip(self.y_preview.iter()) {
+                for c in 0..6 {
+                    y[c] = w * p[c] + (1.0 - w) * y[c];
+                }
+            }
         }
         self.update_alpha();
+    }
+
+    /// How much a given preview replaces the closed form, clamped to [0, 1] (NaN: 0).
+    pub fn set_preview_weight(&mut self, weight: f64) {
+        self.preview_weight = if weight.is_nan() {
+            0.0
+        } else {
+            weight.clamp(0.0, 1.0)
+        };
     }
 
     /// The predicted reference of each step.
@@ -314,5 +341,38 @@ mod tests {
                 p.steps()[k][0]
             );
         }
+    }
+    /// A weight between 0 and 1 gives exactly the linear blend of the two predictions.
+    #[test]
+    fn preview_weight_blends_linearly() {
+        let h = geometric_grid(DT, 2.0, 6).unwrap();
+        let cfg = MpcConfig {
+            preview: true,
+            reference_decay_s: [1.0; 6],
+            ..MpcConfig::default()
+        };
+        let future: Vec<VehicleMotion> = (0..300).map(|i| lateral(0.01 * i as f64, 0.0)).collect();
+        let run = |w: f64| {
+            let mut p = ReferencePredictor::new(&cfg, DT, &h);
+            p.set_preview_weight(w);
+            for k in 0..5 {
+                p.update(&CueInput {
+                    now: lateral(0.5 + 0.1 * k as f64, 0.1),
+                    dt: DT,
+                    preview: &future,
+                });
+            }
+            p.steps().to_vec()
+        };
+        let (closed, oracle, half) = (run(0.0), run(1.0), run(0.3));
+        let nan = run(f64::NAN);
+        for k in 0..h.len() {
+            for c in 0..6 {
+                let e = 0.3 * oracle[k][c] + 0.7 * closed[k][c];
+                assert!((half[k][c] - e).abs() < 1e-12, "step {k} channel {c}");
+                assert_eq!(nan[k][c], closed[k][c]);
+            }
+        }
+        assert!(closed[5][1] != oracle[5][1], "the two predictions differ");
     }
 }

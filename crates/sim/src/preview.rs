@@ -1,0 +1,778 @@
+//! The preview channel: the host's prediction of the vehicle's motion over the next seconds, fed
+//! to the MPC in place of its own (causal) prediction while it is fresh and consistent with the
+//! measured motion, and faded out (no jump) otherwise. Used by the live loop (`WVP1` datagrams,
+//! `washout drive`) and offline (`washout run --preview-s`), the same code either way.
+//!
+//! # Time
+//!
+//! A preview ([`PreviewFrame`]) is a run of samples at `t0 + i · interval` on the **sender's
+//! clock** (the clock of the motion packets' time stamps). Each tick the caller gives the
+//! sender's time now (live: the last motion packet's time plus the local time since it arrived;
+//! offline: the trace time) and the local time (for the age of the preview). The preview handed
+//! to the cueing algorithm is resampled on the tick grid: element `i` is the preview at sender
+//! time `now + (i + 1) · dt`, linearly interpolated, the first sample before `t0` and the last
+//! one after the preview's end.
+//!
+//! # Use and fallback
+//!
+//! Each tick the preview is
+//! * **stale** when no preview arrived for `timeout_s` (local time), or the sender's time now
+//!   lies outside `[t0 − interval, t_end]` (a preview from the future or wholly in the past);
+//! * **inconsistent** when its value at the sender's time now differs from the measured motion
+//!   by more than `tol_f + rel_f · |f|` in any specific-force axis (m/s², `|f|` the measured
+//!   magnitude of that axis without gravity) or `tol_w + rel_w · |ω|` in any angular-velocity
+//!   axis (rad/s): the host's prediction does not describe what is happening;
+//! * **used** otherwise, once it has been consistent for `settle_s`.
+//!
+//! The weight of the preview against the algorithm's own prediction
+//! ([`washout_cueing::CueingAlgorithm::set_preview_weight`]) moves towards 1 while it is used and
+//! towards 0 otherwise, by at most `dt / blend_s` per tick, so the reference the MPC tracks
+//! never jumps when a preview starts, stops or is found wrong. While the weight falls the last
+//! preview keeps being resampled (its last sample held).
+//!
+//! No allocation after [`PreviewChannel::new`].
+use nalgebra::Vector3;
+use washout_cueing::VehicleMotion;
+use washout_kinematics::G;
+use washout_scenario::{MAX_ACCEL, MAX_OMEGA};
+
+/// Most samples in one preview.
+pub const MAX_SAMPLES: usize = 128;
+/// Shortest and longest sample interval of a preview, s.
+pub const INTERVAL_RANGE: (f64, f64) = (1e-3, 1.0);
+
+/// Settings of the preview channel (README, "Preview channel").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreviewConfig {
+    /// A preview older than this (local time since it arrived) is stale, s.
+    pub timeout_s: f64,
+    /// Absolute tolerance of the consistency check on each specific-force axis, m/s².
+    pub tol_f: f64,
+    /// Relative tolerance on each specific-force axis (share of the measured value).
+    pub rel_f: f64,
+    /// Absolute tolerance on each angular-velocity axis, rad/s.
+    pub tol_w: f64,
+    /// Relative tolerance on each angular-velocity axis.
+    pub rel_w: f64,
+    /// Time for the weight to go from 0 to 1 (or back), s.
+    pub blend_s: f64,
+    /// A preview must be consistent this long before it is used (again), s.
+    pub settle_s: f64,
+}
+
+impl Default for PreviewConfig {
+    fn default() -> Self {
+        PreviewConfig {
+            timeout_s: 0.25,
+            tol_f: 0.3,
+            rel_f: 0.2,
+            tol_w: 0.03,
+            rel_w: 0.2,
+            blend_s: 0.3,
+            settle_s: 0.2,
+        }
+    }
+}
+
+/// One preview as sent: samples `[ax, ay, az, wx, wy, wz]` (vehicle frame, acceleration
+/// without gravity m/s², angular velocity rad/s) at sender times `t0 + i · interval`.
+#[derive(Debug, Clone, Copy)]
+pub struct PreviewFrame<'a> {
+    /// Sender time of the first sample, s.
+    pub t0: f64,
+    /// Sample interval, s.
+    pub interval: f64,
+    /// The samples (1 to [`MAX_SAMPLES`]).
+    pub samples: &'a [[f64; 6]],
+}
+
+/// Why a preview was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum PreviewReject {
+    /// No sample or more than [`MAX_SAMPLES`].
+    #[error("a preview needs 1 to {MAX_SAMPLES} samples")]
+    Count,
+    /// The interval is outside [`INTERVAL_RANGE`] or `t0` not finite.
+    #[error("preview interval or start time out of range")]
+    Time,
+    /// A NaN or infinite sample.
+    #[error("non-finite preview sample")]
+    NonFinite,
+    /// A sample beyond the input limits (50 m/s², 10 rad/s).
+    #[error("preview sample out of range")]
+    OutOfRange,
+}
+
+/// What the channel is doing this tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PreviewState {
+    /// No preview received yet.
+    None,
+    /// Too old, or not covering the sender's time now.
+    Stale,
+    /// It disagrees with the measured motion.
+    Inconsistent,
+    /// Consistent, but not yet for `settle_s`.
+    Settling,
+    /// Used.
+    Used,
+}
+
+/// Counters of the preview channel.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PreviewCounters {
+    /// Previews accepted.
+    pub accepted: u64,
+    /// Previews refused by [`PreviewChannel::offer`].
+    pub rejected: u64,
+    /// Ticks with a preview used (state [`PreviewState::Used`]).
+    pub used_ticks: u64,
+    /// Ticks on which a received preview was stale.
+    pub stale_ticks: u64,
+    /// Ticks on which the preview disagreed with the measured motion.
+    pub inconsistent_ticks: u64,
+}
+
+/// This tick's preview for the cueing algorithm.
+#[derive(Debug, Clone, Copy)]
+pub struct PreviewTick<'a> {
+    /// The preview on the tick grid (`[0]` one tick ahead); empty when there is none.
+    pub preview: &'a [VehicleMotion],
+    /// Its weight against the algorithm's own prediction, [0, 1].
+    pub weight: f64,
+    /// The channel's state.
+    pub state: PreviewState,
+}
+
+/// Error building a [`PreviewChannel`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PreviewConfigError {
+    /// A setting out of its range.
+    #[error("preview setting {name} = {value}: {limit}")]
+    Setting {
+        /// Key.
+        name: &'static str,
+        /// Value given.
+        value: f64,
+        /// The allowed range.
+        limit: &'static str,
+    },
+}
+
+/// The preview channel (see the module documentation).
+#[derive(Debug, Clone)]
+pub struct PreviewChannel {
+    cfg: PreviewConfig,
+    dt: f64,
+    t0: f64,
+    interval: f64,
+    n: usize,
+    samples: Vec<[f64; 6]>,
+    received_at: Option<f64>,
+    weight: f64,
+    consistent_since: Option<f64>,
+    out: Vec<VehicleMotion>,
+    counters: PreviewCounters,
+}
+
+impl PreviewChannel {
+    /// For tick `dt` (s), handing the algorithm `horizon_s` of preview per tick.
+    pub fn new(
+        cfg: PreviewConfig,
+        dt: f64,
+        horizon_s: f64,
+    ) -> Result<PreviewChannel, PreviewConfigError> {
+        let check = |name, value: f64, lo: f64, hi: f64, limit| {
+            if value.is_finite() && (lo..=hi).contains(&value) {
+                Ok(())
+            } else {
+                Err(PreviewConfigError::Setting { name, value, limit })
+            }
+        };
+        check("dt", dt, 1e-4, 1.0, "must lie in [1e-4, 1] s")?;
+        check("horizon_s", horizon_s, dt, 30.0, "must lie in [dt, 30] s")?;
+        check(
+            "timeout_s",
+            cfg.timeout_s,
+            1e-3,
+            10.0,
+            "must lie in [1e-3, 10] s",
+        )?;
+        check("tol_f", cfg.tol_f, 0.0, 100.0, "must lie in [0, 100] m/s²")?;
+        check("rel_f", cfg.rel_f, 0.0, 10.0, "must lie in [0, 10]")?;
+        check("tol_w", cfg.tol_w, 0.0, 10.0, "must lie in [0, 10] rad/s")?;
+        check("rel_w", cfg.rel_w, 0.0, 10.0, "must lie in [0, 10]")?;
+        check(
+            "blend_s",
+            cfg.blend_s,
+            1e-3,
+            10.0,
+            "must lie in [1e-3, 10] s",
+        )?;
+        check("settle_s", cfg.settle_s, 0.0, 10.0, "must lie in [0, 10] s")?;
+        let ticks = (horizon_s / dt).ceil() as usize;
+        Ok(PreviewChannel {
+            cfg,
+            dt,
+            t0: 0.0,
+            interval: 1.0,
+            n: 0,
+            samples: vec![[0.0; 6]; MAX_SAMPLES],
+            received_at: None,
+            weight: 0.0,
+            consistent_since: None,
+            out: vec![VehicleMotion::at_rest(); ticks],
+            counters: PreviewCounters::default(),
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &PreviewConfig {
+        &self.cfg
+    }
+
+    /// Counters so far.
+    pub fn counters(&self) -> PreviewCounters {
+        self.counters
+    }
+
+    /// The weight of the last tick.
+    pub fn weight(&self) -> f64 {
+        self.weight
+    }
+
+    /// Forget the preview and set the weight to 0 (a restart of the drive).
+    pub fn reset(&mut self) {
+        self.n = 0;
+        self.received_at = None;
+        self.weight = 0.0;
+        self.consistent_since = None;
+    }
+
+    /// Take a new preview received at local time `local_now` (s); it replaces the previous one.
+    pub fn offer(&mut self, frame: &PreviewFrame<'_>, local_now: f64) -> Result<(), PreviewReject> {
+        let r = Self::validate(frame);
+        if let Err(e) = r {
+            self.counters.rejected += 1;
+            return Err(e);
+        }
+        let n = frame.samples.len();
+        self.samples[..n].copy_from_slice(frame.samples);
+        self.n = n;
+        self.t0 = frame.t0;
+        self.interval = frame.interval;
+        self.received_at = Some(local_now);
+        self.counters.accepted += 1;
+        Ok(())
+    }
+
+    fn validate(frame: &PreviewFrame<'_>) -> Result<(), PreviewReject> {
+        if frame.samples.is_empty() || frame.samples.len() > MAX_SAMPLES {
+            return Err(PreviewReject::Count);
+        }
+        let (lo, hi) = INTERVAL_RANGE;
+        if !(frame.t0.is_finite() && frame.interval >= lo && frame.interval <= hi) {
+            return Err(PreviewReject::Time);
+        }
+        if frame.samples.iter().flatten().any(|x| !x.is_finite()) {
+            return Err(PreviewReject::NonFinite);
+        }
+        if frame.samples.iter().any(|s| {
+            s[..3].iter().any(|a| a.abs() > MAX_ACCEL) || s[3..].iter().any(|w| w.abs() > MAX_OMEGA)
+        }) {
+            return Err(PreviewReject::OutOfRange);
+        }
+        Ok(())
+    }
+
+    /// The preview's sample at sender time `t`, interpolated, held beyond both ends.
+    fn at(&self, t: f64) -> [f64; 6] {
+        let x = ((t - self.t0) / self.interval).max(0.0);
+        let i = (x.floor() as usize).min(self.n - 1);
+        let j = (i + 1).min(self.n - 1);
+        let w = (x - i as f64).clamp(0.0, 1.0);
+        let (a, b) = (&self.samples[i], &self.samples[j]);
+        let mut s = [0.0; 6];
+        for c in 0..6 {
+            s[c] = a[c] + w * (b[c] - a[c]);
+        }
+        s
+    }
+
+    /// One tick: the sender's time now (`None` when unknown), the local time now (s) and the
+    /// measured vehicle motion; gives the preview on the tick grid and its weight.
+    pub fn tick(
+        &mut self,
+        sender_now: Option<f64>,
+        local_now: f64,
+        measured: &VehicleMotion,
+    ) -> PreviewTick<'_> {
+        let have = self.n > 0;
+        let now = sender_now.filter(|t| t.is_finite());
+        let state = match (self.received_at, now) {
+            _ if !have => PreviewState::None,
+            (Some(at), Some(t))
+                if local_now - at <= self.cfg.timeout_s
+                    && t >= self.t0 - self.interval
+                    && t <= self.t0 + (self.n - 1) as f64 * self.interval =>
+            {
+                if self.consistent(t, measured) {
+                    let since = *self.consistent_since.get_or_insert(local_now);
+                    if local_now - since >= self.cfg.settle_s {
+                        PreviewState::Used
+                    } else {
+                        PreviewState::Settling
+                    }
+                } else {
+                    self.consistent_since = None;
+                    PreviewState::Inconsistent
+                }
+            }
+            _ => {
+                self.consistent_since = None;
+                PreviewState::Stale
+            }
+        };
+        match state {
+            PreviewState::Used => self.counters.used_ticks += 1,
+            PreviewState::Stale => self.counters.stale_ticks += 1,
+            PreviewState::Inconsistent => self.counters.inconsistent_ticks += 1,
+            _ => {}
+        }
+        let target = if state == PreviewState::Used {
+            1.0
+        } else {
+            0.0
+        };
+        let step = self.dt / self.cfg.blend_s;
+        self.weight += (target - self.weight).clamp(-step, step);
+        let preview: &[VehicleMotion] = match now {
+            Some(t) if have && self.weight > 0.0 => {
+                for i in 0..self.out.len() {
+                    let s = self.at(t + (i + 1) as f64 * self.dt);
+                    self.out[i] = VehicleMotion::from_acceleration(
+                        Vector3::new(s[0], s[1], s[2]),
+                        Vector3::new(s[3], s[4], s[5]),
+                    );
+                }
+                &self.out
+            }
+            _ => {
+                // Nothing to resample (the sender's time is unknown): the weight must not act.
+                if now.is_none() {
+                    self.weight = 0.0;
+                }
+                &[]
+            }
+        };
+        PreviewTick {
+            preview,
+            weight: if preview.is_empty() { 0.0 } else { self.weight },
+            state,
+        }
+    }
+
+    /// Is the preview at sender time `t` within the tolerances of the measured motion?
+    fn consistent(&self, t: f64, m: &VehicleMotion) -> bool {
+        let p = self.at(t);
+        let a = m.specific_force - Vector3::new(0.0, 0.0, G);
+        let w = m.angular_velocity;
+        (0..3).all(|i| {
+            (p[i] - a[i]).abs() <= self.cfg.tol_f + self.cfg.rel_f * a[i].abs()
+                && (p[3 + i] - w[i]).abs() <= self.cfg.tol_w + self.cfg.rel_w * w[i].abs()
+        })
+    }
+}
+
+/// Builds the previews a host would send from a drive it knows in advance (`washout send
+/// --preview-s`, `washout run --preview-s`): at sender time `t`, `count` samples of `source` at
+/// `t + shift_s + i · interval`, each scaled by `scale` (a shift or a scale other than 0 and 1
+/// makes a deliberately wrong preview, for tests). No allocation after [`PreviewMaker::new`].
+#[derive(Debug, Clone)]
+pub struct PreviewMaker {
+    source: washout_scenario::VehicleTrace,
+    interval: f64,
+    count: usize,
+    shift_s: f64,
+    scale: f64,
+    buf: Vec<[f64; 6]>,
+}
+
+impl PreviewMaker {
+    /// `window_s` of preview (0 < window ≤ 30 s) in [`MAX_SAMPLES`] − 1 intervals at most and no
+    /// finer than 0.02 s.
+    pub fn new(
+        source: washout_scenario::VehicleTrace,
+        window_s: f64,
+        shift_s: f64,
+        scale: f64,
+    ) -> Result<PreviewMaker, PreviewConfigError> {
+        if !(window_s.is_finite() && window_s > 0.0 && window_s <= 30.0) {
+            return Err(PreviewConfigError::Setting {
+                name: "preview_s",
+                value: window_s,
+                limit: "must lie in (0, 30] s",
+            });
+        }
+        for (name, value) in [("preview_shift_s", shift_s), ("preview_scale", scale)] {
+            if !(value.is_finite() && value.abs() <= 30.0) {
+                return Err(PreviewConfigError::Setting {
+                    name,
+                    value,
+                    limit: "must be finite, |x| <= 30",
+                });
+            }
+        }
+        if source.is_empty() {
+            return Err(PreviewConfigError::Setting {
+                name: "preview source samples",
+                value: 0.0,
+                limit: "needs at least one sample",
+            });
+        }
+        let interval = (window_s / (MAX_SAMPLES - 1) as f64).max(0.02);
+        let count = (window_s / interval).round() as usize + 1;
+        Ok(PreviewMaker {
+            source,
+            interval,
+            count: count.min(MAX_SAMPLES),
+            shift_s,
+            scale,
+            buf: vec![[0.0; 6]; MAX_SAMPLES],
+        })
+    }
+
+    /// The sample interval, s.
+    pub fn interval(&self) -> f64 {
+        self.interval
+    }
+
+    /// The preview at sender time `t` (the source's own time axis, from 0).
+    pub fn at(&mut self, t: f64) -> PreviewFrame<'_> {
+        let tr = &self.source;
+        let n = tr.len();
+        for i in 0..self.count {
+            let x = ((t + self.shift_s + i as f64 * self.interval) / tr.dt).max(0.0);
+            let k = (x.floor() as usize).min(n - 1);
+            let l = (k + 1).min(n - 1);
+            let w = (x - k as f64).clamp(0.0, 1.0);
+            for c in 0..3 {
+                let a = tr.accel[k][c] + w * (tr.accel[l][c] - tr.accel[k][c]);
+                let o = tr.omega[k][c] + w * (tr.omega[l][c] - tr.omega[k][c]);
+                self.buf[i][c] = (self.scale * a).clamp(-MAX_ACCEL, MAX_ACCEL);
+                self.buf[i][3 + c] = (self.scale * o).clamp(-MAX_OMEGA, MAX_OMEGA);
+            }
+        }
+        PreviewFrame {
+            t0: t,
+            interval: self.interval,
+            samples: &self.buf[..self.count],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f64 = 0.01;
+
+    fn motion(ax: f64, wz: f64) -> VehicleMotion {
+        VehicleMotion::from_acceleration(Vector3::new(ax, 0.0, 0.0), Vector3::new(0.0, 0.0, wz))
+    }
+
+    /// A ramp `ax(t) = t` (m/s² per s) sampled every 0.1 s from `t0`.
+    fn ramp(t0: f64, n: usize) -> Vec<[f64; 6]> {
+        (0..n)
+            .map(|i| [t0 + 0.1 * i as f64, 0.0, 0.0, 0.0, 0.0, 0.0])
+            .collect()
+    }
+
+    fn channel() -> PreviewChannel {
+        PreviewChannel::new(PreviewConfig::default(), DT, 1.0).unwrap()
+    }
+
+    /// Time alignment: element i is the preview at sender time now + (i + 1) dt, interpolated
+    /// between samples, whatever the preview's start and the local clock.
+    #[test]
+    fn the_preview_is_resampled_at_the_senders_time() {
+        let mut ch = PreviewChannel::new(
+            PreviewConfig {
+                settle_s: 0.0,
+                blend_s: DT,
+                ..PreviewConfig::default()
+            },
+            DT,
+            1.0,
+        )
+        .unwrap();
+        let s = ramp(10.0, 30); // sender times 10.0 .. 12.9, ax = t
+        ch.offer(
+            &PreviewFrame {
+                t0: 10.0,
+                interval: 0.1,
+                samples: &s,
+            },
+            500.0,
+        )
+        .unwrap();
+        // The sender is at 10.237 s; the local clock reads 500.05 s (a different epoch).
+        let tick = ch.tick(Some(10.237), 500.05, &motion(10.237, 0.0));
+        assert_eq!(tick.state, PreviewState::Used);
+        assert_eq!(tick.weight, 1.0);
+        assert_eq!(tick.preview.len(), 100);
+        for (i, m) in tick.preview.iter().enumerate() {
+            let t = (10.237 + (i + 1) as f64 * DT).min(12.9);
+            assert!((m.specific_force.x - t).abs() < 1e-9, "element {i}");
+        }
+    }
+
+    /// Staleness: a preview older than the timeout, or not covering the sender's time, is not
+    /// used; the weight falls by dt / blend_s per tick (no jump) and the last preview is still
+    /// resampled while it falls.
+    #[test]
+    fn a_stale_preview_fades_out_without_a_jump() {
+        let mut ch = channel();
+        let s = ramp(0.0, 30);
+        ch.offer(
+            &PreviewFrame {
+                t0: 0.0,
+                interval: 0.1,
+                samples: &s,
+            },
+            0.0,
+        )
+        .unwrap();
+        // Consistent from the start: settling for 0.2 s, then the weight rises 1/30 per tick.
+        let mut prev = 0.0;
+        let mut t = 0.0;
+        for k in 0..40 {
+            t = k as f64 * DT;
+            if k % 10 == 0 {
+                // Re-sent every 0.1 s (the same prediction).
+                ch.offer(
+                    &PreviewFrame {
+                        t0: 0.0,
+                        interval: 0.1,
+                        samples: &s,
+                    },
+                    t,
+                )
+                .unwrap();
+            }
+            let tick = ch.tick(Some(t), t, &motion(t, 0.0));
+            if t < 0.2 - 1e-9 {
+                assert_eq!(tick.state, PreviewState::Settling, "tick {k}");
+            } else if t > 0.2 + 1e-9 {
+                assert_eq!(tick.state, PreviewState::Used, "tick {k}");
+            }
+            assert!(tick.weight - prev <= DT / 0.3 + 1e-12);
+            prev = tick.weight;
+        }
+        assert!(prev > 0.5 && prev < 1.0, "{prev}");
+        // The same preview once more at t, then nothing: stale 0.25 s later (local time).
+        let offered = t;
+        ch.offer(
+            &PreviewFrame {
+                t0: 0.0,
+                interval: 0.1,
+                samples: &s,
+            },
+            offered,
+        )
+        .unwrap();
+        let mut stale_at = None;
+        for k in 40..240 {
+            t = k as f64 * DT;
+            let tick = ch.tick(Some(t), t, &motion(t, 0.0));
+            if tick.state == PreviewState::Stale && stale_at.is_none() {
+                stale_at = Some(t);
+            }
+            assert!(prev - tick.weight <= DT / 0.3 + 1e-12, "tick {k}: a jump");
+            if tick.weight > 0.0 {
+                assert_eq!(tick.preview.len(), 100);
+            }
+            prev = tick.weight;
+        }
+        let at = stale_at.expect("goes stale");
+        assert!((at - offered - 0.25).abs() <= 1.5 * DT, "stale at {at}");
+        assert_eq!(prev, 0.0);
+        assert!(ch.counters().stale_ticks > 150);
+        // A fresh preview wholly in the past (the sender's time beyond its end) is stale too.
+        ch.offer(
+            &PreviewFrame {
+                t0: 0.0,
+                interval: 0.1,
+                samples: &s,
+            },
+            t,
+        )
+        .unwrap();
+        assert_eq!(
+            ch.tick(Some(5.0), t, &motion(5.0, 0.0)).state,
+            PreviewState::Stale
+        );
+        // An unknown sender time: no preview at all.
+        let tick = ch.tick(None, t, &motion(0.0, 0.0));
+        assert!(tick.preview.is_empty());
+        assert_eq!(tick.weight, 0.0);
+    }
+
+    /// A preview that disagrees with what then happens: the host predicts braking that does not
+    /// come. While its present agrees it is used; once the measured motion departs from it by
+    /// more than the tolerance it is dropped (weight falling, no jump), and it is used again
+    /// only after agreeing for settle_s.
+    #[test]
+    fn a_preview_that_disagrees_with_what_happens_is_dropped() {
+        let mut ch = PreviewChannel::new(
+            PreviewConfig {
+                settle_s: 0.0,
+                ..PreviewConfig::default()
+            },
+            DT,
+            1.0,
+        )
+        .unwrap();
+        // Predicted: ax = 0 until 0.5 s, then −4 m/s² (braking); re-sent every 50 ms.
+        let predicted = |t: f64| if t < 0.495 { 0.0 } else { -4.0 };
+        let mut buf = vec![[0.0; 6]; 21];
+        let mut weights = Vec::new();
+        let mut states = Vec::new();
+        for k in 0..150 {
+            let t = k as f64 * DT;
+            if k % 5 == 0 {
+                for (i, s) in buf.iter_mut().enumerate() {
+                    s[0] = predicted(t + 0.05 * i as f64);
+                }
+                ch.offer(
+                    &PreviewFrame {
+                        t0: t,
+                        interval: 0.05,
+                        samples: &buf,
+                    },
+                    t,
+                )
+                .unwrap();
+            }
+            // What happens: no braking at all.
+            let tick = ch.tick(Some(t), t, &motion(0.0, 0.0));
+            weights.push(tick.weight);
+            states.push(tick.state);
+        }
+        // Used before 0.5 s (anticipating), inconsistent from 0.5 s on.
+        assert_eq!(states[40], PreviewState::Used);
+        assert!(weights[45] > 0.99, "{}", weights[45]);
+        assert!(states[50..]
+            .iter()
+            .all(|s| *s == PreviewState::Inconsistent));
+        assert_eq!(*weights.last().unwrap(), 0.0);
+        for w in weights.windows(2) {
+            assert!((w[1] - w[0]).abs() <= DT / 0.3 + 1e-12);
+        }
+        assert!(ch.counters().inconsistent_ticks >= 100);
+        // A relative tolerance: a preview 10 % off a large value is consistent, 40 % is not.
+        let mut ch = channel();
+        let s = [[5.5, 0.0, 0.0, 0.0, 0.0, 0.0]; 3];
+        ch.offer(
+            &PreviewFrame {
+                t0: 0.0,
+                interval: 0.1,
+                samples: &s,
+            },
+            0.0,
+        )
+        .unwrap();
+        assert_eq!(
+            ch.tick(Some(0.0), 0.0, &motion(5.0, 0.0)).state,
+            PreviewState::Settling
+        );
+        let s = [[7.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 3];
+        ch.offer(
+            &PreviewFrame {
+                t0: 0.0,
+                interval: 0.1,
+                samples: &s,
+            },
+            0.0,
+        )
+        .unwrap();
+        assert_eq!(
+            ch.tick(Some(0.0), 0.0, &motion(5.0, 0.0)).state,
+            PreviewState::Inconsistent
+        );
+    }
+
+    #[test]
+    fn bad_previews_are_refused_and_counted() {
+        let mut ch = channel();
+        let ok = [[0.0; 6]; 4];
+        fn bad(samples: &[[f64; 6]], t0: f64, interval: f64) -> PreviewFrame<'_> {
+            PreviewFrame {
+                t0,
+                interval,
+                samples,
+            }
+        }
+        let mut nan = ok;
+        nan[2][4] = f64::NAN;
+        let mut big = ok;
+        big[1][0] = 60.0;
+        let too_many = vec![[0.0; 6]; MAX_SAMPLES + 1];
+        assert_eq!(
+            ch.offer(&bad(&[], 0.0, 0.1), 0.0),
+            Err(PreviewReject::Count)
+        );
+        assert_eq!(
+            ch.offer(&bad(&too_many, 0.0, 0.1), 0.0),
+            Err(PreviewReject::Count)
+        );
+        assert_eq!(ch.offer(&bad(&ok, 0.0, 0.0), 0.0), Err(PreviewReject::Time));
+        assert_eq!(
+            ch.offer(&bad(&ok, f64::NAN, 0.1), 0.0),
+            Err(PreviewReject::Time)
+        );
+        assert_eq!(
+            ch.offer(&bad(&nan, 0.0, 0.1), 0.0),
+            Err(PreviewReject::NonFinite)
+        );
+        assert_eq!(
+            ch.offer(&bad(&big, 0.0, 0.1), 0.0),
+            Err(PreviewReject::OutOfRange)
+        );
+        assert_eq!(ch.counters().rejected, 6);
+        assert_eq!(
+            ch.tick(Some(0.0), 0.0, &motion(0.0, 0.0)).state,
+            PreviewState::None
+        );
+        assert!(PreviewChannel::new(PreviewConfig::default(), DT, f64::NAN).is_err());
+        let e = PreviewChannel::new(
+            PreviewConfig {
+                blend_s: 0.0,
+                ..PreviewConfig::default()
+            },
+            DT,
+            2.0,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("blend_s = 0"), "{e}");
+    }
+
+    #[test]
+    fn the_maker_samples_the_drive_ahead_with_shift_and_scale() {
+        let mut tr = washout_scenario::VehicleTrace::zeros(0.01, 500);
+        for k in 0..500 {
+            tr.accel[k][1] = 0.01 * k as f64; // ay = t
+        }
+        let mut m = PreviewMaker::new(tr.clone(), 2.0, 0.0, 1.0).unwrap();
+        assert!((m.interval() - 0.02).abs() < 1e-12);
+        let f = m.at(1.0);
+        assert_eq!(f.samples.len(), 101);
+        assert!((f.samples[50][1] - 2.0).abs() < 1e-9);
+        // Past the drive's end the last sample is held.
+        assert!((f.samples[100][1] - 3.0).abs() < 1e-9);
+        let mut wrong = PreviewMaker::new(tr, 2.0, 0.5, 1.5).unwrap();
+        let f = wrong.at(1.0);
+        assert!((f.samples[0][1] - 1.5 * 1.5).abs() < 1e-9);
+        assert_eq!(f.t0, 1.0);
+    }
+}
