@@ -24,3 +24,59 @@ impl FileArgs {
         self.config.as_deref()
     }
 }
+
+/// `--preview-s` and its companions: a host's preview through the preview channel, offline
+/// (README, "Preview channel").
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct PreviewArgs {
+    /// Give the MPC an honest S-second preview built from the drive itself and replayed through
+    /// the live preview channel (issued every 50 ms, as `washout send --preview-s` does).
+    #[arg(long, conflicts_with = "preview")]
+    pub preview_s: Option<f64>,
+    /// Preview this CSV (the host's predicted trajectory, `t,ax,ay,az,wx,wy,wz` as `--input`)
+    /// instead of the drive itself.
+    #[arg(long, requires = "preview_s")]
+    pub preview_file: Option<PathBuf>,
+    /// Shift the preview by this much against the drive (a deliberately wrong preview), s.
+    #[arg(
+        long,
+        requires = "preview_s",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    pub preview_shift_s: f64,
+    /// Scale the preview by this factor (a deliberately wrong preview).
+    #[arg(
+        long,
+        requires = "preview_s",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub preview_scale: f64,
+}
+
+impl PreviewArgs {
+    /// The host preview for a drive at `rate_hz`, when `--preview-s` is given.
+    pub fn host(
+        &self,
+        rate_hz: f64,
+    ) -> Result<Option<washout_sim::closed_loop::HostPreview>, crate::error::AppError> {
+        let Some(s) = self.preview_s else {
+            return Ok(None);
+        };
+        if !(s.is_finite() && s > 0.0 && s <= 30.0) {
+            return Err(format!("--preview-s {s}: must lie in (0, 30] s").into());
+        }
+        let source = self
+            .preview_file
+            .as_deref()
+            .map(|p| washout_scenario::read_csv(p, rate_hz))
+            .transpose()?;
+        Ok(Some(washout_sim::closed_loop::HostPreview {
+            source,
+            shift_s: self.preview_shift_s,
+            scale: self.preview_scale,
+            ..washout_sim::closed_loop::HostPreview::honest(s)
+        }))
+    }
+}

@@ -221,6 +221,7 @@ pub fn main(args: BoundArgs) -> Result<(), AppError> {
             config: args.files.config(),
             jobs: 1,
             preview: false,
+            host_preview: None,
         };
         run_all(&files, &modes, &setup, true)?
     };

@@ -17,7 +17,7 @@ use washout_scenario::ScenarioSet;
 pub use washout_sim::compare::{compare_runs, stem, CompareRow, CompareSetup};
 use washout_sim::Summary;
 
-use crate::args::FileArgs;
+use crate::args::{FileArgs, PreviewArgs};
 use crate::run::AppError;
 
 /// Arguments of `washout compare`.
@@ -48,6 +48,10 @@ pub struct CompareArgs {
     /// `mpc.preview = true` as `washout run --preview` does).
     #[arg(long)]
     pub preview: bool,
+    /// `--preview-s` (an honest preview of every scenario through the preview channel),
+    /// `--preview-shift-s`, `--preview-scale` (deliberately wrong ones).
+    #[command(flatten)]
+    pub host_preview: PreviewArgs,
     /// Which scenarios of the protocol: `training`, `validation` or `all` (scenario key `set`).
     #[arg(long, default_value = "all")]
     pub set: SetFilter,
@@ -478,11 +482,19 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
         scenario_files(&args.scenarios, args.library.as_deref())?,
         args.set,
     )?;
+    if let Some(p) = &args.host_preview.preview_file {
+        return Err(format!(
+            "--preview-file {}: one predicted trajectory cannot preview every scenario; use washout run",
+            p.display()
+        )
+        .into());
+    }
     let setup = CompareSetup {
         platform: args.files.platform(),
         config: args.files.config(),
         jobs: args.jobs,
         preview: args.preview,
+        host_preview: args.host_preview.host(100.0)?,
     };
     let rows = run_all(&files, &args.modes, &setup, true)?;
     print!("{}", format_table(&rows));

@@ -6,7 +6,7 @@ use washout_kinematics::Platform;
 use washout_sim::record::write_timeseries;
 use washout_sim::{load, simulate, MotionSource, SimOptions, SimResult};
 
-use crate::args::FileArgs;
+use crate::args::{FileArgs, PreviewArgs};
 pub use crate::error::AppError;
 
 /// Arguments of `washout run`.
@@ -40,6 +40,9 @@ pub struct RunArgs {
     /// sets `mpc.preview = true`.
     #[arg(long)]
     pub preview: bool,
+    /// `--preview-s`, `--preview-file`, `--preview-shift-s`, `--preview-scale`.
+    #[command(flatten)]
+    pub host_preview: PreviewArgs,
     /// Skip the plots.
     #[arg(long)]
     pub no_plots: bool,
@@ -86,10 +89,17 @@ pub fn main(args: RunArgs) -> Result<(), AppError> {
         export_every: args.export_every,
         keep_rows: true,
         realtime_budget: args.realtime_budget,
+        host_preview: args.host_preview.host(1.0 / l.trace.dt)?,
     };
     let res = simulate(&l.name, &l.trace, &l.platform, &l.config, args.mode, &opts)?;
     write_outputs(&out, &res, &l.platform, !args.no_plots)?;
     print_summary(&res);
+    if let Some(c) = res.preview {
+        println!(
+            "preview: accepted {} · rejected {} · used ticks {} · stale ticks {} · inconsistent ticks {}",
+            c.accepted, c.rejected, c.used_ticks, c.stale_ticks, c.inconsistent_ticks
+        );
+    }
     println!("wrote {}", out.display());
     if !res.exported.is_empty() {
         println!(

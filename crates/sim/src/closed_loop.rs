@@ -13,6 +13,9 @@ use washout_perception::{PerceptionTracker, TrackedPerception};
 use washout_scenario::VehicleTrace;
 
 use crate::metrics::{cross_correlation_lag, false_rotation_rate, PairStats, Summary, TickTimes};
+use crate::preview::{
+    PreviewChannel, PreviewConfig, PreviewConfigError, PreviewCounters, PreviewMaker,
+};
 use crate::record::TickRecord;
 
 /// Options of an offline run.
@@ -32,7 +35,46 @@ pub struct SimOptions {
     /// default: offline runs give the same trajectory on an idle and on a busy machine (outside
     /// real-time mode the MPC uses a slow solve and only counts it, `MpcStats::over_budget`).
     pub realtime_budget: bool,
+    /// Give the MPC a host's preview through the preview channel, as the live loop receives
+    /// it (`washout run --preview-s`); sets `mpc.preview` for the run.
+    pub host_preview: Option<HostPreview>,
 }
+
+/// A preview as a host sends it (`washout send --preview-s`), replayed offline through the same
+/// [`PreviewChannel`] as live: every `every_s` the next `window_s` of `source` (the drive itself
+/// when `None`), shifted by `shift_s` and scaled by `scale` (0 and 1: an honest preview).
+#[derive(Debug, Clone)]
+pub struct HostPreview {
+    /// The host's predicted trajectory; `None`: the drive itself.
+    pub source: Option<VehicleTrace>,
+    /// How far each preview reaches, s.
+    pub window_s: f64,
+    /// A preview is issued every this long, s (`washout send`: 0.05).
+    pub every_s: f64,
+    /// Time shift of the preview against the drive (a wrong preview), s.
+    pub shift_s: f64,
+    /// Scale of the preview (a wrong preview).
+    pub scale: f64,
+    /// The channel's settings.
+    pub config: PreviewConfig,
+}
+
+impl HostPreview {
+    /// An honest `window_s` preview of the drive itself, issued every 50 ms.
+    pub fn honest(window_s: f64) -> HostPreview {
+        HostPreview {
+            source: None,
+            window_s,
+            every_s: PREVIEW_EVERY_S,
+            shift_s: 0.0,
+            scale: 1.0,
+            config: PreviewConfig::default(),
+        }
+    }
+}
+
+/// Interval of the previews `washout send` issues, s (20 Hz).
+pub const PREVIEW_EVERY_S: f64 = 0.05;
 
 /// What a run produced.
 #[derive(Debug, Clone)]
@@ -45,6 +87,8 @@ pub struct SimResult {
     pub exported: Vec<PathBuf>,
     /// Controller compute time of every tick, µs, sorted ascending (for deadline counts).
     pub tick_samples_us: Vec<f64>,
+    /// The preview channel's counters (with [`SimOptions::host_preview`]).
+    pub preview: Option<PreviewCounters>,
 }
 
 /// Errors of an offline run.
@@ -67,6 +111,9 @@ pub enum SimError {
     /// The trace is empty.
     #[error("the vehicle motion has no samples")]
     Empty,
+    /// The host preview's settings.
+    #[error(transparent)]
+    Preview(#[from] PreviewConfigError),
 }
 
 /// Running figures of merit of a run (see [`Summary`]).
@@ -262,6 +309,29 @@ pub fn simulate(
     }
     let dt = trace.dt;
     let motions = vehicle_motions(trace);
+    let mut host = match &opts.host_preview {
+        Some(h) => {
+            let source = h.source.clone().unwrap_or_else(|| trace.clone());
+            let maker = PreviewMaker::new(source, h.window_s, h.shift_s, h.scale)?;
+            let channel = PreviewChannel::new(h.config, dt, h.window_s)?;
+            let every = ((h.every_s / dt).round() as usize).max(1);
+            Some((maker, channel, every))
+        }
+        None => None,
+    };
+    let with_preview;
+    let config = if host.is_some() {
+        with_preview = CueingConfig {
+            mpc: washout_cueing::mpc::MpcConfig {
+                preview: true,
+                ..config.mpc.clone()
+            },
+            ..config.clone()
+        };
+        &with_preview
+    } else {
+        config
+    };
     let mut alg: Box<dyn CueingAlgorithm> = if opts.realtime_budget && mode == Mode::Mpc {
         let mut mpc = washout_cueing::mpc::MpcWashout::new(&config.mpc, platform, dt)?;
         mpc.set_realtime(true);
@@ -290,12 +360,21 @@ pub fn simulate(
     let every = opts.export_every.max(1);
     for k in 0..n {
         let now = motions[k];
-        let preview: &[VehicleMotion] = if opts.preview {
+        let t0 = Instant::now();
+        let preview: &[VehicleMotion] = if let Some((maker, channel, every)) = host.as_mut() {
+            let t = k as f64 * dt;
+            if k % *every == 0 {
+                // A refused preview is counted by the channel; the MPC then predicts itself.
+                let _ = channel.offer(&maker.at(t), t);
+            }
+            let tick = channel.tick(Some(t), t, &now);
+            alg.set_preview_weight(tick.weight);
+            tick.preview
+        } else if opts.preview {
             &motions[(k + 1).min(n)..(k + 1 + horizon).min(n)]
         } else {
             &[]
         };
-        let t0 = Instant::now();
         let out = alg.step(&CueInput { now, dt, preview })?;
         let tick_us = t0.elapsed().as_secs_f64() * 1e6;
         ticks.push(tick_us);
@@ -338,6 +417,7 @@ pub fn simulate(
         rows,
         exported,
         tick_samples_us: ticks,
+        preview: host.map(|(_, c, _)| c.counters()),
     })
 }
 

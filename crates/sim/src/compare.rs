@@ -56,6 +56,8 @@ pub struct CompareSetup<'a> {
     pub jobs: usize,
     /// Give the MPC the oracle preview (`mpc.preview = true`).
     pub preview: bool,
+    /// Give the MPC a host's preview through the preview channel.
+    pub host_preview: Option<crate::closed_loop::HostPreview>,
 }
 
 /// The short label of a scenario file: its stem.
@@ -89,6 +91,7 @@ pub fn compare_runs(
         }
         let opts = SimOptions {
             preview: setup.preview,
+            host_preview: setup.host_preview.clone(),
             ..SimOptions::default()
         };
         let res =
