@@ -12,5 +12,6 @@ pub mod error;
 mod fuzz;
 pub mod plot;
 pub mod run;
+pub mod send;
 pub mod tune;
 pub mod tune_mpc;

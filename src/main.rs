@@ -28,6 +28,9 @@ enum Command {
     Bench(washout::bench::BenchArgs),
     /// Drive a motion base live at a fixed rate (scenario replay or UDP vehicle input).
     Drive(Box<washout::drive::DriveArgs>),
+    /// Play a drive in real time over UDP as a vehicle simulator would (WVM1, BeamNG MotionSim
+    /// or Live for Speed OutSim), optionally with a WVP1 preview.
+    Send(washout::send::SendArgs),
     /// Run an emulated Moog-compatible motion base on a UDP port.
     RigEmulator(washout::emulator_cmd::EmulatorArgs),
     /// Convert a trip of the Driver Behavior Dataset to a vehicle-frame drive (CSV).
@@ -44,6 +47,7 @@ fn main() -> std::process::ExitCode {
         Command::Tune(args) => washout::tune::main(args),
         Command::Bench(args) => washout::bench::main(args),
         Command::Drive(args) => washout::drive::main(*args),
+        Command::Send(args) => washout::send::main(args),
         Command::RigEmulator(args) => washout::emulator_cmd::main(args),
         Command::ConvertDbd(args) => washout::convert_cmd::main(args),
     };

@@ -68,7 +68,11 @@ use hmac::{Hmac, Mac};
 use sha2::Sha256;
 
 use super::formats::{decode_beamng, decode_outsim, AxisMap, InputFormat, RawMotion};
+use super::preview_wire::{decode_preview, is_preview, MAX_PREVIEW_LEN};
 use crate::run::AppError;
+use washout_sim::preview::{
+    PreviewChannel, PreviewCounters, PreviewFrame, PreviewState, PreviewTick, MAX_SAMPLES,
+};
 
 /// Packet magic: the bytes `W V M 1` read as a little-endian u32.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"WVM1");
@@ -144,7 +148,7 @@ impl InputKey {
         InputKey::new(&bytes[..end]).map_err(|e| format!("--input-key {shown}: {e}"))
     }
 
-    fn tag(&self, body: &[u8]) -> [u8; TAG_LEN] {
+    pub(crate) fn tag(&self, body: &[u8]) -> [u8; TAG_LEN] {
         let mut mac = self.mac.clone();
         mac.update(body);
         let full = mac.finalize().into_bytes();
@@ -153,7 +157,7 @@ impl InputKey {
         tag
     }
 
-    fn verify(&self, body: &[u8], tag: &[u8]) -> bool {
+    pub(crate) fn verify(&self, body: &[u8], tag: &[u8]) -> bool {
         let mut mac = self.mac.clone();
         mac.update(body);
         mac.verify_truncated_left(tag).is_ok()
@@ -322,6 +326,11 @@ pub struct InputCounters {
     pub bindings: u64,
     /// Ticks on which the input was stale (the vehicle at rest was used).
     pub stale_ticks: u64,
+    /// Preview datagrams (`WVP1`/`WVP2`) handed to the preview channel.
+    pub previews: u64,
+    /// Preview datagrams refused: malformed, unauthenticated, not newer than the last, while
+    /// no motion stream is bound, from a format without time stamps, or refused by the channel.
+    pub preview_rejected: u64,
 }
 
 impl InputCounters {
@@ -440,6 +449,8 @@ impl InputConfig {
 #[derive(Debug, Clone, Copy)]
 struct Last {
     at: Instant,
+    /// The sender's time stamp (NaN when the format has none).
+    t: f64,
     seq: u32,
     from: SocketAddr,
     motion: VehicleMotion,
@@ -455,6 +466,11 @@ pub struct UdpInput {
     format: InputFormat,
     map: AxisMap,
     last: Option<Last>,
+    /// The preview channel and its decode buffer; the local epoch of its clock.
+    preview: Option<Box<PreviewChannel>>,
+    preview_buf: Vec<[f64; 6]>,
+    preview_seq: Option<u32>,
+    epoch: Instant,
     counters: InputCounters,
     was_stale: bool,
 }
@@ -480,6 +496,10 @@ impl UdpInput {
             format: config.format,
             map: config.map,
             last: None,
+            preview: None,
+            preview_buf: vec![[0.0; 6]; MAX_SAMPLES],
+            preview_seq: None,
+            epoch: Instant::now(),
             counters: InputCounters::default(),
             was_stale: true,
         })
@@ -502,7 +522,7 @@ impl UdpInput {
 
     /// Drain the socket (never blocks) and give this tick's motion at time `now`.
     pub fn poll(&mut self, now: Instant) -> InputSample {
-        let mut buf = [0u8; 128];
+        let mut buf = [0u8; MAX_PREVIEW_LEN + 1];
         for _ in 0..1024 {
             match self.socket.recv_from(&mut buf) {
                 Ok((n, from)) => self.accept(&buf[..n], from, now),
@@ -554,6 +574,67 @@ impl UdpInput {
         ))
     }
 
+    /// Enable the preview channel: `WVP1` datagrams from the bound sender are taken.
+    pub fn enable_preview(&mut self, channel: PreviewChannel) {
+        self.preview = Some(Box::new(channel));
+    }
+
+    /// The preview channel's counters, when enabled.
+    pub fn preview_counters(&self) -> Option<PreviewCounters> {
+        self.preview.as_ref().map(|p| p.counters())
+    }
+
+    fn accept_preview(&mut self, bytes: &[u8], live: bool, now: Instant) {
+        let c = &mut self.counters;
+        let Some(channel) = self.preview.as_mut() else {
+            return c.preview_rejected += 1;
+        };
+        // Only beside a live motion stream whose packets carry the sender's time.
+        if !live || self.format == InputFormat::BeamNg {
+            return c.preview_rejected += 1;
+        }
+        let Ok(h) = decode_preview(bytes, self.key.as_ref(), &mut self.preview_buf) else {
+            return c.preview_rejected += 1;
+        };
+        if self
+            .preview_seq
+            .is_some_and(|last| (h.seq.wrapping_sub(last) as i32) <= 0)
+        {
+            return c.preview_rejected += 1;
+        }
+        let frame = PreviewFrame {
+            t0: h.t0,
+            interval: h.interval,
+            samples: &self.preview_buf[..h.count],
+        };
+        let local = now.saturating_duration_since(self.epoch).as_secs_f64();
+        match channel.offer(&frame, local) {
+            Ok(()) => {
+                self.preview_seq = Some(h.seq);
+                c.previews += 1;
+            }
+            Err(_) => c.preview_rejected += 1,
+        }
+    }
+
+    /// This tick's preview for the measured motion `measured` at `now` (after [`Self::poll`]):
+    /// the sender's time is the last motion packet's time plus the local time since it came.
+    pub fn preview_tick(&mut self, now: Instant, measured: &VehicleMotion) -> PreviewTick<'_> {
+        let local = now.saturating_duration_since(self.epoch).as_secs_f64();
+        let sender = self.last.and_then(|l| {
+            l.t.is_finite()
+                .then(|| l.t + now.saturating_duration_since(l.at).as_secs_f64())
+        });
+        match self.preview.as_mut() {
+            Some(ch) => ch.tick(sender, local, measured),
+            None => PreviewTick {
+                preview: &[],
+                weight: 0.0,
+                state: PreviewState::None,
+            },
+        }
+    }
+
     fn accept(&mut self, bytes: &[u8], from: SocketAddr, now: Instant) {
         let c = &mut self.counters;
         // The source first: a foreign sender costs no MAC computation.
@@ -563,6 +644,9 @@ impl UdpInput {
         let bound = self.peer.or(live.map(|l| l.from));
         if bound.is_some_and(|b| b != from) {
             return c.foreign += 1;
+        }
+        if is_preview(bytes) {
+            return self.accept_preview(bytes, live.is_some(), now);
         }
         let map = self.map;
         let decoded = match self.format {
@@ -607,8 +691,12 @@ impl UdpInput {
             }
         }
         c.accepted += 1;
+        if self.last.is_none_or(|l| l.from != from) {
+            self.preview_seq = None;
+        }
         self.last = Some(Last {
             at: now,
+            t: p.t,
             seq: p.seq,
             from,
             motion: p.motion(),
@@ -631,6 +719,26 @@ impl Input {
         match self {
             Input::Replay(r) => r.at(t),
             Input::Udp(u) => u.poll(now),
+        }
+    }
+
+    /// This tick's preview (none for a replay).
+    pub fn preview_tick(&mut self, now: Instant, measured: &VehicleMotion) -> PreviewTick<'_> {
+        match self {
+            Input::Replay(_) => PreviewTick {
+                preview: &[],
+                weight: 0.0,
+                state: PreviewState::None,
+            },
+            Input::Udp(u) => u.preview_tick(now, measured),
+        }
+    }
+
+    /// The preview channel's counters (UDP input with the channel enabled).
+    pub fn preview_counters(&self) -> Option<PreviewCounters> {
+        match self {
+            Input::Replay(_) => None,
+            Input::Udp(u) => u.preview_counters(),
         }
     }
 

@@ -19,6 +19,7 @@
 pub mod control;
 pub mod formats;
 pub mod input;
+pub mod preview_wire;
 pub mod rig_url;
 pub mod timing;
 
@@ -36,6 +37,7 @@ use washout_rig::{
 };
 
 use washout_sim::live::{Pipeline, TickOutput};
+use washout_sim::preview::{PreviewChannel, PreviewConfig};
 use washout_sim::{load, MotionSource};
 
 use crate::args::FileArgs;
@@ -307,7 +309,7 @@ impl Drive {
             .map(InputKey::from_file)
             .transpose()?;
         let dt = 1.0 / args.rate;
-        let l = load(
+        let mut l = load(
             &MotionSource::Scenario(args.scenario.clone()),
             args.files.platform(),
             args.files.config(),
@@ -320,7 +322,7 @@ impl Drive {
                     )
                     .into());
                 }
-                Input::Udp(Box::new(UdpInput::bind_with(
+                let mut udp = UdpInput::bind_with(
                     url.addr,
                     InputConfig {
                         timeout: Duration::from_millis(args.input_timeout_ms),
@@ -329,7 +331,16 @@ impl Drive {
                         format: url.format,
                         map: url.map,
                     },
-                )?))
+                )?;
+                // The preview channel: the MPC takes a WVP1 preview when the host sends one
+                // (without one its own prediction is used unchanged).
+                l.config.mpc.preview = true;
+                let horizon = l.config.mpc.horizon_s.max(dt);
+                udp.enable_preview(
+                    PreviewChannel::new(PreviewConfig::default(), dt, horizon)
+                        .map_err(|e| format!("preview channel: {e}"))?,
+                );
+                Input::Udp(Box::new(udp))
             }
             None => Input::Replay(Replay::new(l.trace, args.repeat)?),
         };
@@ -475,7 +486,10 @@ impl Drive {
                     };
                     return Ok(self.pipeline.hold_neutral());
                 }
-                let out = self.pipeline.step(&st.sample.motion);
+                let tick = self.input.preview_tick(now, &st.sample.motion);
+                let out =
+                    self.pipeline
+                        .step_previewed(&st.sample.motion, tick.preview, tick.weight);
                 stats.record_cue(&out);
                 Ok(out.setpoint)
             }
@@ -832,6 +846,12 @@ impl Drive {
             i.bindings,
             i.stale_ticks
         );
+        if let Some(p) = self.input.preview_counters() {
+            println!(
+                "preview: datagrams {} · refused {} · used ticks {} · stale ticks {} · inconsistent ticks {}",
+                i.previews, i.preview_rejected, p.used_ticks, p.stale_ticks, p.inconsistent_ticks
+            );
+        }
         if let Some(l) = self.rig.link_counters() {
             println!(
                 "link: frames sent {} · responses {} · lost {} · foreign {} · malformed {} · send errors {} · feedback lost {}",

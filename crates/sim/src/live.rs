@@ -206,12 +206,25 @@ impl Pipeline {
 
     /// One control tick with the vehicle motion `vehicle` (see the module documentation).
     pub fn step(&mut self, vehicle: &VehicleMotion) -> TickOutput {
+        self.step_previewed(vehicle, &[], 0.0)
+    }
+
+    /// One control tick with a preview of the vehicle's motion (`preview[0]` one tick ahead)
+    /// weighted by `weight` against the algorithm's own prediction ([`crate::preview`]).
+    pub fn step_previewed(
+        &mut self,
+        vehicle: &VehicleMotion,
+        preview: &[VehicleMotion],
+        weight: f64,
+    ) -> TickOutput {
         let dt = self.dt;
         let t0 = Instant::now();
-        let result = self.active().step(&CueInput {
+        let alg = self.active();
+        alg.set_preview_weight(weight);
+        let result = alg.step(&CueInput {
             now: *vehicle,
             dt,
-            preview: &[],
+            preview,
         });
         let solve = t0.elapsed();
         self.last_vehicle = *vehicle;

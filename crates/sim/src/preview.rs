@@ -449,6 +449,13 @@ impl PreviewMaker {
 
     /// The preview at sender time `t` (the source's own time axis, from 0).
     pub fn at(&mut self, t: f64) -> PreviewFrame<'_> {
+        self.frame(t, t)
+    }
+
+    /// The preview stamped with sender time `t0` of the source from its time `source_t` (a
+    /// looping sender whose clock runs on while the drive restarts).
+    pub fn frame(&mut self, t0: f64, source_t: f64) -> PreviewFrame<'_> {
+        let t = source_t;
         let tr = &self.source;
         let n = tr.len();
         for i in 0..self.count {
@@ -464,7 +471,7 @@ impl PreviewMaker {
             }
         }
         PreviewFrame {
-            t0: t,
+            t0,
             interval: self.interval,
             samples: &self.buf[..self.count],
         }
