@@ -1101,3 +1101,175 @@ fn soak_with_fuzzed_input_control_abuse_and_link_faults() {
     assert!(growth_kb < 1024, "memory grew by {growth_kb} kB");
     check_recording(&csv, &platform);
 }
+
+/// Recorded setpoints (engaged rows) against an offline run's piston displacements, both at
+/// 100 Hz: the RMS difference over the six legs at the best lag (the drive engages before the
+/// sender starts, so the recording starts earlier), relative to the offline amplitude.
+fn relative_rms_at_best_lag(recording: &Path, offline: &Path) -> (f64, usize, f64) {
+    let read = |p: &Path, cols: &[String], keep: &dyn Fn(&[&str], &[&str]) -> bool| {
+        let text = std::fs::read_to_string(p).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let idx: Vec<usize> = cols
+            .iter()
+            .map(|c| header.iter().position(|h| h == c).unwrap())
+            .collect();
+        lines
+            .filter_map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                keep(&header, &f).then(|| {
+                    idx.iter()
+                        .map(|&i| f[i].parse::<f64>().unwrap())
+                        .collect::<Vec<f64>>()
+                })
+            })
+            .collect::<Vec<_>>()
+    };
+    let sp: Vec<String> = (1..=6).map(|i| format!("sp_v{i}")).collect();
+    let v: Vec<String> = (1..=6).map(|i| format!("v{i}")).collect();
+    let engaged =
+        |h: &[&str], f: &[&str]| f[h.iter().position(|c| *c == "state").unwrap()] == "engaged";
+    let rec = read(recording, &sp, &engaged);
+    let off = read(offline, &v, &|_, _| true);
+    let (mut best, mut lag, mut amp) = (f64::INFINITY, 0, 0.0f64);
+    for l in 0..200 {
+        let n = rec.len().saturating_sub(l).min(off.len());
+        if n < 200 {
+            break;
+        }
+        let mut sq = 0.0;
+        for i in 0..n {
+            for j in 0..6 {
+                sq += (rec[i + l][j] - off[i][j]).powi(2);
+            }
+        }
+        let rms = (sq / (6 * n) as f64).sqrt();
+        if rms < best {
+            (best, lag) = (rms, l);
+            amp = off[..n].iter().flatten().fold(0.0, |m, x| m.max(x.abs()));
+        }
+    }
+    (best / amp, lag, amp)
+}
+
+/// A number after `key` on the summary line starting with `prefix`.
+fn summary_number(out: &str, prefix: &str, key: &str) -> f64 {
+    let line = out
+        .lines()
+        .find(|l| l.starts_with(prefix))
+        .unwrap_or_else(|| panic!("no {prefix} line in\n{out}"));
+    let i = line
+        .find(key)
+        .unwrap_or_else(|| panic!("`{key}` in {line}"))
+        + key.len();
+    line[i..]
+        .trim_start()
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+/// Issue 12 acceptance: `washout send` in one format into `washout drive --udp-input
+/// FORMAT://ADDR --rig record:FILE`; the recorded setpoints follow an offline `washout run` of
+/// the same drive (the ISO double lane change, first 5 s) within `tol` relative RMS at the best
+/// lag (README, "`washout send`"), and the preview channel carried the preview when sent.
+fn send_into_drive_matches_offline(format: &str, mode: &str, preview: bool, tol: f64) {
+    let name = format!("send-{format}");
+    let platform_file = fast_platform_file(&name);
+    let scenario =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/scenarios/double-lane-change-80.toml");
+    let port = UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    let url = format!("{format}://{addr}");
+    let rec = tmp(&format!("{name}.csv"));
+    let rig = format!("record:{}", rec.display());
+    let mut drive = DriveProc::start(
+        &[
+            "--udp-input",
+            &url,
+            "--rig",
+            &rig,
+            "--mode",
+            mode,
+            "--duration-s",
+            "6",
+        ],
+        &platform_file,
+    );
+    drive.wait_for("engaged: driving", Duration::from_secs(10));
+    let mut send = Command::new(EXE);
+    send.args([
+        "send",
+        "--format",
+        format,
+        "--to",
+        &addr,
+        "--duration-s",
+        "5",
+    ])
+    .arg("--scenario")
+    .arg(&scenario);
+    if preview {
+        send.args(["--preview-s", "2"]);
+    }
+    let sent = send.output().unwrap();
+    assert!(
+        sent.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sent.stderr)
+    );
+    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    assert!(status.success(), "{status}\n{err}");
+    let off_dir = tmp(&format!("{name}-offline"));
+    let mut run = Command::new(EXE);
+    run.args(["run", "--mode", mode, "--no-plots", "--platform"])
+        .arg(&platform_file)
+        .arg("--scenario")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&off_dir);
+    if preview {
+        run.args(["--preview-s", "2"]);
+    }
+    let ran = run.output().unwrap();
+    assert!(
+        ran.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ran.stderr)
+    );
+    let (rel, lag, amp) = relative_rms_at_best_lag(&rec, &off_dir.join("timeseries.csv"));
+    println!("{format} {mode} preview {preview}: relative rms {rel:.3} at lag {lag} ticks, amplitude {:.1} mm\n{out}", 1e3 * amp);
+    assert!(amp > 0.01, "the drive hardly moved: {amp} m");
+    assert!(rel < tol, "{format}: relative rms {rel} >= {tol}\n{out}");
+    assert!(summary_number(&out, "input:", "accepted") >= 400.0, "{out}");
+    assert_eq!(summary_number(&out, "input:", "rejected"), 0.0, "{out}");
+    if preview {
+        let used = summary_number(&out, "preview:", "used ticks");
+        assert!(
+            used >= 300.0,
+            "the preview was used on {used} ticks only\n{out}"
+        );
+        assert_eq!(summary_number(&out, "preview:", "refused"), 0.0, "{out}");
+    }
+}
+
+#[test]
+fn send_wvm1_with_preview_into_an_mpc_drive_matches_offline() {
+    send_into_drive_matches_offline("wvm1", "mpc", true, 0.25);
+}
+
+#[test]
+fn send_outsim_with_preview_into_a_drive_matches_offline() {
+    send_into_drive_matches_offline("outsim", "classical", true, 0.10);
+}
+
+#[test]
+fn send_beamng_into_a_drive_matches_offline() {
+    send_into_drive_matches_offline("beamng", "classical", false, 0.10);
+}
