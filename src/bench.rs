@@ -48,6 +48,10 @@ pub struct BenchArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Time the ticks with an honest S-second preview through the preview channel (its
+    /// resampling and check are part of the timed tick), as `washout run --preview-s`.
+    #[arg(long)]
+    pub preview_s: Option<f64>,
 }
 
 /// Deadline figures of a set of ticks.
@@ -118,6 +122,9 @@ pub fn main(args: BenchArgs) -> Result<(), AppError> {
         )?;
         let opts = SimOptions {
             realtime_budget: true,
+            host_preview: args
+                .preview_s
+                .map(washout_sim::closed_loop::HostPreview::honest),
             ..SimOptions::default()
         };
         let mut res = simulate(&l.name, &l.trace, &l.platform, &l.config, args.mode, &opts)?;

@@ -537,4 +537,45 @@ mod tests {
             assert!((-crate::metrics::MAX_LEAD_S..=crate::metrics::MAX_LAG_S).contains(&lag));
         }
     }
+    /// Issue 12: a wrong host preview (shifted by ±0.5 s, or scaled by 1.5) never makes the MPC
+    /// more than 5 % worse than without a preview (the consistency check drops it), while an
+    /// honest one makes it better; the first 5 s of the ISO double lane change.
+    #[test]
+    fn a_wrong_preview_costs_the_mpc_at_most_five_percent() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios");
+        let l = crate::load(
+            &crate::MotionSource::scenario(&dir.join("double-lane-change-80.toml")),
+            None,
+            None,
+        )
+        .unwrap();
+        let mut trace = l.trace;
+        trace.t.truncate(500);
+        trace.accel.truncate(500);
+        trace.omega.truncate(500);
+        let run = |h: Option<HostPreview>| {
+            let opts = SimOptions {
+                host_preview: h,
+                ..SimOptions::default()
+            };
+            simulate("dlc", &trace, &l.platform, &l.config, Mode::Mpc, &opts)
+                .unwrap()
+                .summary
+                .rmse_perceived_f[1]
+        };
+        let none = run(None);
+        let honest = run(Some(HostPreview::honest(2.0)));
+        assert!(honest < 0.9 * none, "honest {honest} vs none {none}");
+        for (shift_s, scale) in [(0.5, 1.0), (-0.5, 1.0), (0.0, 1.5)] {
+            let wrong = run(Some(HostPreview {
+                shift_s,
+                scale,
+                ..HostPreview::honest(2.0)
+            }));
+            assert!(
+                wrong <= 1.05 * none,
+                "shift {shift_s} s, scale {scale}: {wrong} vs {none} without preview"
+            );
+        }
+    }
 }
