@@ -21,7 +21,9 @@
 //! * **inconsistent** when its value at the sender's time now differs from the measured motion
 //!   by more than `tol_f + rel_f · |f|` in any specific-force axis (m/s², `|f|` the measured
 //!   magnitude of that axis without gravity) or `tol_w + rel_w · |ω|` in any angular-velocity
-//!   axis (rad/s): the host's prediction does not describe what is happening;
+//!   axis (rad/s), or when the same difference low-passed over `filter_s` exceeds
+//!   `avg_tol_f` / `avg_tol_w` `+ avg_rel ·` the low-passed measured value (a preview off by a
+//!   steady factor or offset): the host's prediction does not describe what is happening;
 //! * **used** otherwise, once it has been consistent for `settle_s`.
 //!
 //! The weight of the preview against the algorithm's own prediction
@@ -58,6 +60,14 @@ pub struct PreviewConfig {
     pub blend_s: f64,
     /// A preview must be consistent this long before it is used (again), s.
     pub settle_s: f64,
+    /// Time constant of the filtered (slow) consistency check, s.
+    pub filter_s: f64,
+    /// Absolute tolerance of the filtered check on each specific-force axis, m/s².
+    pub avg_tol_f: f64,
+    /// Absolute tolerance of the filtered check on each angular-velocity axis, rad/s.
+    pub avg_tol_w: f64,
+    /// Relative tolerance of the filtered check (share of the filtered measured value).
+    pub avg_rel: f64,
 }
 
 impl Default for PreviewConfig {
@@ -70,6 +80,10 @@ impl Default for PreviewConfig {
             rel_w: 0.2,
             blend_s: 0.3,
             settle_s: 0.2,
+            filter_s: 0.5,
+            avg_tol_f: 0.1,
+            avg_tol_w: 0.01,
+            avg_rel: 0.1,
         }
     }
 }
@@ -173,6 +187,9 @@ pub struct PreviewChannel {
     consistent_since: Option<f64>,
     out: Vec<VehicleMotion>,
     counters: PreviewCounters,
+    /// Filtered difference preview − measured and filtered measured motion, per channel.
+    lp_err: [f64; 6],
+    lp_meas: [f64; 6],
 }
 
 impl PreviewChannel {
@@ -210,6 +227,28 @@ impl PreviewChannel {
             "must lie in [1e-3, 10] s",
         )?;
         check("settle_s", cfg.settle_s, 0.0, 10.0, "must lie in [0, 10] s")?;
+        check(
+            "filter_s",
+            cfg.filter_s,
+            1e-3,
+            10.0,
+            "must lie in [1e-3, 10] s",
+        )?;
+        check(
+            "avg_tol_f",
+            cfg.avg_tol_f,
+            0.0,
+            100.0,
+            "must lie in [0, 100] m/s²",
+        )?;
+        check(
+            "avg_tol_w",
+            cfg.avg_tol_w,
+            0.0,
+            10.0,
+            "must lie in [0, 10] rad/s",
+        )?;
+        check("avg_rel", cfg.avg_rel, 0.0, 10.0, "must lie in [0, 10]")?;
         let ticks = (horizon_s / dt).ceil() as usize;
         Ok(PreviewChannel {
             cfg,
@@ -223,6 +262,8 @@ impl PreviewChannel {
             consistent_since: None,
             out: vec![VehicleMotion::at_rest(); ticks],
             counters: PreviewCounters::default(),
+            lp_err: [0.0; 6],
+            lp_meas: [0.0; 6],
         })
     }
 
@@ -247,6 +288,8 @@ impl PreviewChannel {
         self.received_at = None;
         self.weight = 0.0;
         self.consistent_since = None;
+        self.lp_err = [0.0; 6];
+        self.lp_meas = [0.0; 6];
     }
 
     /// Take a new preview received at local time `local_now` (s); it replaces the previous one.
@@ -372,14 +415,28 @@ impl PreviewChannel {
         }
     }
 
-    /// Is the preview at sender time `t` within the tolerances of the measured motion?
-    fn consistent(&self, t: f64, m: &VehicleMotion) -> bool {
+    /// Is the preview at sender time `t` within the tolerances of the measured motion, both
+    /// now and filtered (a preview off by a steady factor or offset passes the instantaneous
+    /// check on small motions but not the filtered one)? Updates the filters.
+    fn consistent(&mut self, t: f64, m: &VehicleMotion) -> bool {
         let p = self.at(t);
         let a = m.specific_force - Vector3::new(0.0, 0.0, G);
         let w = m.angular_velocity;
-        (0..3).all(|i| {
-            (p[i] - a[i]).abs() <= self.cfg.tol_f + self.cfg.rel_f * a[i].abs()
-                && (p[3 + i] - w[i]).abs() <= self.cfg.tol_w + self.cfg.rel_w * w[i].abs()
+        let meas = [a.x, a.y, a.z, w.x, w.y, w.z];
+        let g = self.dt / (self.cfg.filter_s + self.dt);
+        for c in 0..6 {
+            self.lp_err[c] += g * (p[c] - meas[c] - self.lp_err[c]);
+            self.lp_meas[c] += g * (meas[c] - self.lp_meas[c]);
+        }
+        let c = &self.cfg;
+        (0..6).all(|i| {
+            let (tol, rel, avg_tol) = if i < 3 {
+                (c.tol_f, c.rel_f, c.avg_tol_f)
+            } else {
+                (c.tol_w, c.rel_w, c.avg_tol_w)
+            };
+            (p[i] - meas[i]).abs() <= tol + rel * meas[i].abs()
+                && self.lp_err[i].abs() <= avg_tol + c.avg_rel * self.lp_meas[i].abs()
         })
     }
 }
@@ -781,5 +838,36 @@ mod tests {
         let f = wrong.at(1.0);
         assert!((f.samples[0][1] - 1.5 * 1.5).abs() < 1e-9);
         assert_eq!(f.t0, 1.0);
+    }
+    /// A preview scaled by 1.5 on a steady 1 m/s² passes the instantaneous check (0.5 ≤ 0.3 +
+    /// 0.2 · 1) but not the filtered one, and is dropped within about a filter time constant.
+    #[test]
+    fn a_steadily_scaled_preview_is_dropped_by_the_filtered_check() {
+        let mut ch = channel();
+        let s = [[1.5, 0.0, 0.0, 0.0, 0.0, 0.0]; 101];
+        let mut first_inconsistent = None;
+        for k in 0..200 {
+            let t = k as f64 * DT;
+            if k % 5 == 0 {
+                ch.offer(
+                    &PreviewFrame {
+                        t0: t,
+                        interval: 0.02,
+                        samples: &s,
+                    },
+                    t,
+                )
+                .unwrap();
+            }
+            let tick = ch.tick(Some(t), t, &motion(1.0, 0.0));
+            if tick.state == PreviewState::Inconsistent && first_inconsistent.is_none() {
+                first_inconsistent = Some(t);
+            }
+        }
+        let at = first_inconsistent.expect("dropped");
+        // lp_err = 0.5 (1 − e^{−t/τ}) exceeds 0.1 + 0.1 lp_meas = 0.1 + 0.1 (1 − e^{−t/τ}) when
+        // 0.4 (1 − e^{−t/τ}) > 0.1: t > τ ln(4/3) = 0.144 s (discrete filter: a tick or two more).
+        assert!((at - 0.144).abs() < 0.03, "{at}");
+        assert_eq!(ch.weight(), 0.0);
     }
 }
