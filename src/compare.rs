@@ -20,7 +20,7 @@ pub use washout_sim::compare::{
 use washout_sim::Summary;
 use washout_sim::TickRecord;
 
-use crate::args::FileArgs;
+use crate::args::{FileArgs, PreviewArgs};
 use crate::run::AppError;
 
 /// Arguments of `washout compare`.
@@ -55,6 +55,10 @@ pub struct CompareArgs {
     /// `mpc.preview = true` as `washout run --preview` does).
     #[arg(long)]
     pub preview: bool,
+    /// `--preview-s` (an honest preview of every scenario through the preview channel),
+    /// `--preview-shift-s`, `--preview-scale` (deliberately wrong ones).
+    #[command(flatten)]
+    pub host_preview: PreviewArgs,
     /// Which scenarios of the protocol: `training`, `validation` or `all` (scenario key `set`).
     #[arg(long, default_value = "all")]
     pub set: SetFilter,
@@ -538,11 +542,19 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
         scenario_files(&args.scenarios, args.library.as_deref())?,
         args.set,
     )?;
+    if let Some(p) = &args.host_preview.preview_file {
+        return Err(format!(
+            "--preview-file {}: one predicted trajectory cannot preview every scenario; use washout run",
+            p.display()
+        )
+        .into());
+    }
     let setup = CompareSetup {
         platform: args.files.platform(),
         config: args.files.config(),
         jobs: args.jobs,
         preview: args.preview,
+        host_preview: args.host_preview.host(100.0)?,
     };
     let kept = run_all_kept(&files, &args.modes, &setup, true, args.html.is_some())?;
     let (rows, series): (Vec<CompareRow>, Vec<Vec<TickRecord>>) = kept.into_iter().unzip();

@@ -13,6 +13,7 @@ mod fuzz;
 pub mod plot;
 pub mod report;
 pub mod run;
+pub mod send;
 pub mod soak;
 pub mod tune;
 pub mod tune_mpc;

@@ -27,7 +27,10 @@ enum Command {
     /// the per-tick time distribution and deadline misses.
     Bench(washout::bench::BenchArgs),
     /// Drive a motion base live at a fixed rate (scenario replay or UDP vehicle input).
-    Drive(washout::drive::DriveArgs),
+    Drive(Box<washout::drive::DriveArgs>),
+    /// Play a drive in real time over UDP as a vehicle simulator would (WVM1, BeamNG MotionSim
+    /// or Live for Speed OutSim), optionally with a WVP1 preview.
+    Send(washout::send::SendArgs),
     /// Run an emulated Moog-compatible motion base on a UDP port.
     RigEmulator(washout::emulator_cmd::EmulatorArgs),
     /// The live loop's reliability suite on loopback: a drive onto the emulated base under
@@ -46,7 +49,8 @@ fn main() -> std::process::ExitCode {
         Command::Bound(args) => washout::bound_cmd::main(args),
         Command::Tune(args) => washout::tune::main(args),
         Command::Bench(args) => washout::bench::main(args),
-        Command::Drive(args) => washout::drive::main(args),
+        Command::Drive(args) => washout::drive::main(*args),
+        Command::Send(args) => washout::send::main(args),
         Command::RigEmulator(args) => washout::emulator_cmd::main(args),
         Command::Soak(args) => washout::soak::main(args),
         Command::ConvertDbd(args) => washout::convert_cmd::main(args),

@@ -67,7 +67,12 @@ use washout_scenario::{VehicleTrace, MAX_ACCEL, MAX_OMEGA};
 use hmac::{Hmac, Mac};
 use sha2::Sha256;
 
+use super::formats::{decode_beamng, decode_outsim, AxisMap, InputFormat, RawMotion};
+use super::preview_wire::{decode_preview, is_preview, MAX_PREVIEW_LEN};
 use crate::run::AppError;
+use washout_sim::preview::{
+    PreviewChannel, PreviewCounters, PreviewFrame, PreviewState, PreviewTick, MAX_SAMPLES,
+};
 
 /// Packet magic: the bytes `W V M 1` read as a little-endian u32.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"WVM1");
@@ -143,7 +148,7 @@ impl InputKey {
         InputKey::new(&bytes[..end]).map_err(|e| format!("--input-key {shown}: {e}"))
     }
 
-    fn tag(&self, body: &[u8]) -> [u8; TAG_LEN] {
+    pub(crate) fn tag(&self, body: &[u8]) -> [u8; TAG_LEN] {
         let mut mac = self.mac.clone();
         mac.update(body);
         let full = mac.finalize().into_bytes();
@@ -152,7 +157,7 @@ impl InputKey {
         tag
     }
 
-    fn verify(&self, body: &[u8], tag: &[u8]) -> bool {
+    pub(crate) fn verify(&self, body: &[u8], tag: &[u8]) -> bool {
         let mut mac = self.mac.clone();
         mac.update(body);
         mac.verify_truncated_left(tag).is_ok()
@@ -321,6 +326,11 @@ pub struct InputCounters {
     pub bindings: u64,
     /// Ticks on which the input was stale (the vehicle at rest was used).
     pub stale_ticks: u64,
+    /// Preview datagrams (`WVP1`/`WVP2`) handed to the preview channel.
+    pub previews: u64,
+    /// Preview datagrams refused: malformed, unauthenticated, not newer than the last, while
+    /// no motion stream is bound, from a format without time stamps, or refused by the channel.
+    pub preview_rejected: u64,
 }
 
 impl InputCounters {
@@ -416,6 +426,10 @@ pub struct InputConfig {
     pub peer: Option<SocketAddr>,
     /// Require authenticated `WVM2` packets with this key (`--input-key`).
     pub key: Option<InputKey>,
+    /// The telemetry format decoded ([`super::formats`]).
+    pub format: InputFormat,
+    /// Its channels → our vehicle frame.
+    pub map: AxisMap,
 }
 
 impl InputConfig {
@@ -425,6 +439,8 @@ impl InputConfig {
             timeout,
             peer: None,
             key: None,
+            format: InputFormat::Wvm1,
+            map: AxisMap::identity(),
         }
     }
 }
@@ -433,6 +449,8 @@ impl InputConfig {
 #[derive(Debug, Clone, Copy)]
 struct Last {
     at: Instant,
+    /// The sender's time stamp (NaN when the format has none).
+    t: f64,
     seq: u32,
     from: SocketAddr,
     motion: VehicleMotion,
@@ -445,7 +463,14 @@ pub struct UdpInput {
     timeout: Duration,
     peer: Option<SocketAddr>,
     key: Option<InputKey>,
+    format: InputFormat,
+    map: AxisMap,
     last: Option<Last>,
+    /// The preview channel and its decode buffer; the local epoch of its clock.
+    preview: Option<Box<PreviewChannel>>,
+    preview_buf: Vec<[f64; 6]>,
+    preview_seq: Option<u32>,
+    epoch: Instant,
     counters: InputCounters,
     was_stale: bool,
 }
@@ -468,7 +493,13 @@ impl UdpInput {
             timeout: config.timeout,
             peer: config.peer,
             key: config.key,
+            format: config.format,
+            map: config.map,
             last: None,
+            preview: None,
+            preview_buf: vec![[0.0; 6]; MAX_SAMPLES],
+            preview_seq: None,
+            epoch: Instant::now(),
             counters: InputCounters::default(),
             was_stale: true,
         })
@@ -491,7 +522,7 @@ impl UdpInput {
 
     /// Drain the socket (never blocks) and give this tick's motion at time `now`.
     pub fn poll(&mut self, now: Instant) -> InputSample {
-        let mut buf = [0u8; 128];
+        let mut buf = [0u8; MAX_PREVIEW_LEN + 1];
         for _ in 0..1024 {
             match self.socket.recv_from(&mut buf) {
                 Ok((n, from)) => self.accept(&buf[..n], from, now),
@@ -525,6 +556,85 @@ impl UdpInput {
             .filter(|l| now.saturating_duration_since(l.at) <= self.timeout)
     }
 
+    /// A simulator's packet in our frame, validated as a `WVM1` packet is; `false`: its sequence
+    /// number is not a packet counter (OutSim's is its time in ms), so gaps are not counted.
+    fn mapped(map: &AxisMap, r: RawMotion) -> Result<(MotionPacket, bool), PacketError> {
+        let (accel, omega) = map.apply(&r.channels);
+        if accel.iter().any(|a| a.abs() > MAX_ACCEL) || omega.iter().any(|w| w.abs() > MAX_OMEGA) {
+            return Err(PacketError::OutOfRange);
+        }
+        Ok((
+            MotionPacket {
+                seq: r.seq.unwrap_or(0),
+                t: r.t.unwrap_or(f64::NAN),
+                accel,
+                omega,
+            },
+            false,
+        ))
+    }
+
+    /// Enable the preview channel: `WVP1` datagrams from the bound sender are taken.
+    pub fn enable_preview(&mut self, channel: PreviewChannel) {
+        self.preview = Some(Box::new(channel));
+    }
+
+    /// The preview channel's counters, when enabled.
+    pub fn preview_counters(&self) -> Option<PreviewCounters> {
+        self.preview.as_ref().map(|p| p.counters())
+    }
+
+    fn accept_preview(&mut self, bytes: &[u8], live: bool, now: Instant) {
+        let c = &mut self.counters;
+        let Some(channel) = self.preview.as_mut() else {
+            return c.preview_rejected += 1;
+        };
+        // Only beside a live motion stream whose packets carry the sender's time.
+        if !live || self.format == InputFormat::BeamNg {
+            return c.preview_rejected += 1;
+        }
+        let Ok(h) = decode_preview(bytes, self.key.as_ref(), &mut self.preview_buf) else {
+            return c.preview_rejected += 1;
+        };
+        if self
+            .preview_seq
+            .is_some_and(|last| (h.seq.wrapping_sub(last) as i32) <= 0)
+        {
+            return c.preview_rejected += 1;
+        }
+        let frame = PreviewFrame {
+            t0: h.t0,
+            interval: h.interval,
+            samples: &self.preview_buf[..h.count],
+        };
+        let local = now.saturating_duration_since(self.epoch).as_secs_f64();
+        match channel.offer(&frame, local) {
+            Ok(()) => {
+                self.preview_seq = Some(h.seq);
+                c.previews += 1;
+            }
+            Err(_) => c.preview_rejected += 1,
+        }
+    }
+
+    /// This tick's preview for the measured motion `measured` at `now` (after [`Self::poll`]):
+    /// the sender's time is the last motion packet's time plus the local time since it came.
+    pub fn preview_tick(&mut self, now: Instant, measured: &VehicleMotion) -> PreviewTick<'_> {
+        let local = now.saturating_duration_since(self.epoch).as_secs_f64();
+        let sender = self.last.and_then(|l| {
+            l.t.is_finite()
+                .then(|| l.t + now.saturating_duration_since(l.at).as_secs_f64())
+        });
+        match self.preview.as_mut() {
+            Some(ch) => ch.tick(sender, local, measured),
+            None => PreviewTick {
+                preview: &[],
+                weight: 0.0,
+                state: PreviewState::None,
+            },
+        }
+    }
+
     fn accept(&mut self, bytes: &[u8], from: SocketAddr, now: Instant) {
         let c = &mut self.counters;
         // The source first: a foreign sender costs no MAC computation.
@@ -535,7 +645,18 @@ impl UdpInput {
         if bound.is_some_and(|b| b != from) {
             return c.foreign += 1;
         }
-        let p = match MotionPacket::decode_with(bytes, self.key.as_ref()) {
+        if is_preview(bytes) {
+            return self.accept_preview(bytes, live.is_some(), now);
+        }
+        let map = self.map;
+        let decoded = match self.format {
+            InputFormat::Wvm1 => {
+                MotionPacket::decode_with(bytes, self.key.as_ref()).map(|p| (p, true))
+            }
+            InputFormat::BeamNg => decode_beamng(bytes).and_then(|r| Self::mapped(&map, r)),
+            InputFormat::OutSim => decode_outsim(bytes).and_then(|r| Self::mapped(&map, r)),
+        };
+        let (p, counted) = match decoded {
             Ok(p) => p,
             Err(PacketError::WrongSize) => return c.wrong_size += 1,
             Err(PacketError::BadMagic) => return c.bad_magic += 1,
@@ -545,6 +666,8 @@ impl UdpInput {
             Err(PacketError::BadTag) => return c.bad_tag += 1,
         };
         match live {
+            // A format without a sequence number (BeamNG) cannot be checked for order.
+            Some(_) if self.format == InputFormat::BeamNg => {}
             Some(l) => {
                 let step = p.seq.wrapping_sub(l.seq);
                 if (step as i32) <= 0 {
@@ -553,7 +676,9 @@ impl UdpInput {
                 if step > MAX_SEQ_JUMP {
                     return c.seq_jump += 1;
                 }
-                c.seq_gaps += u64::from(step - 1);
+                if counted {
+                    c.seq_gaps += u64::from(step - 1);
+                }
             }
             None => {
                 c.bindings += 1;
@@ -566,8 +691,12 @@ impl UdpInput {
             }
         }
         c.accepted += 1;
+        if self.last.is_none_or(|l| l.from != from) {
+            self.preview_seq = None;
+        }
         self.last = Some(Last {
             at: now,
+            t: p.t,
             seq: p.seq,
             from,
             motion: p.motion(),
@@ -590,6 +719,26 @@ impl Input {
         match self {
             Input::Replay(r) => r.at(t),
             Input::Udp(u) => u.poll(now),
+        }
+    }
+
+    /// This tick's preview (none for a replay).
+    pub fn preview_tick(&mut self, now: Instant, measured: &VehicleMotion) -> PreviewTick<'_> {
+        match self {
+            Input::Replay(_) => PreviewTick {
+                preview: &[],
+                weight: 0.0,
+                state: PreviewState::None,
+            },
+            Input::Udp(u) => u.preview_tick(now, measured),
+        }
+    }
+
+    /// The preview channel's counters (UDP input with the channel enabled).
+    pub fn preview_counters(&self) -> Option<PreviewCounters> {
+        match self {
+            Input::Replay(_) => None,
+            Input::Udp(u) => u.preview_counters(),
         }
     }
 
@@ -852,6 +1001,7 @@ mod tests {
             timeout: Duration::from_millis(100),
             peer: Some(real.local_addr().unwrap()),
             key: Some(key()),
+            ..InputConfig::open(Duration::from_millis(100))
         };
         let mut input = UdpInput::bind_with("127.0.0.1:0".parse().unwrap(), config).unwrap();
         let to = input.local_addr().unwrap();
@@ -873,6 +1023,54 @@ mod tests {
         );
         assert!(!s.stale);
         assert_eq!(s.motion, packet(4).motion());
+    }
+
+    #[test]
+    fn beamng_stream_is_validated_and_counted_as_wvm1() {
+        use super::super::formats::InputFormat;
+        let fmt = InputFormat::BeamNg;
+        let config = InputConfig {
+            format: fmt,
+            map: fmt.default_map(),
+            ..InputConfig::open(Duration::from_millis(100))
+        };
+        let mut input = UdpInput::bind_with("127.0.0.1:0".parse().unwrap(), config).unwrap();
+        let to = input.local_addr().unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        // BNG1 by hand: magic, 21 f32; accY is field 7 (byte 32), accX field 6 (byte 28).
+        let bng = |acc_x: f32, acc_y: f32| {
+            let mut b = b"BNG1".to_vec();
+            for i in 0..21 {
+                let v = match i {
+                    6 => acc_x,
+                    7 => acc_y,
+                    _ => 0.0,
+                };
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+            b
+        };
+        let t0 = Instant::now();
+        tx.send_to(&bng(0.0, 60.0), to).unwrap(); // 60 m/s²: out of range
+        tx.send_to(&packet(1).encode(), to).unwrap(); // a WVM1 packet: wrong size here
+        tx.send_to(&bng(0.0, 6.0), to).unwrap(); // braking
+        let s = drain(&mut input, 3, t0);
+        let c = input.counters();
+        assert_eq!(
+            (c.out_of_range, c.wrong_size, c.accepted),
+            (1, 1, 1),
+            "{c:?}"
+        );
+        assert!(
+            (s.motion.specific_force.x + 6.0).abs() < 1e-6,
+            "{:?}",
+            s.motion
+        );
+        // No sequence number: every later packet of the bound sender is taken in arrival order.
+        tx.send_to(&bng(2.0, 0.0), to).unwrap();
+        let s = drain(&mut input, 4, t0);
+        assert_eq!(input.counters().accepted, 2);
+        assert!((s.motion.specific_force.y - 2.0).abs() < 1e-6);
     }
 
     #[test]

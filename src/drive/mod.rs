@@ -18,7 +18,9 @@
 //! and a status line every `--status-every-s` (default 1 s) at info.
 pub mod console;
 pub mod control;
+pub mod formats;
 pub mod input;
+pub mod preview_wire;
 pub mod rig_url;
 pub mod summary;
 pub mod timing;
@@ -37,12 +39,14 @@ use washout_rig::{
 };
 
 use washout_sim::live::{Pipeline, TickOutput};
+use washout_sim::preview::{PreviewChannel, PreviewConfig};
 use washout_sim::{load, MotionSource};
 
 use crate::args::FileArgs;
 use crate::run::AppError;
 use console::{Console, ConsoleSetup};
 use control::{Answer, Command, ControlServer};
+use formats::{InputFormat, InputUrl};
 use input::{Input, InputConfig, InputCounters, InputKey, InputSample, Replay, UdpInput};
 use rig_url::RigUrl;
 use timing::{deadline_after, seconds_option, Histogram, Pacer, LATE_FRACTION, MAX_OPTION_S};
@@ -57,10 +61,11 @@ pub struct DriveArgs {
     /// Repeat the scenario from its start when it ends (otherwise the drive ends with it).
     #[arg(long = "loop", conflicts_with = "udp_input")]
     pub repeat: bool,
-    /// Live vehicle motion: listen for 64-byte UDP packets on this address (README, "Live
-    /// driving").
+    /// Live vehicle motion: listen for UDP telemetry on this address: `ADDR` or `wvm1://ADDR`
+    /// (our WVM1/WVM2), `beamng://ADDR` (BeamNG MotionSim), `outsim://ADDR` (Live for Speed
+    /// OutSim), with an optional axis mapping query (README, "Simulator inputs").
     #[arg(long)]
-    pub udp_input: Option<SocketAddr>,
+    pub udp_input: Option<InputUrl>,
     /// Input older than this is stale: the vehicle at rest is cued instead, ms.
     #[arg(long, default_value_t = 100)]
     pub input_timeout_ms: u64,
@@ -339,20 +344,39 @@ impl Drive {
             .map(InputKey::from_file)
             .transpose()?;
         let dt = 1.0 / args.rate;
-        let l = load(
+        let mut l = load(
             &MotionSource::Scenario(args.scenario.clone()),
             args.files.platform(),
             args.files.config(),
         )?;
-        let input = match args.udp_input {
-            Some(addr) => Input::Udp(Box::new(UdpInput::bind_with(
-                addr,
-                InputConfig {
-                    timeout: Duration::from_millis(args.input_timeout_ms),
-                    peer: args.input_peer,
-                    key,
-                },
-            )?)),
+        let input = match &args.udp_input {
+            Some(url) => {
+                if key.is_some() && url.format != InputFormat::Wvm1 {
+                    return Err(format!(
+                        "--input-key with --udp-input {url}: only wvm1:// input is authenticated"
+                    )
+                    .into());
+                }
+                let mut udp = UdpInput::bind_with(
+                    url.addr,
+                    InputConfig {
+                        timeout: Duration::from_millis(args.input_timeout_ms),
+                        peer: args.input_peer,
+                        key,
+                        format: url.format,
+                        map: url.map,
+                    },
+                )?;
+                // The preview channel: the MPC takes a WVP1 preview when the host sends one
+                // (without one its own prediction is used unchanged).
+                l.config.mpc.preview = true;
+                let horizon = l.config.mpc.horizon_s.max(dt);
+                udp.enable_preview(
+                    PreviewChannel::new(PreviewConfig::default(), dt, horizon)
+                        .map_err(|e| format!("preview channel: {e}"))?,
+                );
+                Input::Udp(Box::new(udp))
+            }
             None => Input::Replay(Replay::new(l.trace, args.repeat)?),
         };
         let pipeline = Pipeline::new(
@@ -549,7 +573,10 @@ impl Drive {
                     };
                     return Ok(self.pipeline.hold_neutral());
                 }
-                let out = self.pipeline.step(&st.sample.motion);
+                let tick = self.input.preview_tick(now, &st.sample.motion);
+                let out =
+                    self.pipeline
+                        .step_previewed(&st.sample.motion, tick.preview, tick.weight);
                 stats.record_cue(&out);
                 Ok(out.setpoint)
             }
@@ -909,6 +936,12 @@ impl Drive {
             i.bindings,
             i.stale_ticks
         );
+        if let Some(p) = self.input.preview_counters() {
+            println!(
+                "preview: datagrams {} · refused {} · used ticks {} · stale ticks {} · inconsistent ticks {}",
+                i.previews, i.preview_rejected, p.used_ticks, p.stale_ticks, p.inconsistent_ticks
+            );
+        }
         if let Some(l) = self.rig.link_counters() {
             println!(
                 "link: frames sent {} · responses {} · lost {} · foreign {} · malformed {} · send errors {} · feedback lost {}",

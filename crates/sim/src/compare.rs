@@ -57,6 +57,8 @@ pub struct CompareSetup<'a> {
     pub jobs: usize,
     /// Give the MPC the oracle preview (`mpc.preview = true`).
     pub preview: bool,
+    /// Give the MPC a host's preview through the preview channel.
+    pub host_preview: Option<crate::closed_loop::HostPreview>,
 }
 
 /// The short label of a scenario file: its stem.
@@ -112,6 +114,7 @@ fn runs(
         let opts = SimOptions {
             preview: setup.preview,
             keep_rows,
+            host_preview: setup.host_preview.clone(),
             ..SimOptions::default()
         };
         let res =
