@@ -256,10 +256,12 @@ fn console_publication_does_not_allocate() {
     assert_eq!(published, 100);
     // The pipeline's own step is counted too: the classical one allocates nothing.
     assert_eq!(n, 0, "{n} allocations in 100 published ticks");
-    // The client saw the stream.
+    // The client saw the stream (its first frames may predate the ticks: state "starting").
     let mut line = String::new();
     let end = Instant::now() + Duration::from_secs(5);
-    while !line.starts_with("data: ") && Instant::now() < end {
+    while !(line.starts_with("data: ") && line.contains("\"state\":\"driving\""))
+        && Instant::now() < end
+    {
         line.clear();
         reader.read_line(&mut line).unwrap();
     }

@@ -478,18 +478,37 @@ fn velocity_and_acceleration_are_derivatives_of_the_pose() {
                 1.5 * (1.1 * t).cos() - 1.5,
                 1.0 * (2.0 * t).sin(),
             ],
+            // Rates small enough that the paper's rotational channels (gain 0.6) stay inside
+            // the false-rotation band on most ticks beside tilts at their rate limit.
             [
-                0.2 * (0.9 * t).sin(),
-                0.1 * (1.3 * t).sin(),
-                0.3 * (0.5 * t).sin(),
+                0.02 * (0.9 * t).sin(),
+                0.01 * (1.3 * t).sin(),
+                0.03 * (0.5 * t).sin(),
             ],
         )
     };
     let n = 3000;
     let vin: Vec<VehicleMotion> = (0..n).map(|k| input(k as f64 * DT)).collect();
-    let outs: Vec<PlatformMotion> = vin.iter().map(|v| tick(&mut cw, *v).command).collect();
+    let mut guarded = vec![false; n];
+    let outs: Vec<PlatformMotion> = vin
+        .iter()
+        .enumerate()
+        .map(|(k, v)| {
+            let c = tick(&mut cw, *v).command;
+            guarded[k] = cw.diagnostics().rotation_clamped.iter().any(|&g| g);
+            c
+        })
+        .collect();
+    // The tilts run at their rate limit beside the rotational channels, so the false-rotation
+    // guard clamps a few ticks (its own test below), where the rate's slope is unknown ahead;
+    // the derivatives are checked on the others (the design's, and the guard's catching up).
+    let trimmed = guarded.iter().filter(|&&g| g).count();
+    assert!(trimmed < n / 5, "{trimmed} clamped ticks");
     let (mut ev, mut ea) = ([0.0_f64; 6], [0.0_f64; 6]);
     for k in 0..n - 1 {
+        if guarded[k] || guarded[k + 1] {
+            continue;
+        }
         let (o0, o1) = (&outs[k], &outs[k + 1]);
         let (p0, p1) = (o0.pose.to_vector(), o1.pose.to_vector());
         let da = vin[k + 1].specific_force - vin[k].specific_force;
@@ -543,8 +562,9 @@ fn reset_is_bumpless() {
             yaw: 0.1,
         },
         // Roll rate 0.1 rad/s is beyond the 3 deg/s tilt limit: the excess goes to the
-        // rotational channel.
-        velocity: Vector6::new(0.1, -0.05, 0.02, 0.1, -0.02, 0.05),
+        // rotational channel. The body rates lie inside the false-rotation band of `v` (as the
+        // MPC leaves them): w_x = 0.1 + sin(0.06) 0.03 = 0.1018 <= 0.05 + 3 deg/s.
+        velocity: Vector6::new(0.1, -0.05, 0.02, 0.1, -0.02, 0.03),
         acceleration: Vector6::new(0.5, 0.0, -0.2, 0.0, 0.1, 0.0),
     };
     let v = vehicle([1.0, -0.5, 0.3], [0.05, 0.0, -0.1]);
@@ -848,13 +868,12 @@ fn tilt_at_its_limit_keeps_body_rates_within_the_threshold_while_yawing() {
     );
 }
 
-/// A switch from the MPC can leave a tilt rate beyond the classical limit (here pitch' =
-/// -3.05 deg/s while the vehicle does not pitch); the reset gives the excess to the rotational
-/// channel, bumpless. From the tick after, the tilt must make room for it: the body pitch rate
-/// stays within the threshold (to 0.001 deg/s: the next rotational rate is predicted) while the
-/// excess decays.
+/// A switch can leave a tilt rate beyond the classical limit (here pitch' = -3.05 deg/s while
+/// the vehicle does not pitch); the reset gives the excess to the rotational channel, whose
+/// guard brings the body rate inside the false-rotation band at once (-3 deg/s: a step of
+/// 0.05 deg/s at the switch) and keeps it there while the excess decays.
 #[test]
-fn a_reset_beyond_the_tilt_limit_comes_back_within_the_threshold() {
+fn a_reset_beyond_the_tilt_limit_is_brought_inside_the_band_at_once() {
     let cfg = CueingConfig::baseline().classical;
     let limit = cfg.tilt_rate_limit_deg_s * DEG;
     let mut cw = washout(&cfg);
@@ -870,15 +889,76 @@ fn a_reset_beyond_the_tilt_limit_comes_back_within_the_threshold() {
     let v = vehicle([2.5, 0.0, 0.0], [0.0; 3]);
     cw.reset(&state, &v).unwrap();
     let first = tick(&mut cw, v).command;
-    assert!((first.velocity[4] + 3.05 * DEG).abs() < 1e-12, "bumpless");
+    let w1 = first.pose.body_rate_matrix()
+        * Vector3::new(first.velocity[3], first.velocity[4], first.velocity[5]);
+    assert!((w1.y + limit).abs() < 1e-12, "{} deg/s", w1.y / DEG);
+    assert_eq!(first.pose.pitch, 3.0 * DEG, "the pose continues");
     for k in 1..300 {
         let c = tick(&mut cw, v).command;
         let w =
             c.pose.body_rate_matrix() * Vector3::new(c.velocity[3], c.velocity[4], c.velocity[5]);
         assert!(
-            w.y.abs() <= limit + 0.001 * DEG || k == 1,
+            w.y.abs() <= limit * (1.0 + 1e-12),
             "tick {k}: body pitch rate {} deg/s",
             w.y / DEG
         );
     }
+}
+
+/// The rotational channel's return against a vehicle still turning (the defect found by the
+/// property test in `mpc.rs`): the tuned baseline's yaw channel `0.1 HP(s)/s` after the
+/// vehicle's yaw rate steps from 1.2 to 0.2 rad/s would command the step's share at once,
+/// `0.1 (0.2 - 1.2) = -0.1 rad/s` (hand-worked: the high-pass passes a step whole), 5.7 deg/s
+/// against the turn. Guarded, the body yaw rate never leaves the false-rotation band
+/// `[-3 deg/s, w + 3 deg/s]`, the pose integrates the commanded rate while guarded, and the yaw
+/// angle still washes out to zero.
+#[test]
+fn the_rotational_return_stays_inside_the_false_rotation_band() {
+    let cfg = CueingConfig::baseline().classical;
+    assert_eq!(
+        cfg.rotation_gain[2], 0.1,
+        "the case is worked for the baseline's gain"
+    );
+    let limit = cfg.tilt_rate_limit_deg_s * DEG;
+    let mut cw = washout(&cfg);
+    let mut design = washout(&ClassicalConfig {
+        tilt_rate_limit_deg_s: 1e3,
+        ..cfg.clone()
+    });
+    let wz = |k: usize| if k < 1000 { 1.2 } else { 0.2 };
+    let (mut worst, mut guarded, mut design_worst) = (0.0f64, 0, 0.0f64);
+    let mut prev: Option<(PlatformMotion, PlatformMotion)> = None;
+    for k in 0..6000 {
+        let v = vehicle([0.0; 3], [0.0, 0.0, wz(k)]);
+        let c = tick(&mut cw, v).command;
+        let d = tick(&mut design, v).command;
+        design_worst = design_worst.max(-d.velocity[5]);
+        let w =
+            c.pose.body_rate_matrix() * Vector3::new(c.velocity[3], c.velocity[4], c.velocity[5]);
+        let excess = washout_perception::false_rotation_rate(&w.into(), &v.angular_velocity.into());
+        worst = worst.max(excess);
+        if let Some((p, pd)) = prev {
+            if (p.velocity[5] - pd.velocity[5]).abs() > 1e-12 {
+                guarded += 1;
+                // Guarded, the angle integrates the rate it commanded and its slope.
+                // (To 1e-8 rad: back on the design, the angle is the design's again.)
+                assert!(
+                    (c.pose.yaw - p.pose.yaw - (p.velocity[5] + 0.5 * p.acceleration[5] * DT) * DT)
+                        .abs()
+                        < 1e-8,
+                    "tick {k}"
+                );
+            }
+        }
+        prev = Some((c, d));
+    }
+    let last = prev.unwrap().0.pose.yaw;
+    assert!((design_worst - 0.1).abs() < 2e-3, "design {design_worst}");
+    assert!(
+        worst <= limit * (1.0 + 1e-12),
+        "false rotation {} deg/s",
+        worst / DEG
+    );
+    assert!(guarded > 10, "the guard engaged on {guarded} ticks");
+    assert!(last.abs() < 1e-3, "washed out: {last}");
 }

@@ -488,17 +488,29 @@ fn mixed_drive(scale: f64, rows: usize) -> Vec<VehicleMotion> {
         .collect()
 }
 
-/// Run `algo` over `motions` at tick `dt` and check every command: finite, every leg inside its
-/// stroke by the true inverse kinematics and inside the pose limits, false rotation (body rates
-/// against the vehicle's, as `washout run` measures it) inside the band of `r` plus 0.01 deg/s.
-/// Returns the fallback count.
+/// Where the stroke is kept: by the algorithm's own commands (the MPC's constraints and its
+/// fallback), or by the safety supervisor downstream (the classical washout has no workspace
+/// limits of its own, so its setpoints are checked after the live loop's supervisor).
+#[derive(Clone, Copy, PartialEq)]
+enum Stroke {
+    Command,
+    Supervised,
+}
+
+/// Run `algo` over `motions` at tick `dt` and check every command: finite, false rotation (body
+/// rates against the vehicle's, as `washout run` measures it) inside the band of `r` plus
+/// 0.01 deg/s, and every leg inside its stroke by the true inverse kinematics (and the command
+/// inside the pose limits) or, for [`Stroke::Supervised`], every setpoint of the supervisor
+/// inside the stroke. Returns the fallback count.
 fn assert_commands_inside(
     name: &str,
     algo: &mut dyn CueingAlgorithm,
     motions: &[VehicleMotion],
     dt: f64,
+    stroke: Stroke,
 ) -> usize {
     let p = Platform::default_ifv();
+    let mut sup = washout_rig::Supervisor::new(&p, dt, Default::default()).unwrap();
     let limit = 3f64.to_radians() + 0.01f64.to_radians();
     let mut fallbacks = 0;
     for (k, v) in motions.iter().enumerate() {
@@ -517,8 +529,16 @@ fn assert_commands_inside(
             c.is_finite(),
             "{name}: non-finite command at tick {k}: {c:?}"
         );
-        let rep = p.check_workspace(&c.pose);
-        assert!(rep.is_ok(), "{name}: tick {k} ({:?}): {rep}", out.status);
+        if stroke == Stroke::Command {
+            let rep = p.check_workspace(&c.pose);
+            assert!(rep.is_ok(), "{name}: tick {k} ({:?}): {rep}", out.status);
+        } else {
+            let s = sup.update_pose(&c.pose).setpoint.displacement;
+            assert!(
+                s.iter().all(|d| (p.stroke_min..=p.stroke_max).contains(d)),
+                "{name}: tick {k}: supervised setpoint {s:?} outside the stroke"
+            );
+        }
         let wb =
             c.pose.body_rate_matrix() * Vector3::new(c.velocity[3], c.velocity[4], c.velocity[5]);
         let fr = washout_perception::false_rotation_rate(&wb.into(), &v.angular_velocity.into());
@@ -550,7 +570,7 @@ fn fallback_keeps_every_limit_on_the_reproductions() {
     let mut total = 0;
     for (name, motions) in &cases {
         let mut m = MpcWashout::new(&MpcConfig::default(), &Platform::default_ifv(), dt).unwrap();
-        total += assert_commands_inside(name, &mut m, motions, dt);
+        total += assert_commands_inside(name, &mut m, motions, dt, Stroke::Command);
     }
     assert!(total > 0, "the reproductions must exercise the fallback");
 }
@@ -596,15 +616,56 @@ fn extreme_input(kind: u8, seed: u64, scale: f64, spikes: f64, ticks: usize) -> 
         .collect()
 }
 
-proptest::proptest! {
-    #![proptest_config(proptest::test_runner::Config {
-        cases: 12,
+/// Both algorithms (the tuned baseline's configuration) over one generated input.
+fn both_inside_the_limits(kind: u8, seed: u64, scale: f64, spikes: f64) {
+    let dt = 0.02;
+    let motions = extreme_input(kind, seed, scale, spikes, 300);
+    let platform = Platform::default_ifv();
+    let cfg = tuned_classical();
+    let mut mpc = MpcWashout::new(&cfg.mpc, &platform, dt).unwrap();
+    assert_commands_inside("mpc", &mut mpc, &motions, dt, Stroke::Command);
+    let mut classical =
+        washout_cueing::build(washout_cueing::Mode::Classical, &cfg, &platform, dt).unwrap();
+    assert_commands_inside(
+        "classical",
+        classical.as_mut(),
+        &motions,
+        dt,
+        Stroke::Supervised,
+    );
+}
+
+/// Cases the property test found (random seeds, before the fix): the classical baseline's yaw
+/// channel washing out against a vehicle still turning gave 29.7 deg/s of false rotation (fixed
+/// by the classical's false-rotation guard, `classical/band.rs`).
+#[test]
+fn the_property_tests_findings_stay_inside_the_limits() {
+    both_inside_the_limits(1, 477239, 7.066060498558774, 0.01519931101315626);
+}
+
+/// The property test's configuration: 12 cases from a fixed seed, so that CI is reproducible;
+/// `PROPTEST_CASES=N` and `PROPTEST_RNG_SEED=S` (proptest's own variables) search further, e.g.
+/// `PROPTEST_CASES=500 PROPTEST_RNG_SEED=7 cargo test -p washout-cueing --test mpc every_command`.
+fn property_config() -> proptest::test_runner::Config {
+    let env = proptest::test_runner::Config::default();
+    proptest::test_runner::Config {
+        cases: std::env::var("PROPTEST_CASES").map_or(12, |_| env.cases),
+        rng_seed: if std::env::var("PROPTEST_RNG_SEED").is_ok() {
+            env.rng_seed
+        } else {
+            proptest::test_runner::RngSeed::Fixed(0x5eed_0011)
+        },
         failure_persistence: None,
-        ..proptest::test_runner::Config::default()
-    })]
+        ..env
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(property_config())]
     /// Random and extreme inputs (scaled real drive x4..x8, random steps, noise, spikes up to the
-    /// input limits): every MPC and classical command (tuned baseline) inside the stroke and pose
-    /// limits by the true IK, inside the false-rotation band, finite.
+    /// input limits): every MPC and classical command (tuned baseline) finite and inside the
+    /// false-rotation band; the MPC's inside the stroke and pose limits by the true IK, the
+    /// classical's after the safety supervisor.
     #[test]
     fn every_command_inside_the_limits(
         kind in 0u8..3,
@@ -612,14 +673,7 @@ proptest::proptest! {
         scale in 4.0f64..8.0,
         spikes in 0.0f64..0.03,
     ) {
-        let dt = 0.02;
-        let motions = extreme_input(kind, seed, scale, spikes, 300);
-        let platform = Platform::default_ifv();
-        let cfg = tuned_classical();
-        let mut mpc = MpcWashout::new(&cfg.mpc, &platform, dt).unwrap();
-        assert_commands_inside("mpc", &mut mpc, &motions, dt);
-        let mut classical = washout_cueing::build(washout_cueing::Mode::Classical, &cfg, &platform, dt).unwrap();
-        assert_commands_inside("classical", classical.as_mut(), &motions, dt);
+        both_inside_the_limits(kind, seed, scale, spikes);
     }
 }
 

@@ -35,10 +35,18 @@
 //! tick's input held over it: pose and rate from the states, acceleration including the direct
 //! feed-through of the input (an input step changes the acceleration at once, not the pose).
 //!
-//! **Limits.** The classical washout has no limits other than its tuning and the tilt clamp: the
-//! command is returned as designed, and may leave the platform's workspace for strong inputs. The
-//! safety supervisor downstream clamps it. Status is always [`CueStatus::Nominal`].
+//! **Limits.** The classical washout keeps one limit itself: every command's body rates lie
+//! inside the false-rotation band of the vehicle's rates, with the tilt-rate threshold
+//! `tilt_rate_limit_deg_s` as the tolerated false rate. The tilt's rate limit leaves room for the
+//! yaw coupling and the rotational channels ([`ClassicalWashout::limit_tilt_rates_in_body_axes`]),
+//! and a guard on the rotational channels clamps what is left, so that the channels' washout
+//! never turns the platform against the vehicle faster than the threshold (the [`band`] module;
+//! where it does not act, the command is the design bit for bit). It has no workspace limits other
+//! than its tuning and the tilt clamp: the command may leave the platform's workspace for strong
+//! inputs, and the safety supervisor downstream clamps it. Status is always
+//! [`CueStatus::Nominal`].
 
+mod band;
 mod chain;
 mod config;
 mod tilt;
@@ -48,11 +56,12 @@ pub use tilt::{TiltLimiter, TiltSample};
 
 use nalgebra::{Vector3, Vector6};
 use washout_kinematics::{Platform, Pose, G};
-use washout_perception::false_rotation::false_rotation_excess;
+use washout_perception::false_rotation::{false_rotation_band, false_rotation_excess};
 
 use crate::{
     CueInput, CueOutput, CueStatus, CueingAlgorithm, CueingError, PlatformMotion, VehicleMotion,
 };
+use band::{clamp_body_rates, BandFollower};
 use chain::{RotationAxis, RotationOut, TranslationAxis, TranslationOut};
 use config::config_err;
 
@@ -73,6 +82,11 @@ pub struct ClassicalDiagnostics {
     pub rotation_angle: Vector3<f64>,
     /// Rotational-channel rate, rad/s.
     pub rotation_rate: Vector3<f64>,
+    /// Per rotational channel: its command is not the design this tick (the false-rotation
+    /// guard clamped its rate, or it is catching up with the design).
+    pub rotation_guarded: [bool; 3],
+    /// Per body axis: the false-rotation guard clamped the command's body rate this tick.
+    pub rotation_clamped: [bool; 3],
 }
 
 /// The paper's classical washout; see the [module documentation](self) for the design.
@@ -94,6 +108,8 @@ pub struct ClassicalWashout {
     dt: f64,
     translation: [TranslationAxis; 3],
     rotation: [RotationAxis; 3],
+    /// The rotational channels' commands, inside the false-rotation band.
+    guard: [BandFollower; 3],
     tilt: [TiltLimiter; 2],
     tilt_gain: f64,
     /// Allowed range of `sin(roll)`, from the roll limits.
@@ -164,6 +180,7 @@ impl ClassicalWashout {
             dt,
             translation: [mk_t(0)?, mk_t(1)?, mk_t(2)?],
             rotation: [mk_r(0)?, mk_r(1)?, mk_r(2)?],
+            guard: std::array::from_fn(|_| BandFollower::new(dt, rate)),
             tilt: [mk_tilt()?, mk_tilt()?],
             tilt_gain: cfg.tilt_gain,
             roll_sin: sin_range(lim.min.roll, lim.max.roll),
@@ -223,6 +240,33 @@ impl ClassicalWashout {
     }
 }
 
+impl ClassicalWashout {
+    /// The rotational channels' commands for the designs `d` of this tick, so that the body
+    /// rates of the command (tilt included) stay inside the false-rotation band of the vehicle's
+    /// rates `w`, with the tilt-rate threshold as the tolerated false rate ([`band`]).
+    fn guard_rotation(
+        &mut self,
+        d: &[RotationOut; 3],
+        tilt: &[TiltSample; 2],
+        w: &Vector3<f64>,
+    ) -> [RotationOut; 3] {
+        let band: [(f64, f64); 3] =
+            std::array::from_fn(|i| false_rotation_band(w[i], self.tilt_rate));
+        let roll = tilt[0].angle + self.guard[0].angle(&d[0]);
+        let pitch = tilt[1].angle + self.guard[1].angle(&d[1]);
+        let q: [f64; 3] = std::array::from_fn(|i| self.guard[i].wanted_rate(&d[i]));
+        let wanted = [tilt[0].rate + q[0], tilt[1].rate + q[1], q[2]];
+        let (e, clamped) = clamp_body_rates(roll, pitch, wanted, &band);
+        let q = if clamped.iter().any(|&c| c) {
+            [e[0] - tilt[0].rate, e[1] - tilt[1].rate, e[2]]
+        } else {
+            q
+        };
+        self.diag.rotation_clamped = clamped;
+        std::array::from_fn(|i| self.guard[i].commit(&d[i], q[i], clamped.iter().any(|&c| c)))
+    }
+}
+
 fn accel_of(v: &VehicleMotion) -> Vector3<f64> {
     v.specific_force - Vector3::new(0.0, 0.0, G)
 }
@@ -265,8 +309,10 @@ impl CueingAlgorithm for ClassicalWashout {
             self.tilt[i].reset(p[3 + i], v[3 + i]);
             let excess = v[3 + i] - self.tilt[i].rate();
             self.rotation[i].reset(0.0, excess, w[i]);
+            self.guard[i].reset(0.0, excess);
         }
         self.rotation[2].reset(p[5], v[5], w[2]);
+        self.guard[2].reset(p[5], v[5]);
         self.diag = ClassicalDiagnostics::default();
         Ok(())
     }
@@ -290,6 +336,8 @@ impl CueingAlgorithm for ClassicalWashout {
         }
         self.limit_tilt_rates_in_body_axes(&r, w);
         let tilt = [self.tilt[0].step(target[0]), self.tilt[1].step(target[1])];
+        let design = r;
+        let r = self.guard_rotation(&design, &tilt, w);
         let pose = Pose {
             x: t[0].pos,
             y: t[1].pos,
@@ -314,6 +362,7 @@ impl CueingAlgorithm for ClassicalWashout {
             tilt[1].accel + r[1].acc,
             r[2].acc,
         );
+        let rotation_clamped = self.diag.rotation_clamped;
         self.diag = ClassicalDiagnostics {
             accel: a,
             a_lf,
@@ -322,6 +371,10 @@ impl CueingAlgorithm for ClassicalWashout {
             tilt,
             rotation_angle: Vector3::new(r[0].angle, r[1].angle, r[2].angle),
             rotation_rate: Vector3::new(r[0].rate, r[1].rate, r[2].rate),
+            rotation_guarded: std::array::from_fn(|i| {
+                (r[i].angle, r[i].rate) != (design[i].angle, design[i].rate)
+            }),
+            rotation_clamped,
         };
         Ok(CueOutput {
             command: PlatformMotion {
