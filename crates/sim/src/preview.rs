@@ -24,7 +24,13 @@
 //!   axis (rad/s), or when the same difference low-passed over `filter_s` exceeds
 //!   `avg_tol_f` / `avg_tol_w` `+ avg_rel ·` the low-passed measured value (a preview off by a
 //!   steady factor or offset): the host's prediction does not describe what is happening;
-//! * **used** otherwise, once it has been consistent for `settle_s`.
+//! * **used** otherwise, once it has been consistent for `settle_s` plus `distrust_gain` times
+//!   the time it was recently inconsistent (that time decays with a 10 s time constant while it
+//!   agrees). A preview that lags the drive disagrees at every onset and then agrees while the
+//!   motion is steady, wrong only about when the motion will end, which no check can see
+//!   before it ends; the longer settling keeps such a preview out for a while after each
+//!   disagreement (a late preview of braking to standstill, shifted by 0.5 s, cost the MPC
+//!   5.1 % against no preview with a fixed `settle_s`; 0.4 % better than no preview now).
 //!
 //! The weight of the preview against the algorithm's own prediction
 //! ([`washout_cueing::CueingAlgorithm::set_preview_weight`]) moves towards 1 while it is used and
@@ -40,6 +46,8 @@ use washout_scenario::{MAX_ACCEL, MAX_OMEGA};
 
 /// Most samples in one preview.
 pub const MAX_SAMPLES: usize = 128;
+/// Time constant of the decay of the distrust while the preview agrees, s.
+const DISTRUST_DECAY_S: f64 = 10.0;
 /// Shortest and longest sample interval of a preview, s.
 pub const INTERVAL_RANGE: (f64, f64) = (1e-3, 1.0);
 
@@ -58,6 +66,9 @@ pub struct PreviewConfig {
     pub rel_w: f64,
     /// Time for the weight to go from 0 to 1 (or back), s.
     pub blend_s: f64,
+    /// Extra settling time per second the preview was recently inconsistent with the measured
+    /// motion (that time decays with a 10 s time constant while it agrees).
+    pub distrust_gain: f64,
     /// A preview must be consistent this long before it is used (again), s.
     pub settle_s: f64,
     /// Time constant of the filtered (slow) consistency check, s.
@@ -79,6 +90,7 @@ impl Default for PreviewConfig {
             tol_w: 0.03,
             rel_w: 0.2,
             blend_s: 0.3,
+            distrust_gain: 2.0,
             settle_s: 0.2,
             filter_s: 0.5,
             avg_tol_f: 0.1,
@@ -185,6 +197,9 @@ pub struct PreviewChannel {
     received_at: Option<f64>,
     weight: f64,
     consistent_since: Option<f64>,
+    /// Recent time the preview spent inconsistent with the measured motion, s (decays while it
+    /// agrees): it lengthens the settling time.
+    distrust_s: f64,
     out: Vec<VehicleMotion>,
     counters: PreviewCounters,
     /// Filtered difference preview − measured and filtered measured motion, per channel.
@@ -228,6 +243,13 @@ impl PreviewChannel {
         )?;
         check("settle_s", cfg.settle_s, 0.0, 10.0, "must lie in [0, 10] s")?;
         check(
+            "distrust_gain",
+            cfg.distrust_gain,
+            0.0,
+            100.0,
+            "must lie in [0, 100]",
+        )?;
+        check(
             "filter_s",
             cfg.filter_s,
             1e-3,
@@ -260,6 +282,7 @@ impl PreviewChannel {
             received_at: None,
             weight: 0.0,
             consistent_since: None,
+            distrust_s: 0.0,
             out: vec![VehicleMotion::at_rest(); ticks],
             counters: PreviewCounters::default(),
             lp_err: [0.0; 6],
@@ -288,6 +311,7 @@ impl PreviewChannel {
         self.received_at = None;
         self.weight = 0.0;
         self.consistent_since = None;
+        self.distrust_s = 0.0;
         self.lp_err = [0.0; 6];
         self.lp_meas = [0.0; 6];
     }
@@ -361,13 +385,16 @@ impl PreviewChannel {
             {
                 if self.consistent(t, measured) {
                     let since = *self.consistent_since.get_or_insert(local_now);
-                    if local_now - since >= self.cfg.settle_s {
+                    self.distrust_s *= 1.0 - self.dt / DISTRUST_DECAY_S;
+                    let settle = self.cfg.settle_s + self.cfg.distrust_gain * self.distrust_s;
+                    if local_now - since >= settle {
                         PreviewState::Used
                     } else {
                         PreviewState::Settling
                     }
                 } else {
                     self.consistent_since = None;
+                    self.distrust_s += self.dt;
                     PreviewState::Inconsistent
                 }
             }
@@ -869,5 +896,66 @@ mod tests {
         // 0.4 (1 − e^{−t/τ}) > 0.1: t > τ ln(4/3) = 0.144 s (discrete filter: a tick or two more).
         assert!((at - 0.144).abs() < 0.03, "{at}");
         assert_eq!(ch.weight(), 0.0);
+    }
+
+    /// After a disagreement the preview settles for `settle_s` plus `distrust_gain` times the
+    /// time it disagreed (decaying by `1 - dt/10 s` per agreeing tick): a preview that says
+    /// ax = 3 m/s² while the vehicle holds 0 for 0.3 s, then agrees, is used again only after
+    /// the longer settling (computed here tick by tick from the counted disagreement), and
+    /// without the gain after `settle_s`.
+    #[test]
+    fn a_preview_that_disagreed_settles_longer() {
+        let mut first_used = Vec::new();
+        for gain in [0.0, 2.0] {
+            let cfg = PreviewConfig {
+                distrust_gain: gain,
+                ..PreviewConfig::default()
+            };
+            let mut ch = PreviewChannel::new(cfg, DT, 1.0).unwrap();
+            let (mut inconsistent, mut last_bad, mut used) = (0, None, None);
+            for k in 0..600usize {
+                let t = k as f64 * DT;
+                let wrong = (100..130).contains(&k);
+                let buf = vec![[if wrong { 3.0 } else { 0.0 }, 0.0, 0.0, 0.0, 0.0, 0.0]; 21];
+                ch.offer(
+                    &PreviewFrame {
+                        t0: t,
+                        interval: 0.05,
+                        samples: &buf,
+                    },
+                    t,
+                )
+                .unwrap();
+                let tick = ch.tick(Some(t), t, &motion(0.0, 0.0));
+                if tick.state == PreviewState::Inconsistent {
+                    inconsistent += 1;
+                    last_bad = Some(k);
+                } else if tick.state == PreviewState::Used && last_bad.is_some() && used.is_none() {
+                    used = Some(k);
+                }
+            }
+            let (last_bad, used) = (last_bad.unwrap(), used.unwrap());
+            assert!(inconsistent >= 30, "{inconsistent}");
+            // The expected first tick: consistent from `c`, used at the first k with
+            // (k - c) dt >= settle_s + gain * distrust(k).
+            let c = last_bad + 1;
+            let mut distrust = inconsistent as f64 * DT;
+            let mut k = c;
+            loop {
+                distrust *= 1.0 - DT / 10.0;
+                if (k - c) as f64 * DT >= 0.2 + gain * distrust - 1e-12 {
+                    break;
+                }
+                k += 1;
+            }
+            assert!(
+                used.abs_diff(k) <= 1,
+                "gain {gain}: used at {used}, expected {k}"
+            );
+            first_used.push(used - c);
+        }
+        // Without the gain: settle_s = 20 ticks; with it about 20 + 2 x 30 ticks more.
+        assert!((19..=21).contains(&first_used[0]), "{first_used:?}");
+        assert!(first_used[1] >= first_used[0] + 55, "{first_used:?}");
     }
 }
