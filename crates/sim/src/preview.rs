@@ -29,8 +29,10 @@
 //!   agrees). A preview that lags the drive disagrees at every onset and then agrees while the
 //!   motion is steady, wrong only about when the motion will end, which no check can see
 //!   before it ends; the longer settling keeps such a preview out for a while after each
-//!   disagreement (a late preview of braking to standstill, shifted by 0.5 s, cost the MPC
-//!   5.1 % against no preview with a fixed `settle_s`; 0.4 % better than no preview now).
+//!   disagreement. Measured on the library (training set) with a preview 0.5 s late: braking
+//!   to standstill cost the MPC 5.1 % against no preview with a fixed `settle_s`, and is 0.4 %
+//!   better than no preview with the default gain 0.5; a gain of 2 cost the acceleration ramp
+//!   6 % instead (the preview kept out during the ramp, let in at its end).
 //!
 //! The weight of the preview against the algorithm's own prediction
 //! ([`washout_cueing::CueingAlgorithm::set_preview_weight`]) moves towards 1 while it is used and
@@ -90,7 +92,7 @@ impl Default for PreviewConfig {
             tol_w: 0.03,
             rel_w: 0.2,
             blend_s: 0.3,
-            distrust_gain: 2.0,
+            distrust_gain: 0.5,
             settle_s: 0.2,
             filter_s: 0.5,
             avg_tol_f: 0.1,
