@@ -11,6 +11,7 @@
 //! | `weights.position` x and y | 1, 2, 4 |
 //! | `weights.perceived_discount_s` | 0.5, 1, 2 s |
 //! | `horizon_s` | 2, 3 s |
+//! | `steps` | 4, 5 (6 and more miss the per-tick time target on the reference machine: README, "Speed"; a faster rig computer may set more in its config) |
 //!
 //! (small grids: one candidate is a full MPC run over the training set, minutes on 2 cores).
 //!
@@ -77,6 +78,12 @@ pub fn mpc_params() -> Vec<MpcParam> {
             grid: &[2.0, 3.0],
             get: |c| c.horizon_s,
             set: |c, v| c.horizon_s = v,
+        },
+        MpcParam {
+            name: "steps",
+            grid: &[4.0, 5.0],
+            get: |c| c.steps as f64,
+            set: |c, v| c.steps = v as usize,
         },
     ]
 }

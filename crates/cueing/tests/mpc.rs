@@ -97,6 +97,38 @@ fn tiny_qp_equals_hand_derived() {
     }
 }
 
+/// Node 1's pose box also holds one tick later under the plan's second input: rows
+/// `lo <= q_1 + h_0 q'_1 + ½ h_0² u_1 <= hi` (hand-formed at an arbitrary point of a two-step QP).
+#[test]
+fn the_pose_box_holds_one_tick_after_node_one() {
+    let unit: [TransferFunction; 6] = std::array::from_fn(|_| TransferFunction::gain(1.0));
+    let model = PredictionModel::new(&Vector3::zeros(), &unit);
+    let (h0, h1) = (0.01, 0.05);
+    let steps = vec![model.discretize(h0).unwrap(), model.discretize(h1).unwrap()];
+    let platform = Platform::default_ifv();
+    let j0 = platform.jacobian_pose(&Pose::NEUTRAL);
+    let mut qp = Qp::new(&model, steps, &MpcConfig::default().weights, &j0);
+    let lo: [f64; 6] = std::array::from_fn(|i| -0.2 - 0.01 * i as f64);
+    let hi: [f64; 6] = std::array::from_fn(|i| 0.3 + 0.01 * i as f64);
+    qp.set_pose_box(1, &lo, &hi);
+    let z: Vec<f64> = (0..qp.n())
+        .map(|i| 0.3 * ((i * 5 % 13) as f64 - 6.0))
+        .collect();
+    let a = dense(qp.a());
+    let az = &a * &nalgebra::DVector::from_column_slice(&z);
+    let slack: Vec<f64> = (0..qp.rows()).map(|r| qp.b()[r] - az[r]).collect();
+    let (u1, x1) = (qp.u_col(1), qp.x_col(1));
+    for c in 0..6 {
+        let ahead = z[x1 + c] + h0 * z[x1 + 6 + c] + 0.5 * h0 * h0 * z[u1 + c];
+        for want in [hi[c] - ahead, ahead - lo[c]] {
+            assert!(
+                slack.iter().any(|s| (s - want).abs() < 1e-12),
+                "axis {c}: no row with slack {want}"
+            );
+        }
+    }
+}
+
 /// The named setters write the limits they name: with every limit set to distinct values and an
 /// arbitrary point z, the inequality slacks `b - A z` are exactly the hand-formed slacks of each
 /// limit (as a multiset: the test does not know the row layout).
@@ -151,6 +183,11 @@ fn qp_setters_write_the_limits_they_name() {
     }
     for a in 0..3 {
         hand.extend([r_hi[a] - wb[a], wb[a] - r_lo[a]]);
+    }
+    // Node 1's one-tick look-ahead (one step: node 1 is the last, no second input).
+    for i in 0..6 {
+        let ahead = q[i] + 0.1 * qd[i];
+        hand.extend([p_hi[i] - ahead, ahead - p_lo[i]]);
     }
     let n_eq = match qp.cones()[0] {
         clarabel::solver::SupportedConeT::ZeroConeT(n) => n,

@@ -50,7 +50,9 @@ impl Default for MpcWeights {
 pub struct SolverConfig {
     /// Sparse LDL backend: `qdldl` (default) or `faer`.
     pub linear_solver: String,
-    /// Absolute and relative gap and feasibility tolerances.
+    /// Absolute and relative gap and feasibility tolerances. Default 1e-4: against 1e-5 it
+    /// saves about 0.7 interior-point iterations per tick on average and two at the 99th
+    /// percentile, with the same training-set `J_xy` to four digits and no fallback more.
     pub tolerance: f64,
     /// Iteration limit.
     pub max_iter: u32,
@@ -64,7 +66,7 @@ impl Default for SolverConfig {
     fn default() -> Self {
         SolverConfig {
             linear_solver: "qdldl".into(),
-            tolerance: 1e-5,
+            tolerance: 1e-4,
             max_iter: 40,
             iterative_refinement: false,
             threads: 1,
@@ -78,7 +80,11 @@ impl Default for SolverConfig {
 pub struct MpcConfig {
     /// Prediction horizon, s.
     pub horizon_s: f64,
-    /// Number of prediction steps (geometric grid, first step = control tick).
+    /// Number of prediction steps (geometric grid, first step = control tick). Default 5: the
+    /// size of the QP sets the tick time (about 70 % of it is the sparse LDL factorisation), and
+    /// 6 steps missed the per-tick target (p99 1.2 ms on one core of the 2-core reference machine;
+    /// README, "Speed") for 1 % of training-set `J_xy` (`washout tune --mode mpc` searches 4
+    /// and 5).
     pub steps: usize,
     /// Use reduced-order vestibular models in the prediction (drop poles faster than 20 rad/s and
     /// adaptation pole–zero pairs slower than 0.05 rad/s, irrelevant over a 2 s horizon).
@@ -133,7 +139,7 @@ impl Default for MpcConfig {
     fn default() -> Self {
         MpcConfig {
             horizon_s: 2.0,
-            steps: 6,
+            steps: 5,
             reduced_vestibular: true,
             reduced_fast_pole_rad_s: 20.0,
             stroke_margin_m: 0.005,

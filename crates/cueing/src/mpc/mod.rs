@@ -9,6 +9,7 @@
 //! terms subject to hard limits ([`qp`]): leg strokes and piston speeds linearised with the
 //! inverse-kinematics Jacobian about the previous plan (with a margin), the false-rotation-rate
 //! (tilt-rate perception) limit, tilt-acceleration and acceleration boxes, per-axis pose limits
+//! (at every node, and one tick after node 1 so that the next tick's QP stays feasible)
 //! and a terminal rest condition (the platform is at rest, inside its limits, at the end of the
 //! horizon, so it can always stop). The first planned move is the command.
 //!
@@ -68,7 +69,8 @@ pub const POSE_BOX_MARGIN_M: f64 = 1e-3;
 /// Margin of the pose box inside the platform's per-axis limits, angles, rad (0.05 deg).
 pub const POSE_BOX_MARGIN_RAD: f64 = 1e-3 * (std::f64::consts::PI / 180.0) * 50.0;
 /// Tolerance of the false-rotation band when a move is checked, rad/s (0.005 deg/s: the QP
-/// meets its band to the solver's tolerance, about 1e-5 rad/s).
+/// meets its band to the solver's tolerance, 1e-4 relative: the largest false rotation of a
+/// training-set run is 3.0003 deg/s).
 pub const BAND_CHECK_TOLERANCE_RAD_S: f64 = 0.005 * std::f64::consts::PI / 180.0;
 /// Pole–zero pairs slower than this (rad/s) are cancelled in the reduced prediction model.
 pub const REDUCED_SLOW_PAIR_RAD_S: f64 = 0.05;

@@ -10,7 +10,14 @@
 //! * terminal rest `q'_N = 0`, 6 rows;
 //! * per node j = 1..N: leg strokes `±J_j q_j` (12), piston speeds `±J_j q'_j` (12), pose box
 //!   `±q_j` (12), false rotation rate `±E_b(q̄_j) q'_ang,j` (6);
-//! * per step k: acceleration box `±u_k` (12).
+//! * per step k: acceleration box `±u_k` (12);
+//! * one-tick look-ahead of node 1: pose box `±(q_1 + dt q'_1 + ½ dt² u_1)` (12), the pose one
+//!   tick after node 1 under the plan's second input. The pose box holds only at the nodes, and
+//!   the geometric grid's second step is long, so without these rows a plan could cross the box
+//!   between nodes 1 and 2 and the next tick's QP (whose node 1 lies one tick after this one's)
+//!   would be infeasible (found on the double lane change with 5 steps: the node-1 box
+//!   against the acceleration limit). With them the next tick can repeat `u_1` for one tick and
+//!   land inside the box.
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::SupportedConeT;
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6};
@@ -72,6 +79,9 @@ const RATE_DOWN: usize = 39;
 /// Rows per step of the input box: up (6), down (6).
 const INPUT_ROWS: usize = 12;
 const INPUT_DOWN: usize = 6;
+/// Rows of node 1's one-tick look-ahead box: up (6), down (6).
+const LOOKAHEAD_ROWS: usize = 12;
+const LOOKAHEAD_DOWN: usize = 6;
 
 impl Qp {
     /// Number of prediction steps N.
@@ -134,6 +144,10 @@ impl Qp {
     fn input_row(&self, k: usize) -> usize {
         self.n_eq + self.n_steps * NODE_ROWS + k * INPUT_ROWS
     }
+    /// First inequality row of node 1's look-ahead box.
+    fn lookahead_row(&self) -> usize {
+        self.n_eq + self.n_steps * (NODE_ROWS + INPUT_ROWS)
+    }
 
     /// Assemble the QP for the model, steps and weights, linearised at neutral with
     /// Jacobian `j0`.
@@ -143,7 +157,7 @@ impl Qp {
         let n_steps = steps.len();
         let n = n_steps * nz;
         let n_eq = n_steps * nx + NQ;
-        let n_ineq = n_steps * (NODE_ROWS + INPUT_ROWS);
+        let n_ineq = n_steps * (NODE_ROWS + INPUT_ROWS) + LOOKAHEAD_ROWS;
         let mut qp = Qp {
             n_steps,
             nx,
@@ -306,6 +320,21 @@ impl Qp {
                 t.push((self.u_col(k) + c, r + INPUT_DOWN + c, -1.0, Tag::None));
             }
         }
+        // Look-ahead of node 1 (with one step only, node 1 is at rest: the rows repeat its box).
+        let r = self.lookahead_row();
+        let h = self.steps[0].h;
+        let xc = self.x_col(1);
+        for c in 0..NQ {
+            for (col, v) in [(xc + c, 1.0), (xc + 6 + c, h)] {
+                t.push((col, r + c, v, Tag::None));
+                t.push((col, r + LOOKAHEAD_DOWN + c, -v, Tag::None));
+            }
+            if ns > 1 {
+                let v = 0.5 * h * h;
+                t.push((self.u_col(1) + c, r + c, v, Tag::None));
+                t.push((self.u_col(1) + c, r + LOOKAHEAD_DOWN + c, -v, Tag::None));
+            }
+        }
         t.sort_by_key(|e| (e.0, e.1));
         let m = self.n_eq + self.n_ineq;
         let mut colptr = vec![0usize; self.n + 1];
@@ -407,12 +436,20 @@ impl Qp {
         }
     }
 
-    /// Pose box of node j: `lo[c] <= q_j[c] <= hi[c]` for the six pose coordinates.
+    /// Pose box of node j: `lo[c] <= q_j[c] <= hi[c]` for the six pose coordinates; for node 1
+    /// also its one-tick look-ahead `lo[c] <= (q_1 + dt q'_1 + ½ dt² u_1)[c] <= hi[c]`.
     pub fn set_pose_box(&mut self, j: usize, lo: &[f64; 6], hi: &[f64; 6]) {
         let r = self.node_row(j);
         for c in 0..6 {
             self.b[r + POSE_UP + c] = hi[c];
             self.b[r + POSE_DOWN + c] = -lo[c];
+        }
+        if j == 1 {
+            let r = self.lookahead_row();
+            for c in 0..6 {
+                self.b[r + c] = hi[c];
+                self.b[r + LOOKAHEAD_DOWN + c] = -lo[c];
+            }
         }
     }
 

@@ -11,8 +11,11 @@
 //! (`reference_decay_s`, `inf` holds; `reference_trend_s`, 0 switches the trend off), with `ẏ`
 //! the reference's rate of change per tick through the first-order filter
 //! `ẏ ← ẏ + g (Δy / dt - ẏ)`, `g = dt / (τ_filter + dt)` (`reference_slope_filter_s`). With
-//! `preview` (an oracle) step k is instead the vehicle's motion at the preview sample nearest to
-//! `t_k`. With a preview weight `w < 1` ([`ReferencePredictor::set_preview_weight`]) step k is
+//! `preview` (an oracle, or the host's preview channel) step k is instead the mean of the
+//! vehicle's motion over the step's span (the sample nearest to `t_k` held the preview's value
+//! at one instant for a whole long step: with 5 steps a 0.5 s late preview then cost 5.3 % on
+//! the lane change's first 5 s, more than the 5 % allowed; with the mean it is inside). With
+//! a preview weight `w < 1` ([`ReferencePredictor::set_preview_weight`]) step k is
 //! `w · y_preview + (1 − w) · y_closed_form` (the slope filter runs on every tick either way, so
 //! the closed form is current when the preview is dropped).
 //!
@@ -52,6 +55,8 @@ pub struct ReferencePredictor {
     w_prev: Vector3<f64>,
     /// Angular acceleration of the reference per step.
     alpha: Vec<Vector3<f64>>,
+    /// One preview sample as a reference vector (scratch of the step average).
+    sample: DVector<f64>,
 }
 
 impl ReferencePredictor {
@@ -74,6 +79,7 @@ impl ReferencePredictor {
             y: vec![DVector::zeros(6); n],
             w_prev: Vector3::zeros(),
             alpha: vec![Vector3::zeros(); n],
+            sample: DVector::zeros(6),
         };
         me.reset(&VehicleMotion::at_rest());
         me
@@ -179,21 +185,36 @@ impl ReferencePredictor {
         }
     }
 
-    /// The oracle: `preview[i]` is the vehicle i + 1 ticks ahead; step k takes the sample nearest
-    /// to its reference time (the command is judged against the vehicle now, so node times are
-    /// shifted back by one tick), the current value while that is under half a tick.
+    /// The oracle: `preview[i]` is the vehicle i + 1 ticks ahead; step k takes the mean of the
+    /// samples over its span (the command is judged against the vehicle now, so node times are
+    /// shifted back by one tick: the span `[t_k - dt, t_k + h_k - dt)` with `t_k` the step's
+    /// start on the grid, sample times rounded to ticks, time 0 the current value, the last
+    /// sample held past the preview's end); a span shorter than a tick takes the sample nearest
+    /// to its middle. The mean is the constant closest to the reference over the step, which the
+    /// cost holds constant.
     fn predict_from_preview(&mut self, preview: &[VehicleMotion]) {
         let mut t0 = 0.0;
         for k in 0..self.h.len() {
             let h = self.h[k];
-            let tau = t0 + 0.5 * h - self.dt;
-            if tau < 0.5 * self.dt {
-                self.y[k].copy_from(&self.now);
+            let first = ((t0 - self.dt) / self.dt).round().max(0.0) as usize;
+            let end = ((t0 + h - self.dt) / self.dt).round().max(0.0) as usize;
+            let (first, end) = if end > first {
+                (first, end)
             } else {
-                let idx = ((tau / self.dt).round() as usize).saturating_sub(1);
-                let m = preview[idx.min(preview.len() - 1)];
-                reference_vector(&m.specific_force, &m.angular_velocity, &mut self.y[k]);
+                let mid = ((t0 + 0.5 * h - self.dt) / self.dt).round().max(0.0) as usize;
+                (mid, mid + 1)
+            };
+            self.y[k].fill(0.0);
+            for m in first..end {
+                if m == 0 {
+                    self.y[k] += &self.now;
+                } else {
+                    let s = &preview[(m - 1).min(preview.len() - 1)];
+                    reference_vector(&s.specific_force, &s.angular_velocity, &mut self.sample);
+                    self.y[k] += &self.sample;
+                }
             }
+            self.y[k] /= (end - first) as f64;
             t0 += h;
         }
     }
@@ -304,17 +325,21 @@ mod tests {
         }
     }
 
-    /// The oracle takes the preview sample nearest to each step's reference time.
+    /// The oracle takes the mean of the preview over each step's span. With the vehicle's a_x
+    /// equal to the number of ticks ahead (0 now), the mean over ticks `first..end` is the
+    /// arithmetic mean `(first + end - 1) / 2`, within a tick of the step's mid time; the first
+    /// step (one tick, ending at the emitted command) keeps the current value.
     #[test]
-    fn preview_takes_the_nearest_sample() {
+    fn preview_takes_the_mean_over_each_step() {
         let h = geometric_grid(DT, 2.0, 6).unwrap();
         let cfg = MpcConfig {
             preview: true,
             ..MpcConfig::default()
         };
         let mut p = ReferencePredictor::new(&cfg, DT, &h);
-        // preview[i]: the vehicle (i + 1) ticks ahead, with a_x = i + 1 to identify it.
-        let future: Vec<VehicleMotion> = (0..300)
+        // preview[i]: the vehicle (i + 1) ticks ahead, with a_x = i + 1 to identify it (longer
+        // than the horizon: no sample is held).
+        let future: Vec<VehicleMotion> = (0..400)
             .map(|i| {
                 VehicleMotion::from_acceleration(
                     Vector3::new((i + 1) as f64, 0.0, 0.0),
@@ -327,19 +352,20 @@ mod tests {
             dt: DT,
             preview: &future,
         });
-        for k in 0..h.len() {
-            let tau = p.step_time(k);
-            let expect = if tau < 0.5 * DT {
-                0.0
-            } else {
-                (tau / DT).round().min(300.0)
-            };
+        assert!(p.steps()[0][0].abs() < 1e-12, "step 0 keeps the value now");
+        let mut start = h[0];
+        for k in 1..h.len() {
+            let first = ((start - DT) / DT).round();
+            let end = ((start + h[k] - DT) / DT).round();
+            start += h[k];
+            assert!(end > first + 1.0, "step {k} spans several ticks");
+            let expect = 0.5 * (first + end - 1.0);
+            let got = p.steps()[k][0];
             assert!(
-                (p.steps()[k][0] - expect).abs() < 1e-9,
-                "step {k}: {} ticks ahead expected, got {}",
-                expect,
-                p.steps()[k][0]
+                (got - expect).abs() < 1e-9,
+                "step {k}: mean {expect} of ticks {first}..{end} expected, got {got}"
             );
+            assert!((got - p.step_time(k) / DT).abs() <= 1.0, "step {k}");
         }
     }
     /// A weight between 0 and 1 gives exactly the linear blend of the two predictions.
