@@ -37,7 +37,17 @@ pub struct PreviewArgs {
     /// instead of the drive itself.
     #[arg(long, requires = "preview_s")]
     pub preview_file: Option<PathBuf>,
-    /// Shift the preview by this much against the drive (a deliberately wrong preview), s.
+    /// `--preview-shift-s`, `--preview-scale`.
+    #[command(flatten)]
+    pub wrong: WrongPreviewArgs,
+}
+
+/// A deliberately wrong preview (`washout run`, `compare`, `bench` and `washout send`): shifted
+/// against the drive and scaled. Both need `--preview-s`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct WrongPreviewArgs {
+    /// Shift the preview by this much against the drive (the preview at time t shows the drive
+    /// at t + X; a deliberately wrong preview), s.
     #[arg(
         long,
         requires = "preview_s",
@@ -53,6 +63,15 @@ pub struct PreviewArgs {
         allow_hyphen_values = true
     )]
     pub preview_scale: f64,
+}
+
+impl Default for WrongPreviewArgs {
+    fn default() -> Self {
+        WrongPreviewArgs {
+            preview_shift_s: 0.0,
+            preview_scale: 1.0,
+        }
+    }
 }
 
 impl PreviewArgs {
@@ -74,8 +93,8 @@ impl PreviewArgs {
             .transpose()?;
         Ok(Some(washout_sim::closed_loop::HostPreview {
             source,
-            shift_s: self.preview_shift_s,
-            scale: self.preview_scale,
+            shift_s: self.wrong.preview_shift_s,
+            scale: self.wrong.preview_scale,
             ..washout_sim::closed_loop::HostPreview::honest(s)
         }))
     }

@@ -51,22 +51,9 @@ pub struct SendArgs {
     /// Also send a `WVP1` preview of the next S seconds every 50 ms (not with beamng).
     #[arg(long)]
     pub preview_s: Option<f64>,
-    /// Shift the preview against the drive (a deliberately wrong preview), s.
-    #[arg(
-        long,
-        requires = "preview_s",
-        default_value_t = 0.0,
-        allow_hyphen_values = true
-    )]
-    pub preview_shift_s: f64,
-    /// Scale the preview (a deliberately wrong preview).
-    #[arg(
-        long,
-        requires = "preview_s",
-        default_value_t = 1.0,
-        allow_hyphen_values = true
-    )]
-    pub preview_scale: f64,
+    /// `--preview-shift-s`, `--preview-scale`.
+    #[command(flatten)]
+    pub wrong: crate::args::WrongPreviewArgs,
     /// Packets per second (and the rate of `--input`), Hz.
     #[arg(long, default_value_t = 100.0)]
     pub rate: f64,
@@ -150,7 +137,14 @@ pub fn main(args: SendArgs) -> Result<(), AppError> {
     let trace = l.trace;
     let mut maker = args
         .preview_s
-        .map(|s| PreviewMaker::new(trace.clone(), s, args.preview_shift_s, args.preview_scale))
+        .map(|s| {
+            PreviewMaker::new(
+                trace.clone(),
+                s,
+                args.wrong.preview_shift_s,
+                args.wrong.preview_scale,
+            )
+        })
         .transpose()
         .map_err(|e| format!("--preview-s: {e}"))?;
     let replay = Replay::new(trace, args.repeat)?;
