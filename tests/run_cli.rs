@@ -442,3 +442,71 @@ fn run_without_arguments_writes_the_default_scenario_into_out() {
     assert!(csv.rows.len() > 100);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--preview-shift-s` and `--preview-scale` (one argument group shared by `run` and `send`)
+/// reach the run: a shifted or scaled preview disagrees with the drive (the channel counts
+/// inconsistent ticks), the explicit defaults give the honest preview's run exactly, and
+/// without `--preview-s` both commands refuse them.
+#[test]
+fn a_deliberately_wrong_preview_reaches_the_run() {
+    let dir = temp_dir("wrong-preview");
+    let sc = short_scenario(&dir);
+    let sc = sc.to_str().unwrap();
+    let go = |extra: &[&str], name: &str| -> (String, String) {
+        let out = dir.join(name);
+        let mut args = vec!["--scenario", sc, "--mode", "mpc", "--preview-s", "1"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--no-plots", "--out", out.to_str().unwrap()]);
+        let o = run(&args, Some(&dir));
+        assert!(
+            o.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with("preview:"))
+            .unwrap_or_else(|| panic!("{extra:?}: no preview line in {stdout}"))
+            .to_string();
+        let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+        let rmse = summary
+            .split("\"rmse_perceived_f\"")
+            .nth(1)
+            .and_then(|s| s.split(']').next())
+            .unwrap()
+            .to_string();
+        (line, rmse)
+    };
+    let inconsistent = |line: &str| -> u64 {
+        line.rsplit("inconsistent ticks ")
+            .next()
+            .and_then(|s| s.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no count in {line}"))
+    };
+    let (honest, honest_rmse) = go(&[], "honest");
+    assert_eq!(inconsistent(&honest), 0, "{honest}");
+    let (_, defaults_rmse) = go(
+        &["--preview-shift-s", "0", "--preview-scale", "1"],
+        "defaults",
+    );
+    assert_eq!(defaults_rmse, honest_rmse);
+    for (extra, name) in [
+        (["--preview-shift-s", "0.5"], "late"),
+        (["--preview-scale", "1.5"], "scaled"),
+    ] {
+        let (line, rmse) = go(&extra, name);
+        assert!(inconsistent(&line) > 0, "{extra:?}: {line}");
+        assert_ne!(rmse, honest_rmse, "{extra:?}");
+    }
+    assert_fails_naming(
+        &run(&["--scenario", sc, "--preview-shift-s", "0.5"], Some(&dir)),
+        "--preview-s",
+    );
+    let send = bin()
+        .args(["send", "--to", "127.0.0.1:9", "--preview-scale", "2"])
+        .output()
+        .unwrap();
+    assert_fails_naming(&send, "--preview-s");
+    let _ = std::fs::remove_dir_all(&dir);
+}
