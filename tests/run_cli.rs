@@ -469,13 +469,10 @@ fn a_deliberately_wrong_preview_reaches_the_run() {
             .find(|l| l.starts_with("preview:"))
             .unwrap_or_else(|| panic!("{extra:?}: no preview line in {stdout}"))
             .to_string();
-        let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
-        let rmse = summary
-            .split("\"rmse_perceived_f\"")
-            .nth(1)
-            .and_then(|s| s.split(']').next())
-            .unwrap()
-            .to_string();
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let rmse = summary["rmse_perceived_f"].to_string();
         (line, rmse)
     };
     let inconsistent = |line: &str| -> u64 {

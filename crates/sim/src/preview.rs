@@ -570,6 +570,20 @@ mod tests {
 
     const DT: f64 = 0.01;
 
+    /// Offer `samples` from `t0` every `interval` (sender's clock) at local time `local`; the
+    /// frame must be accepted.
+    fn offer(ch: &mut PreviewChannel, t0: f64, interval: f64, samples: &[[f64; 6]], local: f64) {
+        ch.offer(
+            &PreviewFrame {
+                t0,
+                interval,
+                samples,
+            },
+            local,
+        )
+        .unwrap();
+    }
+
     fn motion(ax: f64, wz: f64) -> VehicleMotion {
         VehicleMotion::from_acceleration(Vector3::new(ax, 0.0, 0.0), Vector3::new(0.0, 0.0, wz))
     }
@@ -600,15 +614,7 @@ mod tests {
         )
         .unwrap();
         let s = ramp(10.0, 30); // sender times 10.0 .. 12.9, ax = t
-        ch.offer(
-            &PreviewFrame {
-                t0: 10.0,
-                interval: 0.1,
-                samples: &s,
-            },
-            500.0,
-        )
-        .unwrap();
+        offer(&mut ch, 10.0, 0.1, &s, 500.0);
         // The sender is at 10.237 s; the local clock reads 500.05 s (a different epoch).
         let tick = ch.tick(Some(10.237), 500.05, &motion(10.237, 0.0));
         assert_eq!(tick.state, PreviewState::Used);
@@ -627,15 +633,7 @@ mod tests {
     fn a_stale_preview_fades_out_without_a_jump() {
         let mut ch = channel();
         let s = ramp(0.0, 30);
-        ch.offer(
-            &PreviewFrame {
-                t0: 0.0,
-                interval: 0.1,
-                samples: &s,
-            },
-            0.0,
-        )
-        .unwrap();
+        offer(&mut ch, 0.0, 0.1, &s, 0.0);
         // Consistent from the start: settling for 0.2 s, then the weight rises 1/30 per tick.
         let mut prev = 0.0;
         let mut t = 0.0;
@@ -643,15 +641,7 @@ mod tests {
             t = k as f64 * DT;
             if k % 10 == 0 {
                 // Re-sent every 0.1 s (the same prediction).
-                ch.offer(
-                    &PreviewFrame {
-                        t0: 0.0,
-                        interval: 0.1,
-                        samples: &s,
-                    },
-                    t,
-                )
-                .unwrap();
+                offer(&mut ch, 0.0, 0.1, &s, t);
             }
             let tick = ch.tick(Some(t), t, &motion(t, 0.0));
             if t < 0.2 - 1e-9 {
@@ -665,15 +655,7 @@ mod tests {
         assert!(prev > 0.5 && prev < 1.0, "{prev}");
         // The same preview once more at t, then nothing: stale 0.25 s later (local time).
         let offered = t;
-        ch.offer(
-            &PreviewFrame {
-                t0: 0.0,
-                interval: 0.1,
-                samples: &s,
-            },
-            offered,
-        )
-        .unwrap();
+        offer(&mut ch, 0.0, 0.1, &s, offered);
         let mut stale_at = None;
         for k in 40..240 {
             t = k as f64 * DT;
@@ -692,15 +674,7 @@ mod tests {
         assert_eq!(prev, 0.0);
         assert!(ch.counters().stale_ticks > 150);
         // A fresh preview wholly in the past (the sender's time beyond its end) is stale too.
-        ch.offer(
-            &PreviewFrame {
-                t0: 0.0,
-                interval: 0.1,
-                samples: &s,
-            },
-            t,
-        )
-        .unwrap();
+        offer(&mut ch, 0.0, 0.1, &s, t);
         assert_eq!(
             ch.tick(Some(5.0), t, &motion(5.0, 0.0)).state,
             PreviewState::Stale
@@ -737,15 +711,7 @@ mod tests {
                 for (i, s) in buf.iter_mut().enumerate() {
                     s[0] = predicted(t + 0.05 * i as f64);
                 }
-                ch.offer(
-                    &PreviewFrame {
-                        t0: t,
-                        interval: 0.05,
-                        samples: &buf,
-                    },
-                    t,
-                )
-                .unwrap();
+                offer(&mut ch, t, 0.05, &buf, t);
             }
             // What happens: no braking at all.
             let tick = ch.tick(Some(t), t, &motion(0.0, 0.0));
@@ -766,29 +732,13 @@ mod tests {
         // A relative tolerance: a preview 10 % off a large value is consistent, 40 % is not.
         let mut ch = channel();
         let s = [[5.5, 0.0, 0.0, 0.0, 0.0, 0.0]; 3];
-        ch.offer(
-            &PreviewFrame {
-                t0: 0.0,
-                interval: 0.1,
-                samples: &s,
-            },
-            0.0,
-        )
-        .unwrap();
+        offer(&mut ch, 0.0, 0.1, &s, 0.0);
         assert_eq!(
             ch.tick(Some(0.0), 0.0, &motion(5.0, 0.0)).state,
             PreviewState::Settling
         );
         let s = [[7.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 3];
-        ch.offer(
-            &PreviewFrame {
-                t0: 0.0,
-                interval: 0.1,
-                samples: &s,
-            },
-            0.0,
-        )
-        .unwrap();
+        offer(&mut ch, 0.0, 0.1, &s, 0.0);
         assert_eq!(
             ch.tick(Some(0.0), 0.0, &motion(5.0, 0.0)).state,
             PreviewState::Inconsistent
@@ -878,15 +828,7 @@ mod tests {
         for k in 0..200 {
             let t = k as f64 * DT;
             if k % 5 == 0 {
-                ch.offer(
-                    &PreviewFrame {
-                        t0: t,
-                        interval: 0.02,
-                        samples: &s,
-                    },
-                    t,
-                )
-                .unwrap();
+                offer(&mut ch, t, 0.02, &s, t);
             }
             let tick = ch.tick(Some(t), t, &motion(1.0, 0.0));
             if tick.state == PreviewState::Inconsistent && first_inconsistent.is_none() {
@@ -919,15 +861,7 @@ mod tests {
                 let t = k as f64 * DT;
                 let wrong = (100..130).contains(&k);
                 let buf = vec![[if wrong { 3.0 } else { 0.0 }, 0.0, 0.0, 0.0, 0.0, 0.0]; 21];
-                ch.offer(
-                    &PreviewFrame {
-                        t0: t,
-                        interval: 0.05,
-                        samples: &buf,
-                    },
-                    t,
-                )
-                .unwrap();
+                offer(&mut ch, t, 0.05, &buf, t);
                 let tick = ch.tick(Some(t), t, &motion(0.0, 0.0));
                 if tick.state == PreviewState::Inconsistent {
                     inconsistent += 1;
