@@ -42,7 +42,10 @@ pub struct BenchArgs {
     #[arg(long)]
     pub linear_solver: Option<String>,
     /// With `--qp-dir`: solve each QP this many times (fresh solver each time) and keep the
-    /// median time.
+    /// median time. Over scenarios: run each scenario this many times and keep each tick's
+    /// shortest time (the algorithm's own cost: a stall of the machine hits one run, not all);
+    /// with more than one run the MPC's wall-clock budget is not enforced, so that every run
+    /// follows the same trajectory, and ticks over it are counted, not fallen back on.
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
     /// Print JSON instead of a table.
@@ -73,6 +76,21 @@ pub struct TickReport {
     pub period_ms: f64,
     /// MPC budget, ms (`None` for the classical washout).
     pub budget_ms: Option<f64>,
+}
+
+/// Keep in `best` each tick's shorter time of `best` and `again`, two runs of one trajectory.
+pub fn keep_shortest(best: &mut [f64], again: &[f64]) -> Result<(), String> {
+    if best.len() != again.len() {
+        return Err(format!(
+            "the runs timed {} and {} ticks: not the same trajectory",
+            best.len(),
+            again.len()
+        ));
+    }
+    for (b, a) in best.iter_mut().zip(again) {
+        *b = b.min(*a);
+    }
+    Ok(())
 }
 
 /// Ticks in the sorted `samples` (µs) strictly above `limit_us`.
@@ -121,13 +139,18 @@ pub fn main(args: BenchArgs) -> Result<(), AppError> {
             args.files.config(),
         )?;
         let opts = SimOptions {
-            realtime_budget: true,
+            realtime_budget: args.repeat <= 1,
             host_preview: args
                 .preview_s
                 .map(washout_sim::closed_loop::HostPreview::honest),
             ..SimOptions::default()
         };
         let mut res = simulate(&l.name, &l.trace, &l.platform, &l.config, args.mode, &opts)?;
+        for _ in 1..args.repeat {
+            let again = simulate(&l.name, &l.trace, &l.platform, &l.config, args.mode, &opts)?;
+            keep_shortest(&mut res.tick_samples_us, &again.tick_samples_us)
+                .map_err(|e| format!("{}: {e}", l.name))?;
+        }
         let period_ms = l.trace.dt * 1e3;
         let budget = (args.mode == Mode::Mpc).then_some(l.config.mpc.budget_ms);
         periods.push(period_ms);
@@ -156,9 +179,17 @@ pub fn main(args: BenchArgs) -> Result<(), AppError> {
     } else {
         print_row(&total, false);
         println!(
-            "mode {} · {} scenarios · times are the controller's step only",
+            "mode {} · {} scenarios · times are the controller's step only{}",
             args.mode,
-            files.len()
+            files.len(),
+            if args.repeat > 1 {
+                format!(
+                    " · each tick's shortest of {} runs (budget counted, not enforced)",
+                    args.repeat
+                )
+            } else {
+                String::new()
+            }
         );
     }
     Ok(())
@@ -380,6 +411,15 @@ mod tests {
         assert_eq!(faer.status, "Solved");
         assert!((faer.objective - obj).abs() <= 1e-5 * (1.0 + obj.abs()));
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn keep_shortest_takes_the_minimum_per_tick() {
+        let mut best = vec![3.0, 1.0, 7.5];
+        keep_shortest(&mut best, &[2.0, 4.0, 7.5]).unwrap();
+        assert_eq!(best, vec![2.0, 1.0, 7.5]);
+        let e = keep_shortest(&mut best, &[1.0]).unwrap_err();
+        assert!(e.contains("3 and 1 ticks"), "{e}");
     }
 
     #[test]

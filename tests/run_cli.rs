@@ -507,3 +507,40 @@ fn a_deliberately_wrong_preview_reaches_the_run() {
     assert_fails_naming(&send, "--preview-s");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `washout bench --repeat 2` times the same trajectory twice and keeps each tick's shorter
+/// time: the JSON report counts every tick of the scenario once, with no fallback (the budget is
+/// counted, not enforced), ordered percentiles, and says so in the table's footer.
+#[test]
+fn bench_repeat_times_every_tick_once() {
+    let dir = temp_dir("bench-repeat");
+    short_scenario(&dir);
+    let o = bin()
+        .args(["bench", "--repeat", "2", "--json", "--scenarios"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2, "the scenario and `all`");
+    for r in rows {
+        assert_eq!(r["ticks"], 301, "3 s at 100 Hz, the first tick included");
+        assert_eq!(r["fallbacks"], 0);
+        let t = &r["tick_us"];
+        let (p50, p99, max) = (
+            t["p50"].as_f64().unwrap(),
+            t["p99"].as_f64().unwrap(),
+            t["max"].as_f64().unwrap(),
+        );
+        assert!(0.0 < p50 && p50 <= p99 && p99 <= max, "{t}");
+    }
+    let o = bin()
+        .args(["bench", "--repeat", "2", "--scenarios"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("shortest of 2 runs"), "{text}");
+}
