@@ -10,8 +10,15 @@
 //! | `weights.perceived_f` x and y | 0.5, 1, 2, 4, 8 |
 //! | `weights.position` x and y | 1, 2, 4 |
 //! | `weights.perceived_discount_s` | 0.5, 1, 2 s |
-//! | `horizon_s` | 2, 3 s |
+//! | `horizon_s` | 2, 2.5, 3 s |
 //! | `steps` | 4, 5 (6 and more miss the per-tick time target on the reference machine: README, "Speed"; a faster rig computer may set more in its config) |
+//! | `reference_decay_s` f_x | 0.8, 1.2, 2, 3, 5 s |
+//! | `reference_decay_s` f_y | 0.2, 0.3, 0.5, 0.8, 1.2 s |
+//!
+//! The last two are the reference prediction's decay of the longitudinal and lateral specific
+//! force: `washout tune --predictor` fits them to the open-loop prediction error
+//! ([`washout_sim::predictor`]), which weighs every error alike; what the closed loop needs of
+//! the prediction is judged here by `J_xy` itself.
 //!
 //! (small grids: one candidate is a full MPC run over the training set, minutes on 2 cores).
 //!
@@ -75,7 +82,7 @@ pub fn mpc_params() -> Vec<MpcParam> {
         },
         MpcParam {
             name: "horizon_s",
-            grid: &[2.0, 3.0],
+            grid: &[2.0, 2.5, 3.0],
             get: |c| c.horizon_s,
             set: |c, v| c.horizon_s = v,
         },
@@ -84,6 +91,18 @@ pub fn mpc_params() -> Vec<MpcParam> {
             grid: &[4.0, 5.0],
             get: |c| c.steps as f64,
             set: |c, v| c.steps = v as usize,
+        },
+        MpcParam {
+            name: "reference_decay_s[0]",
+            grid: &[0.8, 1.2, 2.0, 3.0, 5.0],
+            get: |c| c.reference_decay_s[0],
+            set: |c, v| c.reference_decay_s[0] = v,
+        },
+        MpcParam {
+            name: "reference_decay_s[1]",
+            grid: &[0.2, 0.3, 0.5, 0.8, 1.2],
+            get: |c| c.reference_decay_s[1],
+            set: |c, v| c.reference_decay_s[1] = v,
         },
     ]
 }

@@ -40,9 +40,30 @@ fn shipped_configs_parse_and_build() {
     assert_eq!(predict.classical, default.classical);
     let fitted = CueingConfig::from_file(&dir.join("mpc-fitted.toml")).unwrap();
     assert_eq!(
-        (default.mpc.reference_decay_s, default.mpc.reference_trend_s),
-        (fitted.mpc.reference_decay_s, fitted.mpc.reference_trend_s),
-        "the default predicts the reference with the fitted predictor"
+        (
+            &default.mpc.reference_decay_s[2..],
+            default.mpc.reference_trend_s
+        ),
+        (
+            &fitted.mpc.reference_decay_s[2..],
+            fitted.mpc.reference_trend_s
+        ),
+        "the default predicts the reference with the fitted predictor, but for the decays of \
+         f_x and f_y, which `washout tune --mode mpc` searches"
+    );
+    assert_eq!(
+        (
+            fitted.mpc.reference_decay_s[0],
+            fitted.mpc.reference_decay_s[1]
+        ),
+        (1.2, 0.5)
+    );
+    assert_eq!(
+        (
+            default.mpc.reference_decay_s[0],
+            default.mpc.reference_decay_s[1]
+        ),
+        (2.0, 0.3)
     );
 }
 
