@@ -539,7 +539,9 @@ mod tests {
     }
     /// Issue 12: a wrong host preview (shifted by ±0.5 s, or scaled by 1.5) never makes the MPC
     /// more than 5 % worse than without a preview (the consistency check drops it), while an
-    /// honest one makes it better; the first 5 s of the ISO double lane change.
+    /// honest one makes it better; the whole ISO double lane change (9 s: a preview 0.5 s ahead
+    /// shows the manoeuvre's start early while the vehicle is still at rest, which no check can
+    /// see; with the 0.2 s settling of before it cost 5.4 %, in the first 5 s alone less).
     #[test]
     fn a_wrong_preview_costs_the_mpc_at_most_five_percent() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios");
@@ -549,10 +551,7 @@ mod tests {
             None,
         )
         .unwrap();
-        let mut trace = l.trace;
-        trace.t.truncate(500);
-        trace.accel.truncate(500);
-        trace.omega.truncate(500);
+        let trace = l.trace;
         let run = |h: Option<HostPreview>| {
             let opts = SimOptions {
                 host_preview: h,

@@ -32,7 +32,13 @@
 //!   disagreement. Measured on the library (training set) with a preview 0.5 s late: braking
 //!   to standstill cost the MPC 5.1 % against no preview with a fixed `settle_s`, and is 0.4 %
 //!   better than no preview with the default gain 0.5; a gain of 2 cost the acceleration ramp
-//!   6 % instead (the preview kept out during the ramp, let in at its end).
+//!   6 % instead (the preview kept out during the ramp, let in at its end). `settle_s` 0.5 s
+//!   (was 0.2 s): a preview 0.5 s ahead of the drive agrees while the vehicle is still at rest
+//!   and shows the lane change's start 0.5 s early, which no check sees until the preview's
+//!   onset; with the MPC of the last tune that cost 5.4 % of the lane change's lateral RMSE
+//!   against no preview (the gain does not help: there was no disagreement before). With 0.5 s
+//!   it is 3.2 %; the honest preview's gain on the training set shrinks by 1.2 % of `J_xy`
+//!   (0.3003 → 0.3039 m/s²; 0.7 s: 0.3125).
 //!
 //! The weight of the preview against the algorithm's own prediction
 //! ([`washout_cueing::CueingAlgorithm::set_preview_weight`]) moves towards 1 while it is used and
@@ -93,7 +99,7 @@ impl Default for PreviewConfig {
             rel_w: 0.2,
             blend_s: 0.3,
             distrust_gain: 0.5,
-            settle_s: 0.2,
+            settle_s: 0.5,
             filter_s: 0.5,
             avg_tol_f: 0.1,
             avg_tol_w: 0.01,
@@ -879,7 +885,7 @@ mod tests {
             let mut k = c;
             loop {
                 distrust *= 1.0 - DT / 10.0;
-                if (k - c) as f64 * DT >= 0.2 + gain * distrust - 1e-12 {
+                if (k - c) as f64 * DT >= cfg.settle_s + gain * distrust - 1e-12 {
                     break;
                 }
                 k += 1;
@@ -890,8 +896,13 @@ mod tests {
             );
             first_used.push(used - c);
         }
-        // Without the gain: settle_s = 20 ticks; with it about 20 + 2 x 30 ticks more.
-        assert!((19..=21).contains(&first_used[0]), "{first_used:?}");
+        // Without the gain: settle_s (0.5 s = 50 ticks); with it about 2 x 30 ticks more.
+        let settle = (PreviewConfig::default().settle_s / DT).round() as usize;
+        assert_eq!(settle, 50);
+        assert!(
+            (settle - 1..=settle + 1).contains(&first_used[0]),
+            "{first_used:?}"
+        );
         assert!(first_used[1] >= first_used[0] + 55, "{first_used:?}");
     }
 }
