@@ -361,7 +361,7 @@ fn qp_main(dir: &Path, args: &BenchArgs) -> Result<(), AppError> {
 
 #[cfg(test)]
 mod tests {
-    use super::{count_over, time_qp};
+    use super::{count_over, keep_shortest, time_qp};
     use clarabel::solver::{DefaultSolver, IPSolver, SolverJSONReadWrite};
     use nalgebra::Vector3;
     use washout_cueing::mpc::{MpcConfig, MpcWashout};
