@@ -637,7 +637,12 @@ mod tests {
     /// resampled while it falls.
     #[test]
     fn a_stale_preview_fades_out_without_a_jump() {
-        let mut ch = channel();
+        // A settling time of 0.2 s (the default is 0.5 s), so the weight rises within 0.4 s.
+        let cfg = PreviewConfig {
+            settle_s: 0.2,
+            ..PreviewConfig::default()
+        };
+        let mut ch = PreviewChannel::new(cfg, DT, 1.0).unwrap();
         let s = ramp(0.0, 30);
         offer(&mut ch, 0.0, 0.1, &s, 0.0);
         // Consistent from the start: settling for 0.2 s, then the weight rises 1/30 per tick.
