@@ -27,7 +27,7 @@ impl FileArgs {
 
 /// `--preview-s` and its companions: a host's preview through the preview channel, offline
 /// (README, "Preview channel").
-#[derive(Debug, Clone, Default, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct PreviewArgs {
     /// Give the MPC an honest S-second preview built from the drive itself and replayed through
     /// the live preview channel (issued every 50 ms, as `washout send --preview-s` does).
@@ -63,15 +63,6 @@ pub struct WrongPreviewArgs {
         allow_hyphen_values = true
     )]
     pub preview_scale: f64,
-}
-
-impl Default for WrongPreviewArgs {
-    fn default() -> Self {
-        WrongPreviewArgs {
-            preview_shift_s: 0.0,
-            preview_scale: 1.0,
-        }
-    }
 }
 
 impl PreviewArgs {

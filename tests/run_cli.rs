@@ -543,4 +543,5 @@ fn bench_repeat_times_every_tick_once() {
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("shortest of 2 runs"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

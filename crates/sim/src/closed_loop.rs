@@ -551,13 +551,12 @@ mod tests {
             None,
         )
         .unwrap();
-        let trace = l.trace;
         let run = |h: Option<HostPreview>| {
             let opts = SimOptions {
                 host_preview: h,
                 ..SimOptions::default()
             };
-            simulate("dlc", &trace, &l.platform, &l.config, Mode::Mpc, &opts)
+            simulate("dlc", &l.trace, &l.platform, &l.config, Mode::Mpc, &opts)
                 .unwrap()
                 .summary
                 .rmse_perceived_f[1]
