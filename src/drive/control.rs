@@ -94,6 +94,9 @@ pub enum Command {
     Status,
     /// End the drive.
     Quit,
+    /// Emergency stop: the fastest return to neutral within the piston limits, then park and
+    /// hold (the false-rotation band does not apply).
+    Estop,
 }
 
 /// Parse one command line (surrounding white space ignored). `Err` carries the answer text.
@@ -107,8 +110,9 @@ pub fn parse(line: &str) -> Result<Command, &'static str> {
         (Some("engage"), None) => Command::Engage,
         (Some("status"), None) => Command::Status,
         (Some("quit"), None) => Command::Quit,
+        (Some("estop"), None) => Command::Estop,
         (None, _) => return Err("empty command"),
-        _ => return Err("unknown command (mode classical|mpc, park, engage, status, quit)"),
+        _ => return Err("unknown command (mode classical|mpc, park, engage, status, quit, estop)"),
     };
     if words.next().is_some() {
         return Err("unexpected arguments");
@@ -403,6 +407,7 @@ mod tests {
         assert_eq!(parse("engage"), Ok(Command::Engage));
         assert_eq!(parse("status"), Ok(Command::Status));
         assert_eq!(parse("quit"), Ok(Command::Quit));
+        assert_eq!(parse("estop"), Ok(Command::Estop));
         assert!(parse("mode fast").is_err());
         assert!(parse("park now").is_err());
         assert!(parse("").is_err());

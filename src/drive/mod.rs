@@ -8,8 +8,11 @@
 //! 4. sends the setpoint and polls the rig ([`rig_url`] selects the backend).
 //!
 //! Lifecycle: engage at start, holding neutral until the base reports Engaged (timeout
-//! `--engage-timeout-s`); drive; at the end (duration, end of the scenario, `quit`, Ctrl-C or
-//! SIGTERM) wash the setpoint to neutral through the supervisor, then park and wait for Parked.
+//! `--engage-timeout-s`); drive; at the end (duration, end of the scenario, `quit`, `park`,
+//! Ctrl-C, SIGTERM or SIGHUP) the controlled stop ([`washout_sim::stop`]) returns the pose to
+//! neutral inside the false-rotation band and the piston limits, then parks and waits for
+//! Parked. `estop` is the emergency stop: the supervisor alone washes to neutral at the piston
+//! limits (the fastest stop the actuators allow), then parks and holds.
 //! A lost feedback ([`RigError::FeedbackLost`]) or a fault reported by the base ends the drive at
 //! once: one error line saying why, a park request, and a non-zero exit. A second Ctrl-C parks
 //! at once and exits.
@@ -151,10 +154,19 @@ enum After {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
-    Engaging { since: Instant },
+    Engaging {
+        since: Instant,
+    },
     Driving,
-    Washing { since: Instant, then: After },
-    Parking { since: Instant, then: After },
+    Washing {
+        since: Instant,
+        then: After,
+        fast: bool,
+    },
+    Parking {
+        since: Instant,
+        then: After,
+    },
     Parked,
 }
 
@@ -170,8 +182,9 @@ impl Phase {
     }
 }
 
-/// Longest wash to neutral before parking anyway.
-const WASH_TIMEOUT: Duration = Duration::from_secs(5);
+/// Longest wash to neutral before parking anyway (the controlled stop from the largest tilt
+/// takes about 15 s).
+const WASH_TIMEOUT: Duration = Duration::from_secs(60);
 /// Longest wait for Parked after a park request.
 const PARK_TIMEOUT: Duration = Duration::from_secs(30);
 /// Wash-out counts as done within this distance (m) and speed (m/s) of neutral.
@@ -570,8 +583,10 @@ impl Drive {
                     st.phase = Phase::Washing {
                         since: now,
                         then: After::Exit,
+                        fast: false,
                     };
-                    return Ok(self.pipeline.hold_neutral());
+                    self.pipeline.begin_stop();
+                    return Ok(self.pipeline.stop_step());
                 }
                 let tick = self.input.preview_tick(now, &st.sample.motion);
                 let out =
@@ -580,8 +595,12 @@ impl Drive {
                 stats.record_cue(&out);
                 Ok(out.setpoint)
             }
-            Phase::Washing { since, then } => {
-                let sp = self.pipeline.hold_neutral();
+            Phase::Washing { since, then, fast } => {
+                let sp = if fast {
+                    self.pipeline.hold_neutral()
+                } else {
+                    self.pipeline.stop_step()
+                };
                 if self.pipeline.at_neutral(NEUTRAL_TOL) || now - since > WASH_TIMEOUT {
                     tracing::info!("at neutral: parking");
                     self.rig.park()?;
@@ -724,11 +743,38 @@ impl Drive {
         then: After,
         quit_now: &mut bool,
     ) -> Phase {
+        self.request_stop(phase, now, then, false, quit_now)
+    }
+
+    /// Move towards the end (or a park) from `phase`, by the controlled stop or (`fast`) the
+    /// emergency stop; an emergency stop overrides a controlled one under way.
+    fn request_stop(
+        &mut self,
+        phase: Phase,
+        now: Instant,
+        then: After,
+        fast: bool,
+        quit_now: &mut bool,
+    ) -> Phase {
         match phase {
-            Phase::Driving => Phase::Washing { since: now, then },
-            Phase::Washing { since, then: t } => Phase::Washing {
+            Phase::Driving => {
+                if !fast {
+                    self.pipeline.begin_stop();
+                }
+                Phase::Washing {
+                    since: now,
+                    then,
+                    fast,
+                }
+            }
+            Phase::Washing {
+                since,
+                then: t,
+                fast: f,
+            } => Phase::Washing {
                 since,
                 then: if then == After::Exit { After::Exit } else { t },
+                fast: f || fast,
             },
             Phase::Engaging { .. } => {
                 let _ = self.rig.park();
@@ -824,6 +870,12 @@ impl Drive {
                 tracing::info!("quit requested");
                 ans.set(true, format_args!("quitting"));
                 return self.request_end(phase, now, After::Exit, quit_now);
+            }
+            Command::Estop => {
+                tracing::warn!("emergency stop requested: fastest return to neutral, then park");
+                ans.set(true, format_args!("emergency stop: parking"));
+                let mut q = false;
+                return self.request_stop(phase, now, After::Hold, true, &mut q);
             }
         }
         phase

@@ -16,8 +16,10 @@
 //!
 //! 1. Target `r`: the desired value clamped to `[lo, hi]` (counted as `stroke` when clamped).
 //!    Invalid input — any non-finite value, or a value more than `reject_beyond_m` outside the
-//!    stroke — is rejected as a whole (counted) and the target becomes neutral (`r = 0`); so does
-//!    [`Supervisor::stale`].
+//!    stroke — is rejected as a whole (counted) and the output **holds**: the target becomes the
+//!    current output, which the legs brake to within the limits (never a jump towards neutral,
+//!    a swing the occupant would feel). [`Supervisor::stale`] (no input at all) washes to neutral
+//!    at the limits.
 //! 2. Target speed `r' = clamp((r - r_prev)/dt, ±V)` (0 when washing to neutral), remaining
 //!    error `e = r - p - r' dt`, wanted speed `w = r' + sign(e) b(|e|)`: a feasible
 //!    input (reachable within the limits) is passed through exactly, a jump is approached with a
@@ -72,7 +74,7 @@ pub struct ClampFlags {
     pub accel: bool,
     /// A braking-distance limit near a stroke end acted.
     pub braking: bool,
-    /// The input was rejected (non-finite or far out of range): washing to neutral.
+    /// The input was rejected (non-finite or far out of range): holding the output.
     pub rejected: bool,
     /// The input was stale: washing to neutral.
     pub stale: bool,
@@ -266,7 +268,8 @@ impl Supervisor {
             flags.rejected = true;
         }
         if flags.rejected {
-            return self.wash(flags);
+            let here = self.p;
+            return self.track(&here, true, flags);
         }
         let mut target = *desired;
         for x in target.iter_mut() {
@@ -283,10 +286,15 @@ impl Supervisor {
     pub fn update_pose(&mut self, pose: &Pose) -> Supervised {
         if !pose.is_finite() {
             self.counters.rejected_non_finite += 1;
-            return self.wash(ClampFlags {
-                rejected: true,
-                ..ClampFlags::default()
-            });
+            let here = self.p;
+            return self.track(
+                &here,
+                true,
+                ClampFlags {
+                    rejected: true,
+                    ..ClampFlags::default()
+                },
+            );
         }
         let d = self.platform.displacements(pose);
         self.update(&d)

@@ -91,7 +91,7 @@ fn feasible_motion_passes_through_exactly() {
 }
 
 #[test]
-fn nan_input_washes_to_neutral_smoothly() {
+fn nan_input_holds_the_output_and_brakes_to_a_stop() {
     let p = Platform::default_ifv();
     let mut sup = Supervisor::new(&p, DT, SupervisorConfig::default()).unwrap();
     let pose = Pose {
@@ -107,30 +107,42 @@ fn nan_input_washes_to_neutral_smoothly() {
     assert!((held.displacement - p.displacements(&pose)).amax() < 1e-12);
     let mut prev = held;
     let bad = Vector6::new(0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0);
-    for k in 0..300 {
+    // At rest: a rejected input holds the output exactly (no move towards neutral).
+    for _ in 0..300 {
         let out = sup.update(&bad);
         assert!(out.flags.rejected);
         check_limits(&sup, &prev, &out.setpoint);
-        // Monotone towards neutral: never crosses it, never moves away from it.
+        assert_eq!(out.setpoint.displacement, held.displacement);
+        prev = out.setpoint;
+    }
+    assert_eq!(sup.counters().rejected_non_finite, 300);
+    // Moving at speed: the legs brake to a stop within the limits, each leg monotone in its
+    // direction of motion, and stay there.
+    for k in 1..=20 {
+        prev = sup
+            .update(&(held.displacement + Vector6::repeat(0.004 * k as f64)))
+            .setpoint;
+    }
+    assert!(prev.velocity[0] > 0.2, "{}", prev.velocity[0]);
+    for k in 0..300 {
+        let out = sup.update(&bad);
+        check_limits(&sup, &prev, &out.setpoint);
         for i in 0..6 {
             let (a, b) = (prev.displacement[i], out.setpoint.displacement[i]);
-            assert!(
-                b.abs() <= a.abs() + 1e-15 && b * a.signum() >= -1e-15,
-                "tick {k} leg {i}: {a} -> {b}"
-            );
+            assert!(b >= a - 1e-15, "tick {k} leg {i}: {a} -> {b} moved back");
         }
         prev = out.setpoint;
     }
-    assert!(prev.displacement.amax() < 1e-12 && prev.velocity.amax() < 1e-12);
-    assert_eq!(sup.counters().rejected_non_finite, 300);
-    // Non-finite pose, far-out-of-range input and stale ticks are rejected the same way.
+    assert!(prev.velocity.amax() < 1e-12);
+    let stopped = prev.displacement;
+    // Non-finite pose and far-out-of-range input are rejected the same way: held.
     let _ = sup.update_pose(&Pose {
         yaw: f64::INFINITY,
         ..Pose::NEUTRAL
     });
-    assert_eq!(sup.counters().rejected_non_finite, 301);
+    assert_eq!(sup.counters().rejected_non_finite, 601);
     let far = sup.update(&Vector6::repeat(5.0));
-    assert!(far.flags.rejected && far.setpoint.displacement.amax() < 1e-12);
+    assert!(far.flags.rejected && (far.setpoint.displacement - stopped).amax() < 1e-12);
     assert_eq!(sup.counters().rejected_out_of_range, 1);
     let s = sup.stale();
     assert!(s.flags.stale);

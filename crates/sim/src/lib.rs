@@ -9,13 +9,15 @@
 //!   [`washout_cueing::bound`];
 //! * [`preview`]: the preview channel (the host's prediction of the vehicle's motion, its
 //!   staleness, time alignment, consistency check and blending);
-//! * [`live`]: one tick of the live loop (cueing → inverse kinematics → supervisor →
-//!   feed-forward), independent of timing and I/O.
+//! * [`live`]: one tick of the live loop (cueing → pose guard → inverse kinematics →
+//!   supervisor → feed-forward), independent of timing and I/O, with the controlled stop
+//!   ([`stop`]) and the pose guard ([`guard`]).
 #![deny(missing_docs)]
 
 pub mod bound;
 pub mod closed_loop;
 pub mod compare;
+pub mod guard;
 pub mod live;
 pub mod load;
 pub mod metrics;
@@ -23,6 +25,7 @@ pub mod parallel;
 pub mod predictor;
 pub mod preview;
 pub mod record;
+pub mod stop;
 
 pub use closed_loop::{simulate, SimError, SimOptions, SimResult};
 pub use load::{load, LoadError, Loaded, MotionSource};

@@ -3,12 +3,22 @@
 //!
 //! Per tick ([`Pipeline::step`]):
 //! 1. the active algorithm's `step` gives the platform command (pose, velocity, acceleration);
-//! 2. the true inverse kinematics (eq. 6) gives the desired piston displacements
+//! 2. the [`crate::guard::PoseGuard`] passes a feasible command unchanged and answers an
+//!    infeasible, non-finite or failed one with the nearest feasible pose at band-respecting
+//!    rates; the true inverse kinematics (eq. 6) gives the desired piston displacements
 //!    `d = platform.displacements(pose)`;
 //! 3. [`Supervisor::update`] limits them to the stroke, speed, acceleration and braking bounds;
 //! 4. the velocity feed-forward: when the supervisor passed the command through unchanged
 //!    (no flag), `J_pose(pose) · pose_velocity` (the analytic piston speeds, clamped to the
 //!    supervisor's speed limit); otherwise the supervisor's own output speed.
+//!
+//! # Stopping
+//!
+//! [`Pipeline::begin_stop`] starts the controlled stop from the platform's current pose (the
+//! forward kinematics of the supervisor's output) and [`Pipeline::stop_step`] follows the
+//! [`crate::stop::StopRamp`] back to neutral inside the false-rotation band and, through the
+//! supervisor, the piston limits. [`Pipeline::hold_neutral`] is the emergency stop: the
+//! supervisor alone, the fastest return within the piston limits.
 //!
 //! # Bumpless switching
 //!
@@ -24,9 +34,12 @@ use washout_cueing::{
     build, CueInput, CueStatus, CueingAlgorithm, CueingConfig, CueingError, Mode, PlatformMotion,
     VehicleMotion,
 };
-use washout_kinematics::{Platform, LEGS};
+use washout_kinematics::{FkOptions, Platform, Pose, LEGS};
 use washout_perception::false_rotation::false_rotation_rate;
 use washout_rig::{ClampFlags, Setpoint, Supervisor, SupervisorConfig};
+
+use crate::guard::{Guarded, PoseGuard};
+use crate::stop::{StopLimits, StopRamp};
 
 /// The outcome of one tick.
 #[derive(Debug, Clone, PartialEq)]
@@ -74,6 +87,8 @@ pub struct Pipeline {
     last_vehicle: VehicleMotion,
     switches: u64,
     max_false_rate: f64,
+    guard: PoseGuard,
+    stop: StopRamp,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -97,17 +112,23 @@ impl Pipeline {
     ) -> Result<Pipeline, PipelineError> {
         let classical = build(Mode::Classical, config, platform, dt)?;
         let mpc = build(Mode::Mpc, config, platform, dt)?;
+        let supervisor = Supervisor::new(platform, dt, supervisor)?;
+        let limits = StopLimits::for_false_rate(tolerated_false_rate(config));
+        let (lo, hi, v_max, _) = supervisor.limits();
+        let guard = PoseGuard::new(platform, dt, lo, hi, limits.rate, 0.5 * v_max);
         Ok(Pipeline {
             platform: platform.clone(),
             dt,
             classical,
             mpc,
             mode,
-            supervisor: Supervisor::new(platform, dt, supervisor)?,
+            supervisor,
             last_command: PlatformMotion::neutral(),
             last_vehicle: VehicleMotion::at_rest(),
             switches: 0,
             max_false_rate: 0.0,
+            guard,
+            stop: StopRamp::new(limits, dt),
         })
     }
 
@@ -157,7 +178,59 @@ impl Pipeline {
         let neutral = PlatformMotion::neutral();
         self.active().reset(&neutral, vehicle)?;
         self.supervisor.reset(&Vector6::zeros());
+        self.guard.reset(&Pose::default());
         Ok(())
+    }
+
+    /// Commands the pose guard limited so far.
+    pub fn guarded_ticks(&self) -> u64 {
+        self.guard.limited_ticks()
+    }
+
+    /// The limits of the controlled stop.
+    pub fn stop_limits(&self) -> StopLimits {
+        self.stop.limits()
+    }
+
+    /// The platform's pose now: the forward kinematics of the supervisor's output (the guard's
+    /// last pose when it does not converge).
+    fn current_pose(&self) -> Pose {
+        let guess = self.guard.pose();
+        let out = self.supervisor.output();
+        self.platform
+            .forward_kinematics(&out.displacement, &guess, &FkOptions::default())
+            .map(|s| s.pose)
+            .unwrap_or(guess)
+    }
+
+    /// Start the controlled stop (see the module documentation) from the current pose, moving
+    /// with the last command's velocity (none when the guard was limiting it).
+    pub fn begin_stop(&mut self) {
+        let pose = self.current_pose();
+        let v = if self.guard.catching_up() {
+            Vector6::zeros()
+        } else {
+            self.last_command.velocity
+        };
+        self.stop.start(&pose, &v);
+    }
+
+    /// One tick of the controlled stop: the ramp's next pose through the inverse kinematics and
+    /// the supervisor. Done when [`Pipeline::at_neutral`].
+    pub fn stop_step(&mut self) -> Setpoint {
+        let pose = self.stop.step();
+        let desired = self.platform.displacements(&pose);
+        let sup = self.supervisor.update(&desired);
+        self.guard.reset(&pose);
+        let mut setpoint = sup.setpoint;
+        if sup.flags.is_clear() {
+            let (_, _, v_max, _) = self.supervisor.limits();
+            let ff = self.platform.jacobian_pose(&pose) * self.stop.velocity();
+            for i in 0..LEGS {
+                setpoint.velocity[i] = ff[i].clamp(-v_max, v_max);
+            }
+        }
+        setpoint
     }
 
     /// Make `mode` active, bumpless (see the module documentation). `Ok(false)` when it was
@@ -201,10 +274,17 @@ impl Pipeline {
         }
     }
 
-    /// One tick without cueing: the supervisor brings the output to neutral (`hold`) — before
-    /// an engage, while washing out before a park, while parking.
+    /// One tick without cueing: the supervisor brings the output to neutral at the piston
+    /// limits — before an engage, while parking, and as the emergency stop.
     pub fn hold_neutral(&mut self) -> Setpoint {
-        self.supervisor.update(&Vector6::zeros()).setpoint
+        let sp = self.supervisor.update(&Vector6::zeros()).setpoint;
+        let pose = if self.at_neutral(1e-9) {
+            Pose::default()
+        } else {
+            self.current_pose()
+        };
+        self.guard.reset(&pose);
+        sp
     }
 
     /// True when the supervisor's output is at neutral and at rest (within `tol` m, m/s).
@@ -243,10 +323,11 @@ impl Pipeline {
         match result {
             Ok(out) => {
                 let command = out.command;
-                let desired = self.platform.displacements(&command.pose);
+                let (pose, guarded) = self.guard.update(Some(&command.pose));
+                let desired = self.platform.displacements(&pose);
                 let sup = self.supervisor.update(&desired);
                 let mut setpoint = sup.setpoint;
-                if sup.flags.is_clear() && command.is_finite() {
+                if sup.flags.is_clear() && command.is_finite() && guarded == Guarded::Passed {
                     let (_, _, v_max, _) = self.supervisor.limits();
                     let j = self.platform.jacobian_pose(&command.pose);
                     let ff = j * command.velocity;
@@ -274,7 +355,9 @@ impl Pipeline {
                 }
             }
             Err(e) => {
-                let sup = self.supervisor.stale();
+                // Hold where the platform is; the algorithm restarts from its last command.
+                let (pose, _) = self.guard.update(None);
+                let sup = self.supervisor.update(&self.platform.displacements(&pose));
                 // Restart the algorithm where it was; it is stepped again next tick.
                 let (state, rest) = (self.last_command, VehicleMotion::at_rest());
                 let _ = self.active().reset(&state, &rest);
@@ -291,6 +374,18 @@ impl Pipeline {
             }
         }
     }
+}
+
+/// The tolerated false rotation rate of `config`, rad/s: the smallest of the classical
+/// washout's tilt-rate threshold and the MPC's roll and pitch false-rate limits.
+pub fn tolerated_false_rate(config: &CueingConfig) -> f64 {
+    let m = &config.mpc.false_rate_limit_deg_s;
+    config
+        .classical
+        .tilt_rate_limit_deg_s
+        .min(m[0])
+        .min(m[1])
+        .to_radians()
 }
 
 #[cfg(test)]
