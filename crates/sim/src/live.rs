@@ -52,7 +52,8 @@ pub struct TickOutput {
     pub status: CueStatus,
     /// The platform command of the cueing algorithm (the previous one when it failed).
     pub command: PlatformMotion,
-    /// The desired displacements from the inverse kinematics of the command, m.
+    /// The desired displacements from the inverse kinematics of the command, m (the supervisor
+    /// gets those of the guarded pose, equal unless the pose guard limited the command).
     pub desired: Vector6<f64>,
     /// Time spent in the algorithm's `step`.
     pub solve: Duration,
@@ -324,8 +325,12 @@ impl Pipeline {
             Ok(out) => {
                 let command = out.command;
                 let (pose, guarded) = self.guard.update(Some(&command.pose));
-                let desired = self.platform.displacements(&pose);
-                let sup = self.supervisor.update(&desired);
+                let desired = self.platform.displacements(&command.pose);
+                let sup = if guarded == Guarded::Passed {
+                    self.supervisor.update(&desired)
+                } else {
+                    self.supervisor.update(&self.platform.displacements(&pose))
+                };
                 let mut setpoint = sup.setpoint;
                 if sup.flags.is_clear() && command.is_finite() && guarded == Guarded::Passed {
                     let (_, _, v_max, _) = self.supervisor.limits();
@@ -425,5 +430,82 @@ mod tests {
             deg > 0.9 * limit && deg <= limit + 1e-6,
             "false rate {deg} deg/s, tilt-rate limit {limit} deg/s"
         );
+    }
+
+    /// A sustained 3 m/s² braking on a base with a short stroke (±8 cm): tilt coordination
+    /// asks for 17.8 deg of pitch, legs far beyond the stroke. The pipeline must not answer that
+    /// by swinging back to neutral (the supervisor's old rejection moved 19 deg to 0 in 0.6 s).
+    /// Through an independent forward kinematics of the setpoints: every leg inside the stroke
+    /// and the combined roll/pitch rate at most 3 deg/s on every tick, and the platform stays
+    /// tilted at the edge of its stroke.
+    #[test]
+    fn an_infeasible_command_never_swings_the_platform_back() {
+        let text = washout_kinematics::DEFAULT_PLATFORM_TOML
+            .replace("stroke_min = -0.33", "stroke_min = -0.08")
+            .replace("stroke_max = 0.33", "stroke_max = 0.08");
+        assert_ne!(text, washout_kinematics::DEFAULT_PLATFORM_TOML);
+        let platform = Platform::from_toml_str(&text, "short stroke").unwrap();
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../problems/configs/default.toml"
+        );
+        let config = CueingConfig::load(std::path::Path::new(path)).unwrap();
+        let dt = 0.01;
+        let mut p = Pipeline::new(
+            &platform,
+            &config,
+            Mode::Classical,
+            dt,
+            SupervisorConfig::default(),
+        )
+        .unwrap();
+        let rest = VehicleMotion::at_rest();
+        p.start(&rest).unwrap();
+        let mut hard = rest;
+        hard.specific_force.x = -3.0;
+        let mut far = 0.0f64;
+        let mut prev = Pose::default();
+        let (mut worst, mut limited, mut tilt) = (0.0f64, 0u64, 0.0f64);
+        for k in 0..2000 {
+            let out = p.step(&hard);
+            let d = out.setpoint.displacement;
+            for x in out.desired.iter() {
+                far = far
+                    .max(x - platform.stroke_max)
+                    .max(platform.stroke_min - x);
+            }
+            assert!(
+                d.iter()
+                    .all(|&x| (platform.stroke_min..=platform.stroke_max).contains(&x)),
+                "tick {k}: {d:?}"
+            );
+            let pose = platform
+                .forward_kinematics(&d, &prev, &FkOptions::default())
+                .unwrap()
+                .pose;
+            let r = prev.rotation().transpose() * pose.rotation();
+            let w = nalgebra::Rotation3::from_matrix_unchecked(r).scaled_axis() / dt;
+            worst = worst.max(w.x.hypot(w.y));
+            if k > 1000 {
+                tilt = tilt.max(pose.pitch.abs());
+            }
+            prev = pose;
+        }
+        limited += p.guarded_ticks();
+        assert!(
+            far > 0.1,
+            "the command asked at most {far} m beyond the stroke"
+        );
+        assert!(
+            worst.to_degrees() <= 3.0 + 1e-6,
+            "combined tilt rate {} deg/s",
+            worst.to_degrees()
+        );
+        assert!(
+            tilt.to_degrees() > 5.0,
+            "the platform swung back: {}",
+            tilt.to_degrees()
+        );
+        assert!(limited > 0, "the guard never acted");
     }
 }
