@@ -24,10 +24,15 @@
 //! kernel's socket buffer (and finally blocks the client), not in the loop. A line longer than
 //! [`LINE_MAX`] bytes is answered once with `err line longer than ...` and dropped up to its
 //! newline. A client that sends no complete line for `idle_timeout` (default 10 s) is answered
-//! `err idle ...` and disconnected, so an idle connection cannot hold the port. A second client
-//! while one is connected gets one line `err busy: another client is connected` and is closed;
-//! the first is not disturbed. A client that does not read its answers (its receive buffer
-//! full) is disconnected.
+//! `err idle ...` and disconnected, so an idle connection cannot hold the port. A client that
+//! has closed its connection is released as soon as a new one arrives, even before its end of
+//! stream was read: a new connection looks at the current client's socket first (without
+//! consuming anything) and takes its place when that socket is at end of stream or failed.
+//! When the current client still has unread bytes, the new connection waits (at most
+//! [`PENDING_MAX`]) until those are handled: if the current client then turns out closed, the
+//! new one is served, otherwise it is refused. A second client while one is connected gets one
+//! line `err busy: another client is connected` and is closed; the first is not disturbed. A
+//! client that does not read its answers (its receive buffer full) is disconnected.
 use std::io::{ErrorKind, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::time::{Duration, Instant};
@@ -38,6 +43,9 @@ use crate::run::AppError;
 
 /// Longest command line accepted, bytes.
 pub const LINE_MAX: usize = 128;
+/// Longest wait of a new connection for the current client's unread bytes to be handled
+/// before it is refused busy.
+pub const PENDING_MAX: Duration = Duration::from_millis(500);
 const REPLY_MAX: usize = 512;
 
 /// The work bounds of a [`ControlServer`] (see the module documentation).
@@ -185,11 +193,21 @@ impl std::fmt::Write for LineBuf {
     }
 }
 
+/// The current client's socket, looked at before a new connection is served or refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Current {
+    Gone,
+    Alive,
+    Unread,
+}
+
 /// The control server (see the module documentation).
 #[derive(Debug)]
 pub struct ControlServer {
     listener: TcpListener,
     client: Option<TcpStream>,
+    /// A new connection waiting for the current client's unread bytes, and since when.
+    pending: Option<(TcpStream, SocketAddr, Instant)>,
     rx: [u8; LINE_MAX],
     rx_len: usize,
     discarding: bool,
@@ -221,6 +239,7 @@ impl ControlServer {
         Ok(ControlServer {
             listener,
             client: None,
+            pending: None,
             rx: [0; LINE_MAX],
             rx_len: 0,
             discarding: false,
@@ -350,30 +369,77 @@ impl ControlServer {
     }
 
     fn accept(&mut self) {
+        if let Some((stream, peer, since)) = self.pending.take() {
+            match self.current_client() {
+                Current::Gone => self.serve(stream, peer),
+                Current::Unread if since.elapsed() < PENDING_MAX => {
+                    self.pending = Some((stream, peer, since));
+                }
+                Current::Unread | Current::Alive => self.refuse(&stream, peer),
+            }
+        }
         for _ in 0..self.limits.accepts_per_poll {
             match self.listener.accept() {
                 Ok((stream, peer)) => {
                     if stream.set_nonblocking(true).is_err() {
                         continue;
                     }
-                    if self.client.is_some() {
-                        // One short line into a fresh socket, then closed (dropped).
-                        let _ = (&stream).write_all(b"err busy: another client is connected\n");
-                        self.counters.refused_busy += 1;
-                        tracing::info!(%peer, "control client refused: busy");
-                        continue;
+                    match self.current_client() {
+                        Current::Gone => self.serve(stream, peer),
+                        Current::Unread if self.pending.is_none() => {
+                            self.pending = Some((stream, peer, Instant::now()));
+                        }
+                        Current::Unread | Current::Alive => self.refuse(&stream, peer),
                     }
-                    let _ = stream.set_nodelay(true);
-                    tracing::info!(%peer, "control client connected");
-                    self.counters.clients += 1;
-                    self.client = Some(stream);
-                    self.rx_len = 0;
-                    self.discarding = false;
-                    self.last_line = Instant::now();
                 }
                 Err(_) => return,
             }
         }
+    }
+
+    /// The current client as seen from its socket, without consuming anything: gone (none, at
+    /// end of stream with nothing unread, or failed), alive with nothing unread, or with unread
+    /// bytes (closed or not: only reading them tells).
+    fn current_client(&mut self) -> Current {
+        let Some(c) = self.client.as_ref() else {
+            return Current::Gone;
+        };
+        if self.rx[..self.rx_len].contains(&b'\n') {
+            // Complete lines read but not yet handled.
+            return Current::Unread;
+        }
+        let mut probe = [0u8; 1];
+        let state = loop {
+            match c.peek(&mut probe) {
+                Ok(0) => break Current::Gone,
+                Ok(_) => break Current::Unread,
+                Err(e) if e.kind() == ErrorKind::WouldBlock => break Current::Alive,
+                Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                Err(_) => break Current::Gone,
+            }
+        };
+        if state == Current::Gone {
+            self.drop_client();
+        }
+        state
+    }
+
+    fn serve(&mut self, stream: TcpStream, peer: SocketAddr) {
+        let _ = stream.set_nodelay(true);
+        tracing::info!(%peer, "control client connected");
+        self.counters.clients += 1;
+        self.client = Some(stream);
+        self.rx_len = 0;
+        self.discarding = false;
+        self.last_line = Instant::now();
+    }
+
+    fn refuse(&mut self, stream: &TcpStream, peer: SocketAddr) {
+        // One short line into a fresh socket, then closed (dropped by the caller).
+        let mut s = stream;
+        let _ = s.write_all(b"err busy: another client is connected\n");
+        self.counters.refused_busy += 1;
+        tracing::info!(%peer, "control client refused: busy");
     }
 
     fn drop_client(&mut self) {
@@ -520,6 +586,103 @@ mod tests {
         assert_eq!(lines.len(), 20_001);
         assert!(lines[..20_000].iter().all(|l| l == "err empty command"));
         assert_eq!(lines[20_000], "ok state=driving");
+    }
+
+    /// Poll until `pred` holds on the server (bounded); returns the commands polled meanwhile.
+    fn poll_until(
+        server: &mut ControlServer,
+        pred: impl Fn(&ControlServer) -> bool,
+    ) -> Vec<Command> {
+        let mut cmds = Vec::new();
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while !pred(server) && Instant::now() < deadline {
+            if let Some(c) = server.poll() {
+                server.reply(true, format_args!("done"));
+                cmds.push(c);
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        cmds
+    }
+
+    #[test]
+    fn a_closed_client_is_released_when_the_next_one_connects() {
+        let mut server = ControlServer::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+        let addr = server.local_addr().unwrap();
+        for round in 0..20u64 {
+            let mut c = TcpStream::connect(addr).unwrap();
+            c.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+            c.write_all(b"status\n").unwrap();
+            assert_eq!(next(&mut server), Some(Command::Status), "round {round}");
+            server.reply(true, format_args!("round {round}"));
+            let mut line = String::new();
+            BufReader::new(&c).read_line(&mut line).unwrap();
+            assert_eq!(line, format!("ok round {round}\n"));
+            // Closed and, before the server has read its end of stream, a new connection.
+            drop(c);
+            let _next = TcpStream::connect(addr).unwrap();
+            std::thread::sleep(Duration::from_millis(2));
+            // One poll accepts it: the closed client does not hold the port.
+            assert_eq!(server.poll(), None);
+            assert_eq!(server.counters().clients, 2 * round + 2, "round {round}");
+            assert_eq!(server.counters().refused_busy, 0, "round {round}");
+            drop(_next);
+            poll_until(&mut server, |s| s.client.is_none());
+        }
+    }
+
+    #[test]
+    fn lines_of_a_closed_client_are_handled_before_the_next_client_is_served() {
+        let mut server = ControlServer::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+        let addr = server.local_addr().unwrap();
+        let mut first = TcpStream::connect(addr).unwrap();
+        assert_eq!(poll_until(&mut server, |s| s.client.is_some()), vec![]);
+        // Three commands and the end of stream (a half-close: the answers are still read), all
+        // unread, when a second client connects.
+        first.write_all(b"status\npark\nstatus\n").unwrap();
+        first.shutdown(std::net::Shutdown::Write).unwrap();
+        let first_lines = collect_lines(first);
+        let mut second = TcpStream::connect(addr).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+        let cmds = poll_until(&mut server, |s| s.counters().clients == 2);
+        assert_eq!(
+            cmds,
+            vec![Command::Status, Command::Park, Command::Status],
+            "{:?}",
+            server.counters()
+        );
+        assert_eq!(first_lines.join().unwrap(), vec!["ok done".to_string(); 3]);
+        second.write_all(b"quit\n").unwrap();
+        assert_eq!(next(&mut server), Some(Command::Quit));
+        assert_eq!(server.counters().refused_busy, 0);
+    }
+
+    #[test]
+    fn a_new_client_waiting_on_a_live_client_with_unread_bytes_is_refused() {
+        let mut server = ControlServer::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+        let addr = server.local_addr().unwrap();
+        let mut first = TcpStream::connect(addr).unwrap();
+        first
+            .set_read_timeout(Some(Duration::from_secs(2)))
+            .unwrap();
+        assert_eq!(poll_until(&mut server, |s| s.client.is_some()), vec![]);
+        // Unread bytes in the kernel (a partial line) while a second client connects.
+        first.write_all(b"sta").unwrap();
+        let second = TcpStream::connect(addr).unwrap();
+        let second_lines = collect_lines(second);
+        std::thread::sleep(Duration::from_millis(5));
+        assert_eq!(
+            poll_until(&mut server, |s| s.counters().refused_busy == 1),
+            vec![]
+        );
+        assert_eq!(
+            second_lines.join().unwrap(),
+            vec!["err busy: another client is connected".to_string()]
+        );
+        // The first still works.
+        first.write_all(b"tus\n").unwrap();
+        assert_eq!(next(&mut server), Some(Command::Status));
+        assert_eq!(server.counters().clients, 1);
     }
 
     #[test]

@@ -96,7 +96,9 @@ pub struct DriveArgs {
     /// `--platform`, `--config`.
     #[command(flatten)]
     pub files: FileArgs,
-    /// Motion base: `sim`, `moog://HOST:PORT`, `record:FILE` or `record:FILE,<sim|moog://...>`.
+    /// Motion base: `sim`, `moog://HOST:PORT`, `record:FILE` or `record:FILE,<sim|moog://...>`
+    /// (`record:` writes the CSV `t,wall_t,state,sp_v1..6,sp_dv1..6,fb_v1..6,faults`, whole rows,
+    /// at least every 50 ms; README, "Recording").
     #[arg(long, default_value = "sim")]
     pub rig: RigUrl,
     /// Control interface: a line protocol on this TCP address (e.g. 127.0.0.1:7000); off by
@@ -870,12 +872,22 @@ impl Drive {
         stats.window_fallbacks = 0;
     }
 
-    /// Print the end-of-drive summary to stdout.
+    /// Print the end-of-drive summary to stdout. A line stdout refuses (a closed pipe) is
+    /// counted in [`summary::STDOUT_WRITE_ERRORS`], never a panic.
     pub fn print_summary(&self, s: &DriveStats) {
+        use std::io::Write as _;
+        let mut out = std::io::stdout().lock();
+        macro_rules! say {
+            ($($arg:tt)*) => {
+                if writeln!(out, $($arg)*).is_err() {
+                    summary::STDOUT_WRITE_ERRORS.fetch_add(1, Ordering::Relaxed);
+                }
+            };
+        }
         let us = |d: Duration| d.as_micros();
         let c = self.pipeline.supervisor().counters();
         let i = s.input;
-        println!(
+        say!(
             "drive summary: {} ticks at {:.0} Hz ({:.2} s driving) · rig {} ({}) · final mode {} · mode switches {}",
             s.ticks,
             1.0 / self.period.as_secs_f64(),
@@ -885,7 +897,7 @@ impl Drive {
             self.pipeline.mode(),
             self.pipeline.switches()
         );
-        println!(
+        say!(
             "timing: lateness p50 {} µs · p99 {} µs · max {} µs · late ticks {} (> {} µs) · skipped {}",
             us(s.lateness.quantile(0.5)),
             us(s.lateness.quantile(0.99)),
@@ -894,13 +906,13 @@ impl Drive {
             us(self.period.mul_f64(LATE_FRACTION)),
             s.skipped
         );
-        println!(
+        say!(
             "tick work: p50 {} µs · p99 {} µs · max {} µs",
             us(s.work.quantile(0.5)),
             us(s.work.quantile(0.99)),
             us(s.work.max())
         );
-        println!(
+        say!(
             "cueing: solve p50 {} µs · p99 {} µs · max {} µs · fallbacks {} · errors {} · max false rotation {:.2} deg/s",
             us(s.solve.quantile(0.5)),
             us(s.solve.quantile(0.99)),
@@ -909,7 +921,7 @@ impl Drive {
             s.cue_errors,
             self.pipeline.max_false_rate().to_degrees()
         );
-        println!(
+        say!(
             "supervisor: clamped ticks stroke {} · speed {} · accel {} · braking {} · rejected {} · max stroke used {:.0} % · setpoints outside the stroke {}",
             c.stroke_clamped,
             c.speed_clamped,
@@ -919,7 +931,7 @@ impl Drive {
             100.0 * s.max_stroke,
             s.stroke_violations
         );
-        println!(
+        say!(
             "input: accepted {} · rejected {} (size {}, magic {}, non-finite {}, range {}, order {}, jump {}, foreign {}, unauthenticated {}, bad tag {}) · sequence gaps {} · bindings {} · stale ticks {}",
             i.accepted,
             i.rejected(),
@@ -937,13 +949,13 @@ impl Drive {
             i.stale_ticks
         );
         if let Some(p) = self.input.preview_counters() {
-            println!(
+            say!(
                 "preview: datagrams {} · refused {} · used ticks {} · stale ticks {} · inconsistent ticks {}",
                 i.previews, i.preview_rejected, p.used_ticks, p.stale_ticks, p.inconsistent_ticks
             );
         }
         if let Some(l) = self.rig.link_counters() {
-            println!(
+            say!(
                 "link: frames sent {} · responses {} · lost {} · foreign {} · malformed {} · send errors {} · feedback lost {}",
                 l.frames_sent,
                 l.responses_ok,
@@ -954,14 +966,14 @@ impl Drive {
                 l.feedback_lost
             );
         }
-        println!(
+        say!(
             "tracking: largest feedback error outside the setpoint band {:.1} mm (limit {:.1} mm)",
             1e3 * self.tracking.worst_error(),
             1e3 * self.tracking.config().max_error
         );
         if let Some(c) = self.console.as_ref().map(Console::counters) {
             let n = |a: &std::sync::atomic::AtomicU64| a.load(Ordering::Relaxed);
-            println!(
+            say!(
                 "console: connections {} · event streams {} · frames {} · dropped clients {} · refused {} · commands {} · snapshots skipped {}",
                 n(&c.connections),
                 n(&c.streams),
@@ -973,10 +985,14 @@ impl Drive {
             );
         }
         if let Some(c) = self.control.as_ref().map(ControlServer::counters) {
-            println!(
+            say!(
                 "control: clients {} · commands {} · bad lines {} · refused busy {} · idle drops {}",
                 c.clients, c.commands, c.bad_lines, c.refused_busy, c.idle_drops
             );
+        }
+        say!("logging: log write errors {}", summary::log_write_errors());
+        if out.flush().is_err() {
+            summary::STDOUT_WRITE_ERRORS.fetch_add(1, Ordering::Relaxed);
         }
     }
 }
@@ -1036,6 +1052,8 @@ impl Drive {
             control_bad_lines: k.bad_lines,
             control_refused_busy: k.refused_busy,
             control_idle_drops: k.idle_drops,
+            log_write_errors: summary::log_write_errors(),
+            stdout_write_errors: summary::stdout_write_errors(),
         }
     }
 }

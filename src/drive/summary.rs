@@ -1,7 +1,26 @@
 //! The end-of-drive summary as data: printed to stdout by `washout drive` and, with
 //! `--summary-json FILE`, written as one JSON object (the fields below, durations in µs, stroke
 //! as a fraction of the half stroke, rates in deg/s). `washout soak` reads it back.
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use serde::{Deserialize, Serialize};
+
+/// Log lines that did not reach stderr in this process: refused by it (a closed pipe, a full
+/// disk) or dropped because it was slower than the live loop's log. Counted by the `washout`
+/// binary's log writer; logging, and the drive, go on.
+pub static LOG_WRITE_ERRORS: AtomicU64 = AtomicU64::new(0);
+/// Lines of the end-of-drive summary that stdout refused.
+pub static STDOUT_WRITE_ERRORS: AtomicU64 = AtomicU64::new(0);
+
+/// [`LOG_WRITE_ERRORS`] so far.
+pub fn log_write_errors() -> u64 {
+    LOG_WRITE_ERRORS.load(Ordering::Relaxed)
+}
+
+/// [`STDOUT_WRITE_ERRORS`] so far.
+pub fn stdout_write_errors() -> u64 {
+    STDOUT_WRITE_ERRORS.load(Ordering::Relaxed)
+}
 
 /// Figures of one drive (see the module documentation). Counters that do not apply (no link,
 /// no control port) are 0.
@@ -64,4 +83,10 @@ pub struct DriveSummary {
     pub control_bad_lines: u64,
     pub control_refused_busy: u64,
     pub control_idle_drops: u64,
+    /// Log lines lost to a broken or slow stderr, and summary lines stdout refused, up to the
+    /// summary ([`LOG_WRITE_ERRORS`], [`STDOUT_WRITE_ERRORS`]); absent in older files.
+    #[serde(default)]
+    pub log_write_errors: u64,
+    #[serde(default)]
+    pub stdout_write_errors: u64,
 }
