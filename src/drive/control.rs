@@ -45,7 +45,7 @@ use crate::run::AppError;
 pub const LINE_MAX: usize = 128;
 /// Longest wait of a new connection for the current client's unread bytes to be handled
 /// before it is refused busy.
-pub const PENDING_MAX: Duration = Duration::from_millis(500);
+pub const PENDING_MAX: Duration = Duration::from_millis(100);
 const REPLY_MAX: usize = 512;
 
 /// The work bounds of a [`ControlServer`] (see the module documentation).
