@@ -1,7 +1,8 @@
 //! End to end with the real binary on loopback: the host's plumbing around `washout drive`.
 //!
-//! * A closed log pipe (`2>&1 | head -c 2000`), a closed stdout and closed descriptors: the
-//!   drive runs to its end, parks and exits 0; the lost log lines are counted in the summary.
+//! * A closed log pipe (`2>&1 | head -c 2000`), a closed stdout, closed stdout and stderr, and
+//!   a stderr pipe nobody reads: the drive runs to its end, parks and exits 0; the lost log
+//!   lines are counted in the summary.
 //! * SIGKILL at several moments of a `record:FILE,sim` drive: the recording ends in a whole
 //!   row, and its last row's wall-clock time is within 0.2 s of the kill.
 //! * A control client reconnecting at once after the previous one closed is served, 60 of 60.
@@ -218,6 +219,53 @@ fn closed_stdout_and_stderr_do_not_end_the_drive() {
     let s = check_drove_and_parked(&summary, &rec);
     assert!(s.log_write_errors >= 30, "{s:?}");
     assert!(s.stdout_write_errors >= 1, "{s:?}");
+}
+
+/// A stderr pipe nobody reads (a stuck log shipper), the status line every tick: the pipe fills
+/// within the drive, yet the drive runs its 3 s at its rate, parks and exits 0 (the log lines
+/// still buffered at the exit are given up after a bounded wait).
+#[test]
+fn a_stderr_nobody_reads_does_not_stall_the_drive() {
+    let platform = fast_platform_file("stuck");
+    let summary = tmp("stuck-summary.json");
+    let rec = tmp("stuck-rec.csv");
+    let start = Instant::now();
+    let mut child = Command::new(EXE)
+        .args([
+            "drive",
+            "--duration-s",
+            "3",
+            "--status-every-s",
+            "0.01",
+            "--rig",
+        ])
+        .arg(format!("record:{},sim", rec.display()))
+        .arg("--platform")
+        .arg(&platform)
+        .arg("--summary-json")
+        .arg(&summary)
+        .env("RUST_LOG", "info")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let unread = child.stderr.take();
+    let status = wait_timeout(&mut child, Duration::from_secs(30)).expect("the drive ends");
+    let took = start.elapsed();
+    // Then read what the pipe held: more than a pipe's worth was logged, so it was full.
+    let mut held = Vec::new();
+    unread.unwrap().read_to_end(&mut held).unwrap();
+    assert!(status.success(), "{status}");
+    let s = check_drove_and_parked(&summary, &rec);
+    println!(
+        "took {took:?}; lateness max {} µs, skipped {}; log write errors {}; the pipe held {} bytes",
+        s.lateness_max_us,
+        s.skipped,
+        s.log_write_errors,
+        held.len()
+    );
+    assert!(held.len() >= 60_000, "the pipe held {} bytes", held.len());
+    assert!(s.lateness_max_us < 250_000, "{s:?}");
 }
 
 /// One `record:FILE,sim` drive killed with SIGKILL `after` the recorder started: (time lost, s,
