@@ -877,7 +877,9 @@ impl Drive {
     pub fn print_summary(&self, s: &DriveStats) {
         use std::io::Write as _;
         let mut out = std::io::stdout().lock();
-        macro_rules! say {
+        // `println!` in this function: a `writeln!` to the locked stdout that counts a refused
+        // line instead of panicking.
+        macro_rules! println {
             ($($arg:tt)*) => {
                 if writeln!(out, $($arg)*).is_err() {
                     summary::STDOUT_WRITE_ERRORS.fetch_add(1, Ordering::Relaxed);
@@ -887,7 +889,7 @@ impl Drive {
         let us = |d: Duration| d.as_micros();
         let c = self.pipeline.supervisor().counters();
         let i = s.input;
-        say!(
+        println!(
             "drive summary: {} ticks at {:.0} Hz ({:.2} s driving) · rig {} ({}) · final mode {} · mode switches {}",
             s.ticks,
             1.0 / self.period.as_secs_f64(),
@@ -897,7 +899,7 @@ impl Drive {
             self.pipeline.mode(),
             self.pipeline.switches()
         );
-        say!(
+        println!(
             "timing: lateness p50 {} µs · p99 {} µs · max {} µs · late ticks {} (> {} µs) · skipped {}",
             us(s.lateness.quantile(0.5)),
             us(s.lateness.quantile(0.99)),
@@ -906,13 +908,13 @@ impl Drive {
             us(self.period.mul_f64(LATE_FRACTION)),
             s.skipped
         );
-        say!(
+        println!(
             "tick work: p50 {} µs · p99 {} µs · max {} µs",
             us(s.work.quantile(0.5)),
             us(s.work.quantile(0.99)),
             us(s.work.max())
         );
-        say!(
+        println!(
             "cueing: solve p50 {} µs · p99 {} µs · max {} µs · fallbacks {} · errors {} · max false rotation {:.2} deg/s",
             us(s.solve.quantile(0.5)),
             us(s.solve.quantile(0.99)),
@@ -921,7 +923,7 @@ impl Drive {
             s.cue_errors,
             self.pipeline.max_false_rate().to_degrees()
         );
-        say!(
+        println!(
             "supervisor: clamped ticks stroke {} · speed {} · accel {} · braking {} · rejected {} · max stroke used {:.0} % · setpoints outside the stroke {}",
             c.stroke_clamped,
             c.speed_clamped,
@@ -931,7 +933,7 @@ impl Drive {
             100.0 * s.max_stroke,
             s.stroke_violations
         );
-        say!(
+        println!(
             "input: accepted {} · rejected {} (size {}, magic {}, non-finite {}, range {}, order {}, jump {}, foreign {}, unauthenticated {}, bad tag {}) · sequence gaps {} · bindings {} · stale ticks {}",
             i.accepted,
             i.rejected(),
@@ -949,13 +951,13 @@ impl Drive {
             i.stale_ticks
         );
         if let Some(p) = self.input.preview_counters() {
-            say!(
+            println!(
                 "preview: datagrams {} · refused {} · used ticks {} · stale ticks {} · inconsistent ticks {}",
                 i.previews, i.preview_rejected, p.used_ticks, p.stale_ticks, p.inconsistent_ticks
             );
         }
         if let Some(l) = self.rig.link_counters() {
-            say!(
+            println!(
                 "link: frames sent {} · responses {} · lost {} · foreign {} · malformed {} · send errors {} · feedback lost {}",
                 l.frames_sent,
                 l.responses_ok,
@@ -966,14 +968,14 @@ impl Drive {
                 l.feedback_lost
             );
         }
-        say!(
+        println!(
             "tracking: largest feedback error outside the setpoint band {:.1} mm (limit {:.1} mm)",
             1e3 * self.tracking.worst_error(),
             1e3 * self.tracking.config().max_error
         );
         if let Some(c) = self.console.as_ref().map(Console::counters) {
             let n = |a: &std::sync::atomic::AtomicU64| a.load(Ordering::Relaxed);
-            say!(
+            println!(
                 "console: connections {} · event streams {} · frames {} · dropped clients {} · refused {} · commands {} · snapshots skipped {}",
                 n(&c.connections),
                 n(&c.streams),
@@ -985,12 +987,12 @@ impl Drive {
             );
         }
         if let Some(c) = self.control.as_ref().map(ControlServer::counters) {
-            say!(
+            println!(
                 "control: clients {} · commands {} · bad lines {} · refused busy {} · idle drops {}",
                 c.clients, c.commands, c.bad_lines, c.refused_busy, c.idle_drops
             );
         }
-        say!("logging: log write errors {}", summary::log_write_errors());
+        println!("logging: log write errors {}", summary::log_write_errors());
         if out.flush().is_err() {
             summary::STDOUT_WRITE_ERRORS.fetch_add(1, Ordering::Relaxed);
         }
