@@ -99,7 +99,9 @@ pub struct DriveArgs {
     /// `--platform`, `--config`.
     #[command(flatten)]
     pub files: FileArgs,
-    /// Motion base: `sim`, `moog://HOST:PORT`, `record:FILE` or `record:FILE,<sim|moog://...>`.
+    /// Motion base: `sim`, `moog://HOST:PORT`, `record:FILE` or `record:FILE,<sim|moog://...>`
+    /// (`record:` writes the CSV `t,wall_t,state,sp_v1..6,sp_dv1..6,fb_v1..6,faults`, whole rows,
+    /// at least every 50 ms; README, "Recording").
     #[arg(long, default_value = "sim")]
     pub rig: RigUrl,
     /// Control interface: a line protocol on this TCP address (e.g. 127.0.0.1:7000); off by
@@ -922,8 +924,20 @@ impl Drive {
         stats.window_fallbacks = 0;
     }
 
-    /// Print the end-of-drive summary to stdout.
+    /// Print the end-of-drive summary to stdout. A line stdout refuses (a closed pipe) is
+    /// counted in [`summary::STDOUT_WRITE_ERRORS`], never a panic.
     pub fn print_summary(&self, s: &DriveStats) {
+        use std::io::Write as _;
+        let mut out = std::io::stdout().lock();
+        // `println!` in this function: a `writeln!` to the locked stdout that counts a refused
+        // line instead of panicking.
+        macro_rules! println {
+            ($($arg:tt)*) => {
+                if writeln!(out, $($arg)*).is_err() {
+                    summary::STDOUT_WRITE_ERRORS.fetch_add(1, Ordering::Relaxed);
+                }
+            };
+        }
         let us = |d: Duration| d.as_micros();
         let c = self.pipeline.supervisor().counters();
         let i = s.input;
@@ -1030,6 +1044,10 @@ impl Drive {
                 c.clients, c.commands, c.bad_lines, c.refused_busy, c.idle_drops
             );
         }
+        println!("logging: log write errors {}", summary::log_write_errors());
+        if out.flush().is_err() {
+            summary::STDOUT_WRITE_ERRORS.fetch_add(1, Ordering::Relaxed);
+        }
     }
 }
 
@@ -1088,6 +1106,8 @@ impl Drive {
             control_bad_lines: k.bad_lines,
             control_refused_busy: k.refused_busy,
             control_idle_drops: k.idle_drops,
+            log_write_errors: summary::log_write_errors(),
+            stdout_write_errors: summary::stdout_write_errors(),
         }
     }
 }
