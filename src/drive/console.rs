@@ -5,14 +5,25 @@
 //! The control loop never waits for a browser. Each tick it fills a fixed-size [`Snapshot`]
 //! (a `Copy` struct, no allocation) and copies it into a mutex with `try_lock`: when a server
 //! thread holds the lock at that instant (it only copies the snapshot out) the tick's snapshot
-//! is skipped, the next tick publishes again. The server runs in its own threads: one accepts
-//! connections, one thread per connection (at most [`MAX_CONNECTIONS`]) reads the request and
-//! answers it. A Server-Sent-Events client (`GET /events`) gets the latest snapshot every
+//! is skipped, the next tick publishes again. The server runs in its own threads. One, the
+//! gate, accepts connections and reads their requests without blocking (`poll` on Linux): at
+//! most [`MAX_PENDING`] connections wait for their request at once (one more closes the oldest
+//! of the address holding the most), and each must deliver its whole request, head and body,
+//! within [`REQUEST_DEADLINE`] of being accepted, however slowly it trickles in. The gate then
+//! applies the access rules below, and only an admitted request takes a slot and a thread of
+//! its own: at most [`MAX_CONNECTIONS`] at once, of which at most [`MAX_STREAMS`] event streams,
+//! and the last [`COMMAND_SLOTS`] for `POST /cmd` only (a request without a free slot of its
+//! class is answered `503`). A connection that has not shown the token therefore never holds a
+//! thread or a slot. A Server-Sent-Events client (`GET /events`) gets the latest snapshot every
 //! [`FRAME_PERIOD`] (25 Hz) from its own thread; frames are never queued, so a slow client
 //! simply misses frames, and a client that stops reading blocks only its own thread until the
 //! write timeout ([`WRITE_TIMEOUT`]) disconnects it (once the socket's buffers are full, a few
 //! seconds: [`STREAM_SNDBUF`]).
-//! The server threads run at the lowest priority (nice 19, Linux), below the loop's thread.
+//! The threads of the event streams and of the page's other requests run at the lowest
+//! priority (nice 19, Linux), below the loop's thread. The gate and the threads of `POST /cmd`
+//! keep the normal priority: their work per connection is small and bounded (one non-blocking
+//! read of at most 8 KB and 256 bytes per connection and round, one short answer), and on a
+//! busy machine an operator's `park` must not wait behind everything else.
 //!
 //! Commands (`POST /cmd`, body one control-port command line such as `mode mpc`) are parsed by
 //! [`control::parse`](super::control::parse) and queued (capacity one: a second command while
@@ -22,19 +33,25 @@
 //!
 //! # Security
 //!
-//! * Without a token the server must bind a loopback address, requests must come from a
-//!   loopback peer and name a loopback `Host` (`127.0.0.1`, `localhost`, `[::1]`: a DNS name
-//!   rebound to 127.0.0.1 by a foreign page is refused).
+//! * Every request carries exactly one `Host` header in an exact form of [`parse_host`]
+//!   (`NAME[:PORT]`, `IPV4[:PORT]`, `[IPV6][:PORT]`), else `400`.
+//! * Without a token the server must bind a loopback address, connections from a
+//!   non-loopback peer are closed as they are accepted, and requests must name a loopback
+//!   `Host` (`localhost`, `127.x.y.z`, `[::1]`: a DNS name rebound to 127.0.0.1 by a foreign
+//!   page is refused).
 //! * With a token (`--http-token-file FILE`, mode 600, or the environment variable
 //!   `WASHOUT_HTTP_TOKEN`; at least 16 printable characters) every request must carry it: the
 //!   header `Authorization: Bearer TOKEN`, the cookie `washout_token` (set by opening
 //!   `/?token=TOKEN` once) or, for `GET /` only, the query `?token=TOKEN`. Binding a non-loopback
-//!   address requires a token.
+//!   address requires a token. Wrong tokens are throttled per source address ([`Throttle`]:
+//!   [`THROTTLE_BURST`] at once, then one per [`THROTTLE_INTERVAL`]; meanwhile that address's
+//!   requests with a token are refused `429` without comparing it, including a right one from
+//!   the same address). A request without any token is answered `401` at no cost.
 //! * A request with an `Origin` header must come from the page itself (`http://` + its `Host`),
 //!   and one marked `Sec-Fetch-Site: cross-site` is refused: another web site open in the same
 //!   browser can neither send a command nor read the stream. Commands are `POST` only.
 use std::io::{ErrorKind, Read, Write};
-use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream};
+use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr, TcpListener, TcpStream};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
@@ -56,10 +73,26 @@ use crate::run::AppError;
 pub const FRAME_PERIOD: Duration = Duration::from_millis(40);
 /// A client whose socket accepts no data for this long is disconnected.
 pub const WRITE_TIMEOUT: Duration = Duration::from_secs(2);
-/// A client must send its request headers within this time.
-pub const READ_TIMEOUT: Duration = Duration::from_secs(5);
-/// Connections served at once; more are answered 503 and closed.
+/// A connection must deliver its whole request (head and body) within this time of being
+/// accepted; otherwise it is closed (`408` if it sent part of one).
+pub const REQUEST_DEADLINE: Duration = Duration::from_secs(2);
+/// Connections whose request has not arrived yet, held by the gate thread (no thread each).
+/// When one more arrives, the oldest of the address holding the most is closed.
+pub const MAX_PENDING: usize = 64;
+/// Requests served at once (after the access check), each by its own thread, all classes;
+/// more are answered `503`.
 pub const MAX_CONNECTIONS: usize = 16;
+/// Event streams (`GET /events`) served at once, below [`MAX_CONNECTIONS`].
+pub const MAX_STREAMS: usize = 8;
+/// Slots of [`MAX_CONNECTIONS`] kept for `POST /cmd`: the page, the assets, `/state` and the
+/// event streams are refused `503` once only these remain.
+pub const COMMAND_SLOTS: usize = 2;
+/// Wrong tokens one source address may present at once ...
+pub const THROTTLE_BURST: u32 = 10;
+/// ... and then one per this interval; meanwhile its requests with a token are refused `429`.
+pub const THROTTLE_INTERVAL: Duration = Duration::from_secs(1);
+/// Source addresses the failed-token throttle remembers.
+pub const THROTTLE_SOURCES: usize = 1024;
 /// Longest wait of a command request for the loop's answer.
 pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(3);
 /// Send buffer of an event stream, bytes (the kernel doubles it): with the never-growing
@@ -258,8 +291,16 @@ pub struct ConsoleCounters {
     pub frames: AtomicU64,
     /// Clients disconnected because they did not read (write timeout or error).
     pub dropped: AtomicU64,
-    /// Requests refused (token, origin, host, peer, method, size).
+    /// Requests refused (token, origin, host, peer, size, throttle, no free slot).
     pub refused: AtomicU64,
+    /// Connections closed because their request did not arrive within [`REQUEST_DEADLINE`].
+    pub timeouts: AtomicU64,
+    /// Pending connections closed to make room for a new one ([`MAX_PENDING`]).
+    pub evicted: AtomicU64,
+    /// Requests refused `429` by the failed-token throttle (also in `refused`).
+    pub throttled: AtomicU64,
+    /// Requests refused `503` for want of a free slot of their class (also in `refused`).
+    pub busy: AtomicU64,
     /// Commands passed to the loop.
     pub commands: AtomicU64,
     /// Snapshots skipped because a reader held the lock at that tick.
@@ -279,7 +320,10 @@ struct Shared {
     input_source: &'static str,
     token: Option<String>,
     loopback_only: bool,
+    /// Requests being served (slots taken, all classes).
     open: AtomicUsize,
+    /// Event streams being served (part of `open`).
+    streams_open: AtomicUsize,
     closing: AtomicBool,
     counters: ConsoleCounters,
 }
@@ -413,13 +457,20 @@ impl Console {
             loopback_only: token.is_none(),
             token,
             open: AtomicUsize::new(0),
+            streams_open: AtomicUsize::new(0),
             closing: AtomicBool::new(false),
             counters: ConsoleCounters::default(),
         });
-        let server = Arc::clone(&shared);
+        let gate = Gate {
+            shared: Arc::clone(&shared),
+            pending: Vec::with_capacity(MAX_PENDING),
+            throttle: Throttle::new(THROTTLE_BURST, THROTTLE_INTERVAL, THROTTLE_SOURCES),
+            reported: [0; 5],
+            last_report: Instant::now(),
+        };
         std::thread::Builder::new()
-            .name("console-accept".into())
-            .spawn(move || accept_loop(listener, server))
+            .name("console-gate".into())
+            .spawn(move || gate.run(listener))
             .map_err(|e| format!("console thread: {e}"))?;
         Ok(Console {
             shared,
@@ -591,33 +642,361 @@ fn bound_send_buffer(stream: &TcpStream) {
     let _ = stream;
 }
 
-fn accept_loop(listener: TcpListener, shared: Arc<Shared>) {
-    lower_priority();
-    for stream in listener.incoming() {
-        let Ok(stream) = stream else {
-            std::thread::sleep(Duration::from_millis(10));
-            continue;
-        };
-        shared.counters.connections.fetch_add(1, Ordering::Relaxed);
-        if shared.open.fetch_add(1, Ordering::AcqRel) >= MAX_CONNECTIONS {
-            shared.open.fetch_sub(1, Ordering::AcqRel);
-            let mut s = stream;
-            let _ = s.set_write_timeout(Some(Duration::from_millis(200)));
-            let _ = respond(&mut s, 503, "text/plain", b"too many connections\n", "");
-            continue;
+/// A connection whose request has not arrived whole yet (held by the gate, no thread).
+struct Pending {
+    stream: TcpStream,
+    peer: SocketAddr,
+    buf: Vec<u8>,
+    deadline: Instant,
+}
+
+/// What a served connection holds: a slot of its class, given back when it ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Class {
+    /// `GET /events`.
+    Stream,
+    /// `POST /cmd`.
+    Command,
+    /// Everything else (page, assets, `/state`, `/geometry`, errors).
+    Other,
+}
+
+impl Class {
+    fn of(req: &Request) -> Class {
+        match (req.method.as_str(), req.path.as_str()) {
+            ("GET", "/events") => Class::Stream,
+            ("POST", "/cmd") => Class::Command,
+            _ => Class::Other,
         }
-        let conn = Arc::clone(&shared);
+    }
+}
+
+/// Take a slot of `class` if one is free (see [`MAX_CONNECTIONS`], [`MAX_STREAMS`],
+/// [`COMMAND_SLOTS`]). Only the gate thread takes slots, so a check and its increment cannot
+/// race with another taker; the serving threads only give slots back.
+fn take_slot(shared: &Shared, class: Class) -> bool {
+    let open = shared.open.load(Ordering::Acquire);
+    let streams = shared.streams_open.load(Ordering::Acquire);
+    let free = match class {
+        Class::Command => open < MAX_CONNECTIONS,
+        Class::Stream => open < MAX_CONNECTIONS - COMMAND_SLOTS && streams < MAX_STREAMS,
+        Class::Other => open < MAX_CONNECTIONS - COMMAND_SLOTS,
+    };
+    if free {
+        shared.open.fetch_add(1, Ordering::AcqRel);
+        if class == Class::Stream {
+            shared.streams_open.fetch_add(1, Ordering::AcqRel);
+        }
+    }
+    free
+}
+
+/// Gives a slot back when the serving thread ends (also on unwinding).
+struct Slot {
+    shared: Arc<Shared>,
+    class: Class,
+}
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        if self.class == Class::Stream {
+            self.shared.streams_open.fetch_sub(1, Ordering::AcqRel);
+        }
+        self.shared.open.fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
+/// How long the gate sleeps when nothing is due.
+const GATE_IDLE: Duration = Duration::from_millis(500);
+/// Connections accepted per round of the gate (between two reads of the pending ones), so that
+/// a burst of new connections cannot evict a pending one before it was read.
+const ACCEPT_BATCH: usize = 16;
+/// Interval of the log line that sums up the refused requests.
+const REPORT_PERIOD: Duration = Duration::from_secs(10);
+/// Largest number of bytes buffered for one request (head and body).
+const REQUEST_MAX: usize = HEAD_MAX + 4 + BODY_MAX;
+
+/// The gate: one thread that accepts connections, reads their requests without blocking
+/// (at most [`MAX_PENDING`] at once, each within [`REQUEST_DEADLINE`]), applies the access
+/// rules and hands each admitted request to a serving thread of its class.
+struct Gate {
+    shared: Arc<Shared>,
+    pending: Vec<Pending>,
+    throttle: Throttle,
+    reported: [u64; 5],
+    last_report: Instant,
+}
+
+impl Gate {
+    fn run(mut self, listener: TcpListener) {
+        if let Err(e) = listener.set_nonblocking(true) {
+            tracing::error!(error = %e, "operator console: cannot poll the listening socket; the console is off");
+            return;
+        }
+        loop {
+            let now = Instant::now();
+            let due = self.pending.iter().map(|p| p.deadline).min();
+            let wait = due
+                .map_or(GATE_IDLE, |d| d.saturating_duration_since(now))
+                .min(GATE_IDLE);
+            let ready = wait_for_input(&listener, &self.pending, wait);
+            self.read_pending(&ready);
+            self.expire(Instant::now());
+            self.accept(&listener);
+            self.report();
+        }
+    }
+
+    fn accept(&mut self, listener: &TcpListener) {
+        let shared = Arc::clone(&self.shared);
+        let c = &shared.counters;
+        for _ in 0..ACCEPT_BATCH {
+            let (stream, peer) = match listener.accept() {
+                Ok(x) => x,
+                Err(e) if e.kind() == ErrorKind::WouldBlock => return,
+                Err(e) if e.kind() == ErrorKind::Interrupted => continue,
+                Err(_) => {
+                    // Out of descriptors or similar: do not spin on a listener that stays
+                    // readable.
+                    std::thread::sleep(Duration::from_millis(10));
+                    return;
+                }
+            };
+            c.connections.fetch_add(1, Ordering::Relaxed);
+            if shared.loopback_only && !peer.ip().is_loopback() {
+                c.refused.fetch_add(1, Ordering::Relaxed);
+                continue;
+            }
+            if stream.set_nonblocking(true).is_err() {
+                continue;
+            }
+            if self.pending.len() >= MAX_PENDING {
+                self.evict();
+            }
+            self.pending.push(Pending {
+                stream,
+                peer,
+                buf: Vec::new(),
+                deadline: Instant::now() + REQUEST_DEADLINE,
+            });
+        }
+    }
+
+    /// Close the oldest pending connection of the address that holds the most.
+    fn evict(&mut self) {
+        let count = |ip: IpAddr| self.pending.iter().filter(|p| p.peer.ip() == ip).count();
+        let Some(top) = self
+            .pending
+            .iter()
+            .map(|p| p.peer.ip())
+            .max_by_key(|&ip| count(ip))
+        else {
+            return;
+        };
+        let oldest = self
+            .pending
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.peer.ip() == top)
+            .min_by_key(|(_, p)| p.deadline)
+            .map(|(i, _)| i);
+        if let Some(i) = oldest {
+            self.pending.swap_remove(i);
+            let c = &self.shared.counters;
+            c.evicted.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    fn read_pending(&mut self, ready: &[bool]) {
+        // Walk backwards so that `swap_remove` leaves the unvisited entries in place.
+        for i in (0..self.pending.len()).rev() {
+            if !ready.get(i).copied().unwrap_or(true) {
+                continue;
+            }
+            let p = &mut self.pending[i];
+            let closed = fill(&mut p.stream, &mut p.buf);
+            let full = p.buf.len() >= REQUEST_MAX;
+            match parse_request(&p.buf) {
+                Ok(Some(req)) => {
+                    let p = self.pending.swap_remove(i);
+                    self.dispatch(p, req);
+                }
+                Ok(None) if closed => {
+                    self.pending.swap_remove(i);
+                }
+                Ok(None) if full => {
+                    let mut p = self.pending.swap_remove(i);
+                    self.refuse(&mut p.stream, 431, "request head too large", "");
+                }
+                Ok(None) => {}
+                Err((code, msg)) => {
+                    let mut p = self.pending.swap_remove(i);
+                    self.refuse(&mut p.stream, code, msg, "");
+                }
+            }
+        }
+    }
+
+    /// Close the connections whose request did not arrive within [`REQUEST_DEADLINE`] (`408`
+    /// when they sent part of one; silently when they sent nothing, like a browser's
+    /// pre-connection).
+    fn expire(&mut self, now: Instant) {
+        for i in (0..self.pending.len()).rev() {
+            if self.pending[i].deadline > now {
+                continue;
+            }
+            let mut p = self.pending.swap_remove(i);
+            self.shared
+                .counters
+                .timeouts
+                .fetch_add(1, Ordering::Relaxed);
+            if !p.buf.is_empty() {
+                let msg = "request not complete within its deadline\n";
+                let _ = respond(&mut p.stream, 408, "text/plain", msg.as_bytes(), "");
+            }
+        }
+    }
+
+    fn refuse(&self, stream: &mut TcpStream, code: u16, msg: &str, extra: &str) {
+        self.shared.counters.refused.fetch_add(1, Ordering::Relaxed);
+        // The socket is non-blocking and its send buffer empty: a short answer fits, a client
+        // that does not read cannot hold the gate.
+        let body = format!("{msg}\n");
+        let _ = respond(stream, code, "text/plain", body.as_bytes(), extra);
+    }
+
+    fn dispatch(&mut self, mut p: Pending, req: Request) {
+        let now = Instant::now();
+        let shared = Arc::clone(&self.shared);
+        let token = shared.token.as_deref();
+        let access = check_access(
+            &req,
+            Some(p.peer),
+            token,
+            shared.loopback_only,
+            &mut self.throttle,
+            now,
+        );
+        if let Err((code, msg)) = access {
+            tracing::debug!(peer = %p.peer, path = %req.path, code, msg, "console request refused");
+            let mut extra = String::new();
+            if code == 429 {
+                shared.counters.throttled.fetch_add(1, Ordering::Relaxed);
+                let wait = self
+                    .throttle
+                    .check(p.peer.ip(), now)
+                    .err()
+                    .unwrap_or_default();
+                let secs = wait.as_secs() + u64::from(wait.subsec_nanos() > 0);
+                extra = format!("Retry-After: {}\r\n", secs.max(1));
+            }
+            return self.refuse(&mut p.stream, code, msg, &extra);
+        }
+        let class = Class::of(&req);
+        if !take_slot(&shared, class) {
+            shared.counters.busy.fetch_add(1, Ordering::Relaxed);
+            let msg = match class {
+                Class::Stream => "too many event streams",
+                _ => "too many connections",
+            };
+            return self.refuse(&mut p.stream, 503, msg, "");
+        }
+        let slot = Slot {
+            shared: Arc::clone(&shared),
+            class,
+        };
+        let stream = p.stream;
         let spawned = std::thread::Builder::new()
             .name("console-client".into())
             .spawn(move || {
-                lower_priority();
-                let _ = serve(stream, &conn);
-                conn.open.fetch_sub(1, Ordering::AcqRel);
+                if class != Class::Command {
+                    lower_priority();
+                }
+                let _ = serve(stream, &req, &slot.shared);
+                drop(slot);
             });
         if spawned.is_err() {
-            shared.open.fetch_sub(1, Ordering::AcqRel);
+            // The closure (and with it the slot and the socket) was dropped.
+            shared.counters.busy.fetch_add(1, Ordering::Relaxed);
+            shared.counters.refused.fetch_add(1, Ordering::Relaxed);
         }
     }
+
+    /// At most every [`REPORT_PERIOD`], one log line with the requests refused since the last.
+    fn report(&mut self) {
+        if self.last_report.elapsed() < REPORT_PERIOD {
+            return;
+        }
+        self.last_report = Instant::now();
+        let c = &self.shared.counters;
+        let now = [
+            c.refused.load(Ordering::Relaxed),
+            c.timeouts.load(Ordering::Relaxed),
+            c.evicted.load(Ordering::Relaxed),
+            c.throttled.load(Ordering::Relaxed),
+            c.busy.load(Ordering::Relaxed),
+        ];
+        let d: [u64; 5] = std::array::from_fn(|i| now[i] - self.reported[i]);
+        self.reported = now;
+        if d.iter().any(|&n| n > 0) {
+            tracing::warn!(
+                refused = d[0],
+                timed_out = d[1],
+                evicted = d[2],
+                throttled = d[3],
+                busy = d[4],
+                "operator console: requests refused in the last {} s",
+                REPORT_PERIOD.as_secs()
+            );
+        }
+    }
+}
+
+/// Read what a non-blocking socket has into `buf` (at most [`REQUEST_MAX`] bytes in all);
+/// `true` when the peer closed its side or the socket failed.
+fn fill(stream: &mut TcpStream, buf: &mut Vec<u8>) -> bool {
+    let mut chunk = [0u8; 1024];
+    while buf.len() < REQUEST_MAX {
+        let n = chunk.len().min(REQUEST_MAX - buf.len());
+        match stream.read(&mut chunk[..n]) {
+            Ok(0) => return true,
+            Ok(n) => buf.extend_from_slice(&chunk[..n]),
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(e) if e.kind() == ErrorKind::WouldBlock => return false,
+            Err(_) => return true,
+        }
+    }
+    false
+}
+
+/// Wait up to `wait` for a new connection or data on a pending one; which pending connections
+/// to read (Linux: those `poll` reports; elsewhere all of them, after a short sleep).
+#[cfg(target_os = "linux")]
+fn wait_for_input(listener: &TcpListener, pending: &[Pending], wait: Duration) -> Vec<bool> {
+    use std::os::fd::AsRawFd;
+    let fd = |fd: std::os::fd::RawFd| libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let mut fds: Vec<libc::pollfd> = std::iter::once(fd(listener.as_raw_fd()))
+        .chain(pending.iter().map(|p| fd(p.stream.as_raw_fd())))
+        .collect();
+    let ms = wait.as_micros().div_ceil(1000).min(i32::MAX as u128) as libc::c_int;
+    // SAFETY: `fds` is an initialised array of `fds.len()` entries that lives across the call;
+    // its descriptors belong to `listener` and `pending`, which are borrowed (open) meanwhile.
+    let n = unsafe { libc::poll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, ms) };
+    if n < 0 {
+        // EINTR or a failure: read them all, the reads do not block.
+        return vec![true; pending.len()];
+    }
+    fds[1..].iter().map(|f| f.revents != 0).collect()
+}
+
+#[cfg(not(target_os = "linux"))]
+fn wait_for_input(_listener: &TcpListener, pending: &[Pending], wait: Duration) -> Vec<bool> {
+    std::thread::sleep(wait.min(Duration::from_millis(10)));
+    vec![true; pending.len()]
 }
 
 /// A parsed request.
@@ -648,23 +1027,14 @@ impl Request {
 /// Why a request could not be read: the status code and a message.
 type Refusal = (u16, &'static str);
 
-/// Read one request (head at most 8 KB, body at most 256 bytes).
-pub fn read_request(stream: &mut impl Read) -> Result<Request, Refusal> {
-    let mut buf = Vec::with_capacity(1024);
-    let mut chunk = [0u8; 1024];
-    let head_end = loop {
-        if let Some(i) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
-            break i;
-        }
+/// Parse one request from what a connection has sent so far: `Ok(None)` while it is
+/// incomplete (head at most 8 KB, body at most 256 bytes by its `Content-Length`).
+pub fn parse_request(buf: &[u8]) -> Result<Option<Request>, Refusal> {
+    let Some(head_end) = buf.windows(4).position(|w| w == b"\r\n\r\n") else {
         if buf.len() > HEAD_MAX {
             return Err((431, "request head too large"));
         }
-        match stream.read(&mut chunk) {
-            Ok(0) => return Err((400, "connection closed")),
-            Ok(n) => buf.extend_from_slice(&chunk[..n]),
-            Err(e) if e.kind() == ErrorKind::Interrupted => {}
-            Err(_) => return Err((408, "request timeout")),
-        }
+        return Ok(None);
     };
     if head_end > HEAD_MAX {
         return Err((431, "request head too large"));
@@ -672,7 +1042,8 @@ pub fn read_request(stream: &mut impl Read) -> Result<Request, Refusal> {
     let head = std::str::from_utf8(&buf[..head_end]).map_err(|_| (400, "head not UTF-8"))?;
     let mut lines = head.split("\r\n");
     let mut first = lines.next().unwrap_or("").split(' ');
-    let (Some(method), Some(target), Some(version)) = (first.next(), first.next(), first.next())
+    let (Some(method), Some(target), Some(version), None) =
+        (first.next(), first.next(), first.next(), first.next())
     else {
         return Err((400, "bad request line"));
     };
@@ -695,7 +1066,7 @@ pub fn read_request(stream: &mut impl Read) -> Result<Request, Refusal> {
         path,
         query,
         headers,
-        body: buf[head_end + 4..].to_vec(),
+        body: Vec::new(),
     };
     let len = match req.header("content-length") {
         Some(v) => v
@@ -706,16 +1077,12 @@ pub fn read_request(stream: &mut impl Read) -> Result<Request, Refusal> {
     if len > BODY_MAX {
         return Err((413, "body too large"));
     }
-    while req.body.len() < len {
-        match stream.read(&mut chunk) {
-            Ok(0) => return Err((400, "body cut short")),
-            Ok(n) => req.body.extend_from_slice(&chunk[..n]),
-            Err(e) if e.kind() == ErrorKind::Interrupted => {}
-            Err(_) => return Err((408, "request timeout")),
-        }
+    let body = &buf[head_end + 4..];
+    if body.len() < len {
+        return Ok(None);
     }
-    req.body.truncate(len);
-    Ok(req)
+    req.body = body[..len].to_vec();
+    Ok(Some(req))
 }
 
 /// Compare without an early exit on the first difference.
@@ -746,35 +1113,187 @@ fn presented_token(req: &Request) -> Option<&str> {
     None
 }
 
-/// Is `host` (a `Host` header) a loopback name or address, with or without a port?
-pub fn loopback_host(host: &str) -> bool {
-    let name = if let Some(rest) = host.strip_prefix('[') {
-        rest.split(']').next().unwrap_or("")
-    } else {
-        host.rsplit_once(':').map_or(host, |(h, _)| h)
+/// The host part of a `Host` header, parsed strictly (see [`parse_host`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HostName<'a> {
+    /// A DNS name (letters, digits, `-` and `.`; its last label not all digits).
+    Name(&'a str),
+    /// A dotted-quad IPv4 address.
+    V4(Ipv4Addr),
+    /// A bracketed IPv6 address.
+    V6(Ipv6Addr),
+}
+
+impl HostName<'_> {
+    /// `localhost` (any case), an address of 127.0.0.0/8, or `::1`.
+    pub fn is_loopback(&self) -> bool {
+        match self {
+            HostName::Name(n) => n.eq_ignore_ascii_case("localhost"),
+            HostName::V4(ip) => ip.is_loopback(),
+            HostName::V6(ip) => ip.is_loopback(),
+        }
+    }
+}
+
+/// A `Host` header value in one of the exact forms `NAME`, `NAME:PORT`, `IPV4`, `IPV4:PORT`,
+/// `[IPV6]` or `[IPV6]:PORT` (PORT 1 to 65535, at most five digits); `None` for anything else
+/// (text after the `]`, an empty port, a bare IPv6 address, a zone index, a trailing dot, an
+/// all-digit last label such as `127.1`).
+pub fn parse_host(host: &str) -> Option<(HostName<'_>, Option<u16>)> {
+    let port = |p: &str| -> Option<u16> {
+        if p.is_empty() || p.len() > 5 || !p.bytes().all(|b| b.is_ascii_digit()) {
+            return None;
+        }
+        p.parse::<u16>().ok().filter(|&n| n > 0)
     };
-    name.eq_ignore_ascii_case("localhost")
-        || name.parse::<IpAddr>().is_ok_and(|ip| ip.is_loopback())
+    if let Some(rest) = host.strip_prefix('[') {
+        let (inner, after) = rest.split_once(']')?;
+        let ip = inner.parse::<Ipv6Addr>().ok()?;
+        let p = match after {
+            "" => None,
+            a => Some(port(a.strip_prefix(':')?)?),
+        };
+        return Some((HostName::V6(ip), p));
+    }
+    let (name, p) = match host.split_once(':') {
+        Some((n, p)) => (n, Some(port(p)?)),
+        None => (host, None),
+    };
+    if let Ok(ip) = name.parse::<Ipv4Addr>() {
+        return Some((HostName::V4(ip), p));
+    }
+    let label_ok = |l: &str| {
+        !l.is_empty()
+            && l.len() <= 63
+            && l.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-')
+            && !l.starts_with('-')
+            && !l.ends_with('-')
+    };
+    let last = name.rsplit('.').next().unwrap_or("");
+    let ok = name.len() <= 253
+        && name.split('.').all(label_ok)
+        && !last.bytes().all(|b| b.is_ascii_digit());
+    ok.then_some((HostName::Name(name), p))
+}
+
+/// Is `host` (a `Host` header) a loopback name or address, in one of the exact forms of
+/// [`parse_host`]?
+pub fn loopback_host(host: &str) -> bool {
+    parse_host(host).is_some_and(|(h, _)| h.is_loopback())
+}
+
+/// Failed-token throttle, per source address (IPv6 by its /64 prefix, an IPv4-mapped IPv6
+/// address as its IPv4 address): a source may present `burst` wrong tokens at once, then one
+/// per `interval`; while it has used them up, its requests that carry a token are refused
+/// without comparing it. A request without a token costs nothing (it learns nothing).
+///
+/// Each source has a "theoretical arrival time" `tat` (a generic cell rate algorithm): a wrong
+/// token moves it `interval` later (from now at the latest); a comparison is allowed while
+/// `tat <= now + (burst - 1) * interval`. At most `capacity` sources are remembered; a full
+/// table forgets the sources whose `tat` has passed (they are as new), then the least penalised.
+#[derive(Debug)]
+pub struct Throttle {
+    burst: u32,
+    interval: Duration,
+    capacity: usize,
+    sources: Vec<(IpAddr, Instant)>,
+}
+
+impl Throttle {
+    /// A throttle of `burst` failures at once, then one per `interval`, for `capacity` sources.
+    pub fn new(burst: u32, interval: Duration, capacity: usize) -> Throttle {
+        Throttle {
+            burst: burst.max(1),
+            interval,
+            capacity: capacity.max(1),
+            sources: Vec::new(),
+        }
+    }
+
+    fn key(ip: IpAddr) -> IpAddr {
+        match ip {
+            IpAddr::V4(v4) => IpAddr::V4(v4),
+            IpAddr::V6(v6) => match v6.to_ipv4_mapped() {
+                Some(v4) => IpAddr::V4(v4),
+                None => {
+                    let s = v6.segments();
+                    IpAddr::V6(Ipv6Addr::new(s[0], s[1], s[2], s[3], 0, 0, 0, 0))
+                }
+            },
+        }
+    }
+
+    /// May a token from `ip` be compared at `now`? Otherwise, how long until it may.
+    pub fn check(&self, ip: IpAddr, now: Instant) -> Result<(), Duration> {
+        let key = Throttle::key(ip);
+        let Some(&(_, tat)) = self.sources.iter().find(|(k, _)| *k == key) else {
+            return Ok(());
+        };
+        let limit = now + self.interval * (self.burst - 1);
+        if tat <= limit {
+            Ok(())
+        } else {
+            Err(tat - limit)
+        }
+    }
+
+    /// A wrong token from `ip` at `now`.
+    pub fn failed(&mut self, ip: IpAddr, now: Instant) {
+        let key = Throttle::key(ip);
+        if let Some(s) = self.sources.iter_mut().find(|(k, _)| *k == key) {
+            s.1 = s.1.max(now) + self.interval;
+            return;
+        }
+        if self.sources.len() >= self.capacity {
+            self.sources.retain(|&(_, tat)| tat > now);
+        }
+        if self.sources.len() >= self.capacity {
+            if let Some(i) = (0..self.sources.len()).min_by_key(|&i| self.sources[i].1) {
+                self.sources.swap_remove(i);
+            }
+        }
+        self.sources.push((key, now + self.interval));
+    }
+
+    /// Sources remembered.
+    pub fn len(&self) -> usize {
+        self.sources.len()
+    }
+
+    /// No source remembered.
+    pub fn is_empty(&self) -> bool {
+        self.sources.is_empty()
+    }
 }
 
 /// The access rules of the module documentation; `Err` gives the status and the reason.
+/// A wrong token is recorded in `throttle`; a source that has used up its failures is refused
+/// `429` before its token is compared.
 fn check_access(
     req: &Request,
     peer: Option<SocketAddr>,
     token: Option<&str>,
     loopback_only: bool,
+    throttle: &mut Throttle,
+    now: Instant,
 ) -> Result<(), Refusal> {
-    let host = req.header("host").unwrap_or("");
+    let mut hosts = req.headers.iter().filter(|(n, _)| n == "host");
+    let (Some((_, host)), None) = (hosts.next(), hosts.next()) else {
+        return Err((400, "exactly one Host header required"));
+    };
+    let Some((name, _)) = parse_host(host) else {
+        return Err((400, "malformed Host header"));
+    };
     if loopback_only {
         if !peer.is_some_and(|p| p.ip().is_loopback()) {
             return Err((403, "loopback clients only"));
         }
-        if !loopback_host(host) {
+        if !name.is_loopback() {
             return Err((403, "Host must be a loopback name or address"));
         }
     }
     if let Some(origin) = req.header("origin") {
-        if origin != format!("http://{host}") {
+        if origin.strip_prefix("http://") != Some(host.as_str()) {
             return Err((403, "cross-origin request refused"));
         }
     }
@@ -782,9 +1301,19 @@ fn check_access(
         return Err((403, "cross-site request refused"));
     }
     if let Some(t) = token {
-        match presented_token(req) {
-            Some(p) if same(p.as_bytes(), t.as_bytes()) => {}
-            _ => return Err((401, "access token required")),
+        let Some(p) = presented_token(req) else {
+            return Err((401, "access token required"));
+        };
+        let ip = peer.map_or(IpAddr::V4(Ipv4Addr::UNSPECIFIED), |p| p.ip());
+        if throttle.check(ip, now).is_err() {
+            return Err((
+                429,
+                "too many wrong tokens from this address; try again later",
+            ));
+        }
+        if !same(p.as_bytes(), t.as_bytes()) {
+            throttle.failed(ip, now);
+            return Err((401, "access token required"));
         }
     }
     Ok(())
@@ -825,25 +1354,11 @@ fn respond(
     s.flush()
 }
 
-fn serve(mut stream: TcpStream, shared: &Shared) -> std::io::Result<()> {
-    stream.set_read_timeout(Some(READ_TIMEOUT))?;
+/// Answer one admitted request (its access already checked by the gate) on its own thread.
+fn serve(mut stream: TcpStream, req: &Request, shared: &Shared) -> std::io::Result<()> {
+    stream.set_nonblocking(false)?;
     stream.set_write_timeout(Some(WRITE_TIMEOUT))?;
     let _ = stream.set_nodelay(true);
-    let peer = stream.peer_addr().ok();
-    let req = match read_request(&mut stream) {
-        Ok(r) => r,
-        Err((code, msg)) => {
-            shared.counters.refused.fetch_add(1, Ordering::Relaxed);
-            return respond(&mut stream, code, "text/plain", msg.as_bytes(), "");
-        }
-    };
-    if let Err((code, msg)) =
-        check_access(&req, peer, shared.token.as_deref(), shared.loopback_only)
-    {
-        shared.counters.refused.fetch_add(1, Ordering::Relaxed);
-        tracing::info!(?peer, path = %req.path, code, msg, "console request refused");
-        return respond(&mut stream, code, "text/plain", msg.as_bytes(), "");
-    }
     let text = "text/plain; charset=utf-8";
     match (req.method.as_str(), req.path.as_str()) {
         ("GET", "/") => {
@@ -984,7 +1499,11 @@ mod tests {
     use super::*;
 
     fn req(head: &str) -> Request {
-        read_request(&mut head.as_bytes()).unwrap()
+        parse_request(head.as_bytes()).unwrap().unwrap()
+    }
+
+    fn err(head: &str) -> u16 {
+        parse_request(head.as_bytes()).unwrap_err().0
     }
 
     #[test]
@@ -998,14 +1517,72 @@ mod tests {
         assert_eq!(r.header("host"), Some("127.0.0.1:8"));
         assert_eq!(r.body, b"mode mpc");
         let big = format!("GET / HTTP/1.1\r\nX: {}\r\n\r\n", "a".repeat(9000));
-        assert_eq!(read_request(&mut big.as_bytes()).unwrap_err().0, 431);
-        let body = "POST /cmd HTTP/1.1\r\nContent-Length: 9999\r\n\r\n";
-        assert_eq!(read_request(&mut body.as_bytes()).unwrap_err().0, 413);
-        assert_eq!(read_request(&mut &b"GET /\r\n\r\n"[..]).unwrap_err().0, 400);
+        assert_eq!(err(&big), 431);
+        // Too large before its end has arrived, too.
+        assert_eq!(
+            err(&format!("GET / HTTP/1.1\r\nX: {}", "a".repeat(9000))),
+            431
+        );
+        assert_eq!(
+            err("POST /cmd HTTP/1.1\r\nContent-Length: 9999\r\n\r\n"),
+            413
+        );
+        assert_eq!(err("GET /\r\n\r\n"), 400);
+        assert_eq!(err("GET / HTTP/1.1 x\r\n\r\n"), 400);
+        assert_eq!(err("GET / HTTP/1.1\r\nno colon\r\n\r\n"), 400);
     }
 
     #[test]
-    fn loopback_hosts() {
+    fn an_incomplete_request_is_waited_for() {
+        for part in [
+            "",
+            "GET / HT",
+            "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n",
+            "POST /cmd HTTP/1.1\r\nContent-Length: 4\r\n\r\npa",
+        ] {
+            assert!(
+                parse_request(part.as_bytes()).unwrap().is_none(),
+                "{part:?}"
+            );
+        }
+        let done = req("POST /cmd HTTP/1.1\r\nContent-Length: 4\r\n\r\npark");
+        assert_eq!(done.body, b"park");
+    }
+
+    #[test]
+    fn host_headers_are_parsed_strictly() {
+        use HostName::*;
+        let v4 = |a, b, c, d| V4(Ipv4Addr::new(a, b, c, d));
+        let cases = [
+            ("127.0.0.1:80", Some((v4(127, 0, 0, 1), Some(80)))),
+            ("127.0.0.1", Some((v4(127, 0, 0, 1), None))),
+            ("localhost", Some((Name("localhost"), None))),
+            ("LocalHost:65535", Some((Name("LocalHost"), Some(65535)))),
+            ("[::1]:8080", Some((V6(Ipv6Addr::LOCALHOST), Some(8080)))),
+            ("[::1]", Some((V6(Ipv6Addr::LOCALHOST), None))),
+            (
+                "rig-3.lab.example:8000",
+                Some((Name("rig-3.lab.example"), Some(8000))),
+            ),
+            ("[::1]evil.example", None),
+            ("[::1]:8080evil", None),
+            ("[::1]:", None),
+            ("[::1", None),
+            ("::1", None),
+            ("[fe80::1%25eth0]:80", None),
+            ("localhost:", None),
+            ("localhost:0", None),
+            ("localhost:65536", None),
+            ("localhost:080808", None),
+            ("localhost.", None),
+            ("127.1", None),
+            ("evil.example:80@127.0.0.1", None),
+            ("", None),
+            ("local host", None),
+        ];
+        for (text, want) in cases {
+            assert_eq!(parse_host(text), want, "{text:?}");
+        }
         for h in [
             "127.0.0.1:80",
             "localhost:1",
@@ -1016,57 +1593,170 @@ mod tests {
             assert!(loopback_host(h), "{h}");
         }
         for h in [
+            "[::1]evil.example",
             "evil.example:80",
             "10.0.0.1:80",
             "[fe80::1]:80",
+            "[::ffff:127.0.0.1]:80",
             "",
             "127.0.0.1.evil:80",
+            "localhost.evil.example",
+            "127.0.0.1:80:80",
         ] {
             assert!(!loopback_host(h), "{h}");
         }
     }
 
     #[test]
+    fn wrong_tokens_are_throttled_per_source() {
+        let t0 = Instant::now();
+        let s = Duration::from_secs(1);
+        let ms = Duration::from_millis;
+        let a: IpAddr = "10.0.0.1".parse().unwrap();
+        let b: IpAddr = "10.0.0.2".parse().unwrap();
+        let mut th = Throttle::new(3, s, 16);
+        // Three failures at once are allowed, the fourth comparison waits one interval.
+        for _ in 0..3 {
+            assert_eq!(th.check(a, t0), Ok(()));
+            th.failed(a, t0);
+        }
+        assert_eq!(th.check(a, t0), Err(s));
+        assert_eq!(th.check(a, t0 + ms(400)), Err(ms(600)));
+        assert_eq!(th.check(b, t0), Ok(()), "another address is not affected");
+        // One interval later one more, then again one interval.
+        assert_eq!(th.check(a, t0 + s), Ok(()));
+        th.failed(a, t0 + s);
+        assert_eq!(th.check(a, t0 + s), Err(s));
+        // Idle for the whole burst: as new.
+        let later = t0 + 5 * s;
+        for _ in 0..3 {
+            assert_eq!(th.check(a, later), Ok(()));
+            th.failed(a, later);
+        }
+        assert!(th.check(a, later).is_err());
+        // An IPv6 source by its /64; an IPv4-mapped address as its IPv4 address.
+        let v6 = |t: &str| t.parse::<IpAddr>().unwrap();
+        let mut th = Throttle::new(1, s, 16);
+        th.failed(v6("2001:db8:1:2::5"), t0);
+        assert!(th.check(v6("2001:db8:1:2:ffff::9"), t0).is_err());
+        assert_eq!(th.check(v6("2001:db8:1:3::5"), t0), Ok(()));
+        th.failed(v6("::ffff:10.0.0.1"), t0);
+        assert!(th.check(a, t0).is_err());
+        // A full table forgets the sources that have recovered, then the least penalised.
+        let mut th = Throttle::new(1, s, 2);
+        th.failed(a, t0);
+        th.failed(a, t0);
+        th.failed(b, t0);
+        assert_eq!(th.len(), 2);
+        let c: IpAddr = "10.0.0.3".parse().unwrap();
+        th.failed(c, t0);
+        assert_eq!(th.len(), 2);
+        assert!(th.check(a, t0).is_err(), "the most penalised is kept");
+        assert_eq!(th.check(b, t0), Ok(()), "the least penalised is forgotten");
+        assert!(th.check(c, t0).is_err());
+        let d: IpAddr = "10.0.0.4".parse().unwrap();
+        th.failed(d, t0 + 3 * s);
+        assert!(th.check(d, t0 + 3 * s).is_err());
+        assert_eq!(th.len(), 1, "recovered sources are dropped first");
+    }
+
+    #[test]
     fn access_rules() {
+        let check = |r: &Request, peer, token, lo| {
+            let mut th = Throttle::new(THROTTLE_BURST, THROTTLE_INTERVAL, THROTTLE_SOURCES);
+            check_access(r, peer, token, lo, &mut th, Instant::now())
+        };
         let lo: Option<SocketAddr> = Some("127.0.0.1:5000".parse().unwrap());
         let far: Option<SocketAddr> = Some("10.1.2.3:5000".parse().unwrap());
         let get = req("GET /state HTTP/1.1\r\nHost: 127.0.0.1:8000\r\n\r\n");
         // No token: loopback peers naming a loopback host only.
-        assert!(check_access(&get, lo, None, true).is_ok());
-        assert_eq!(check_access(&get, far, None, true).unwrap_err().0, 403);
+        assert!(check(&get, lo, None, true).is_ok());
+        assert_eq!(check(&get, far, None, true).unwrap_err().0, 403);
         let rebound = req("GET /state HTTP/1.1\r\nHost: attacker.example:8000\r\n\r\n");
-        assert_eq!(check_access(&rebound, lo, None, true).unwrap_err().0, 403);
+        assert_eq!(check(&rebound, lo, None, true).unwrap_err().0, 403);
         // Cross-origin POST refused, same-origin accepted.
         let foreign = req("POST /cmd HTTP/1.1\r\nHost: 127.0.0.1:8000\r\nOrigin: http://evil.example\r\nContent-Length: 4\r\n\r\npark");
-        assert_eq!(check_access(&foreign, lo, None, true).unwrap_err().0, 403);
+        assert_eq!(check(&foreign, lo, None, true).unwrap_err().0, 403);
         let own = req("POST /cmd HTTP/1.1\r\nHost: 127.0.0.1:8000\r\nOrigin: http://127.0.0.1:8000\r\nContent-Length: 4\r\n\r\npark");
-        assert!(check_access(&own, lo, None, true).is_ok());
+        assert!(check(&own, lo, None, true).is_ok());
         let site =
             req("POST /cmd HTTP/1.1\r\nHost: 127.0.0.1:8000\r\nSec-Fetch-Site: cross-site\r\n\r\n");
-        assert_eq!(check_access(&site, lo, None, true).unwrap_err().0, 403);
+        assert_eq!(check(&site, lo, None, true).unwrap_err().0, 403);
         // A token: required from every peer, by header, cookie or (for the page) the query.
         let t = "0123456789abcdef";
         let host = "Host: 192.168.1.5:8000\r\n";
         let none = req(&format!("GET /state HTTP/1.1\r\n{host}\r\n"));
-        assert_eq!(check_access(&none, far, Some(t), false).unwrap_err().0, 401);
-        assert_eq!(check_access(&none, lo, Some(t), false).unwrap_err().0, 401);
+        assert_eq!(check(&none, far, Some(t), false).unwrap_err().0, 401);
+        assert_eq!(check(&none, lo, Some(t), false).unwrap_err().0, 401);
         let wrong = req(&format!(
             "GET /state HTTP/1.1\r\n{host}Authorization: Bearer 0123456789abcdeX\r\n\r\n"
         ));
-        assert_eq!(
-            check_access(&wrong, far, Some(t), false).unwrap_err().0,
-            401
-        );
+        assert_eq!(check(&wrong, far, Some(t), false).unwrap_err().0, 401);
         for ok in [
             format!("GET /state HTTP/1.1\r\n{host}Authorization: Bearer {t}\r\n\r\n"),
             format!("GET /events HTTP/1.1\r\n{host}Cookie: a=b; washout_token={t}\r\n\r\n"),
             format!("GET /?token={t} HTTP/1.1\r\n{host}\r\n"),
         ] {
-            assert!(check_access(&req(&ok), far, Some(t), false).is_ok(), "{ok}");
+            assert!(check(&req(&ok), far, Some(t), false).is_ok(), "{ok}");
         }
         // The query counts for the page only.
         let q = req(&format!("GET /state?token={t} HTTP/1.1\r\n{host}\r\n"));
-        assert_eq!(check_access(&q, far, Some(t), false).unwrap_err().0, 401);
+        assert_eq!(check(&q, far, Some(t), false).unwrap_err().0, 401);
+        // Exactly one well-formed Host header, in every mode.
+        for bad in [
+            "GET /state HTTP/1.1\r\n\r\n",
+            "GET /state HTTP/1.1\r\nHost: 127.0.0.1\r\nHost: evil.example\r\n\r\n",
+            "GET /state HTTP/1.1\r\nHost: [::1]evil.example\r\n\r\n",
+        ] {
+            assert_eq!(
+                check(&req(bad), lo, None, true).unwrap_err().0,
+                400,
+                "{bad}"
+            );
+            let with = bad.replace(
+                "\r\n\r\n",
+                &format!("\r\nAuthorization: Bearer {t}\r\n\r\n"),
+            );
+            assert_eq!(
+                check(&req(&with), far, Some(t), false).unwrap_err().0,
+                400,
+                "{with}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_guessing_source_is_refused_before_its_token_is_compared() {
+        let t = "0123456789abcdef";
+        let t0 = Instant::now();
+        let far: Option<SocketAddr> = Some("10.1.2.3:5000".parse().unwrap());
+        let other: Option<SocketAddr> = Some("10.1.2.4:5000".parse().unwrap());
+        let host = "Host: 192.168.1.5:8000\r\n";
+        let wrong = req(&format!(
+            "POST /cmd HTTP/1.1\r\n{host}Authorization: Bearer 0123456789abcdeX\r\n\r\n"
+        ));
+        let right = req(&format!(
+            "POST /cmd HTTP/1.1\r\n{host}Authorization: Bearer {t}\r\n\r\n"
+        ));
+        let none = req(&format!("POST /cmd HTTP/1.1\r\n{host}\r\n"));
+        let mut th = Throttle::new(THROTTLE_BURST, THROTTLE_INTERVAL, THROTTLE_SOURCES);
+        let mut check = |r: &Request, peer, at| check_access(r, peer, Some(t), false, &mut th, at);
+        // Requests without a token cost nothing.
+        for _ in 0..100 {
+            assert_eq!(check(&none, far, t0).unwrap_err().0, 401);
+        }
+        for i in 0..THROTTLE_BURST {
+            assert_eq!(check(&wrong, far, t0).unwrap_err().0, 401, "guess {i}");
+        }
+        assert_eq!(check(&wrong, far, t0).unwrap_err().0, 429);
+        // Refused without comparing: the right token from that address too, for now.
+        assert_eq!(check(&right, far, t0).unwrap_err().0, 429);
+        assert!(check(&right, other, t0).is_ok());
+        // One interval later, one comparison.
+        let t1 = t0 + THROTTLE_INTERVAL;
+        assert!(check(&right, far, t1).is_ok());
+        assert_eq!(check(&wrong, far, t1).unwrap_err().0, 401);
+        assert_eq!(check(&wrong, far, t1).unwrap_err().0, 429);
     }
 
     #[test]
