@@ -8,8 +8,9 @@
 //!   whole-request deadline, the loop keeps its 100 Hz. Then wrong tokens are throttled (`429`
 //!   after the burst, the right token too from that address until its penalty has passed).
 //! * `event_streams_leave_room_for_commands`: without a token (loopback), 16 clients that do
-//!   read `/events` get at most 8 streams at once, the rest `503`; the operator's commands are
-//!   still answered within 1 s.
+//!   read `/events` get at most 8 streams at once, the rest `503`; beside them the trickling
+//!   connections and 80 connections that send nothing (more than the 64 the console lets wait:
+//!   the oldest are closed early); the operator's commands are still answered within 1 s.
 use std::io::{BufRead, BufReader, ErrorKind, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
@@ -340,6 +341,38 @@ fn event_clients(web: SocketAddr, stop: &Arc<AtomicBool>, seen: &Arc<Seen>) -> V
         .collect()
 }
 
+/// Connections that send nothing, `n` kept open at once (a new one for each the server
+/// closes): more than the console's 64 waiting connections, so that it must close the oldest.
+/// Returns how many the server closed before its 2 s deadline (evicted), and how many in all.
+fn idle_flood(web: SocketAddr, n: usize, stop: &Arc<AtomicBool>) -> JoinHandle<(u64, u64)> {
+    let stop = Arc::clone(stop);
+    thread::spawn(move || {
+        let end = Instant::now() + HARD_LIMIT;
+        let mut open: Vec<(TcpStream, Instant)> = Vec::new();
+        let (mut early, mut all) = (0u64, 0u64);
+        let mut buf = [0u8; 64];
+        while !stop.load(Ordering::Relaxed) && Instant::now() < end {
+            open.retain_mut(|(s, born)| match s.read(&mut buf) {
+                Err(e) if e.kind() == ErrorKind::WouldBlock => true,
+                _ => {
+                    all += 1;
+                    early += u64::from(born.elapsed() < DEADLINE - Duration::from_millis(100));
+                    false
+                }
+            });
+            while open.len() < n {
+                let Ok(s) = TcpStream::connect(web) else {
+                    break;
+                };
+                s.set_nonblocking(true).unwrap();
+                open.push((s, Instant::now()));
+            }
+            thread::sleep(Duration::from_millis(20));
+        }
+        (early, all)
+    })
+}
+
 /// Poll `/state` until the drive is `driving`.
 fn wait_driving(web: SocketAddr, token: Option<&str>) {
     let end = Instant::now() + Duration::from_secs(20);
@@ -564,6 +597,7 @@ fn event_streams_leave_room_for_commands() {
     let mut control = DriveProc::control("6", &platform);
     let mut attackers = event_clients(web, &stop, &seen);
     attackers.extend(slowloris(web, &stop, &seen));
+    let idle = idle_flood(web, 80, &stop);
     thread::sleep(Duration::from_millis(1500));
     let (times, rate) = operator_parks(web, None, 5);
     let (code, body, took) = request(web, "GET", "/state", None, "");
@@ -572,7 +606,10 @@ fn event_streams_leave_room_for_commands() {
     for a in attackers {
         a.join().unwrap();
     }
+    let (evicted, idle_closed) = idle.join().unwrap();
     assert_answer_times(&times);
+    println!("idle connections closed by the server: {idle_closed}, {evicted} before the deadline");
+    assert!(evicted > 0, "the waiting connections were not capped");
     println!("loop rate beside 16 event clients (status ticks): {rate:.1} Hz");
     assert!(rate >= 90.0, "{rate:.1} Hz");
     let n = |a: &AtomicU64| a.load(Ordering::Relaxed);
