@@ -46,6 +46,22 @@ pub enum PlatformError {
     /// The joint layout cannot make a working platform.
     #[error("degenerate geometry: {0}")]
     Geometry(String),
+    /// A value that is valid but outside the plausible range of a real 6-DOF motion base
+    /// ([`PLAUSIBLE`]): accepted only when the file lists the key in `allow_implausible`.
+    #[error(
+        "platform field `{field}` = {value} is outside the plausible range {range} ({why}); \
+         if it is deliberate, add `allow_implausible = [\"{field}\"]` at the top of the file"
+    )]
+    Implausible {
+        /// Dotted field name, e.g. `actuators.max_speed`.
+        field: String,
+        /// The value as written, with its unit.
+        value: String,
+        /// The plausible range, with its unit.
+        range: String,
+        /// Why values beyond it are implausible.
+        why: String,
+    },
     /// A [`Field`](PlatformError::Field) or [`Geometry`](PlatformError::Geometry) error of a
     /// named file (what [`Platform::from_file`] and [`Platform::from_toml_str`] return).
     #[error("platform file {origin}: {source}")]
@@ -72,9 +88,90 @@ impl PlatformError {
 /// checks would be swamped by rounding.
 pub const MIN_STROKE: f64 = 1e-3;
 
+/// A plausibility limit of the platform file: values of `field` beyond `max` (in absolute
+/// value, in the file's unit) are refused unless the file lists `field` in `allow_implausible`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlausibleLimit {
+    /// Dotted field name (the name to list in `allow_implausible`).
+    pub field: &'static str,
+    /// Largest plausible magnitude, in the file's unit.
+    pub max: f64,
+    /// The unit in the file.
+    pub unit: &'static str,
+    /// Why values beyond it are implausible (one line, for the error message and the README).
+    pub why: &'static str,
+}
+
+/// The plausibility limits of a platform file (README, "Platform file"): what hydraulic and
+/// electric 6-DOF motion bases reach. Pose limits are `[min, max]` pairs; both ends are checked.
+pub const PLAUSIBLE: [PlausibleLimit; 10] = [
+    PlausibleLimit {
+        field: "actuators.max_speed",
+        max: 1.5,
+        unit: "m/s",
+        why: "the fastest hydraulic and electric motion-base pistons run at about 1-1.5 m/s",
+    },
+    PlausibleLimit {
+        field: "actuators.max_accel",
+        max: 30.0,
+        unit: "m/s^2",
+        why: "motion-base pistons reach about 2-3 g; more is beyond servo valves and payloads",
+    },
+    PlausibleLimit {
+        field: "actuators.stroke_min",
+        max: 1.0,
+        unit: "m",
+        why: "the longest motion-base cylinders travel about 1 m each way from mid-stroke",
+    },
+    PlausibleLimit {
+        field: "actuators.stroke_max",
+        max: 1.0,
+        unit: "m",
+        why: "the longest motion-base cylinders travel about 1 m each way from mid-stroke",
+    },
+    PlausibleLimit {
+        field: "pose_limits.x",
+        max: 1.5,
+        unit: "m",
+        why: "inclined legs with the longest plausible stroke (1 m) reach about 1.5 m per axis",
+    },
+    PlausibleLimit {
+        field: "pose_limits.y",
+        max: 1.5,
+        unit: "m",
+        why: "inclined legs with the longest plausible stroke (1 m) reach about 1.5 m per axis",
+    },
+    PlausibleLimit {
+        field: "pose_limits.z",
+        max: 1.5,
+        unit: "m",
+        why: "inclined legs with the longest plausible stroke (1 m) reach about 1.5 m per axis",
+    },
+    PlausibleLimit {
+        field: "pose_limits.roll_deg",
+        max: 35.0,
+        unit: "deg",
+        why: "6-DOF bases tilt about 30-35 deg; beyond it the occupant hangs in the belts",
+    },
+    PlausibleLimit {
+        field: "pose_limits.pitch_deg",
+        max: 35.0,
+        unit: "deg",
+        why: "6-DOF bases tilt about 30-35 deg; beyond it the occupant hangs in the belts",
+    },
+    PlausibleLimit {
+        field: "pose_limits.yaw_deg",
+        max: 45.0,
+        unit: "deg",
+        why: "6-DOF bases turn about 25-45 deg in yaw before legs or joints collide",
+    },
+];
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PlatformFile {
+    /// Keys of [`PLAUSIBLE`] whose implausible values are accepted deliberately.
+    allow_implausible: Option<Vec<String>>,
     name: String,
     geometry: GeometryFile,
     actuators: ActuatorFile,
@@ -631,6 +728,87 @@ fn check_not_singular(platform: &Platform) -> Result<(), PlatformError> {
     Ok(())
 }
 
+/// The values of the plausibility-checked keys as written: `(field, values)`.
+fn plausibility_values(f: &PlatformFile) -> [(&'static str, Vec<f64>); 10] {
+    let a = &f.actuators;
+    let p = &f.pose_limits;
+    [
+        ("actuators.max_speed", vec![a.max_speed]),
+        ("actuators.max_accel", vec![a.max_accel]),
+        ("actuators.stroke_min", vec![a.stroke_min]),
+        ("actuators.stroke_max", vec![a.stroke_max]),
+        ("pose_limits.x", p.x.to_vec()),
+        ("pose_limits.y", p.y.to_vec()),
+        ("pose_limits.z", p.z.to_vec()),
+        ("pose_limits.roll_deg", p.roll_deg.to_vec()),
+        ("pose_limits.pitch_deg", p.pitch_deg.to_vec()),
+        ("pose_limits.yaw_deg", p.yaw_deg.to_vec()),
+    ]
+}
+
+/// The plausibility limits ([`PLAUSIBLE`]) of a file that is otherwise valid: a value beyond
+/// one is an [`Implausible`](PlatformError::Implausible) error unless `allow_implausible` lists
+/// its key; then it is accepted with a warning. A name in `allow_implausible` that is not a key
+/// of [`PLAUSIBLE`] is an error (a misspelt override must not pass unnoticed).
+fn check_plausible(f: &PlatformFile, origin: &str) -> Result<(), PlatformError> {
+    let allowed = f.allow_implausible.as_deref().unwrap_or(&[]);
+    for name in allowed {
+        if !PLAUSIBLE.iter().any(|l| l.field == name) {
+            let keys: Vec<&str> = PLAUSIBLE.iter().map(|l| l.field).collect();
+            return Err(field_err(
+                "allow_implausible",
+                format!("{name:?}"),
+                format!(
+                    "not a key with a plausibility limit (one of {})",
+                    keys.join(", ")
+                ),
+            ));
+        }
+    }
+    for (limit, (field, values)) in PLAUSIBLE.iter().zip(plausibility_values(f)) {
+        debug_assert_eq!(limit.field, field);
+        if values.iter().all(|v| v.abs() <= limit.max) {
+            continue;
+        }
+        let value = match values.as_slice() {
+            [v] => format!("{} {}", Compact(*v), limit.unit),
+            vs => format!(
+                "[{}] {}",
+                vs.iter()
+                    .map(|v| Compact(*v).to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                limit.unit
+            ),
+        };
+        let range = match field {
+            "actuators.max_speed" | "actuators.max_accel" => {
+                format!("(0, {}] {}", limit.max, limit.unit)
+            }
+            "actuators.stroke_min" => format!("[-{}, 0) {}", limit.max, limit.unit),
+            "actuators.stroke_max" => format!("(0, {}] {}", limit.max, limit.unit),
+            _ => format!("[-{0}, {0}] {1}", limit.max, limit.unit),
+        };
+        if allowed.iter().any(|a| a == field) {
+            tracing::warn!(
+                file = origin,
+                field,
+                value = %value,
+                plausible = %range,
+                "IMPLAUSIBLE platform value accepted deliberately (allow_implausible): a safety limit of the platform file is beyond what a real motion base reaches"
+            );
+            continue;
+        }
+        return Err(PlatformError::Implausible {
+            field: field.to_string(),
+            value,
+            range,
+            why: limit.why.to_string(),
+        });
+    }
+    Ok(())
+}
+
 impl Platform {
     /// The default platform: `problems/platforms/ifv-hydraulic.toml`, embedded.
     pub fn default_ifv() -> Platform {
@@ -654,7 +832,9 @@ impl Platform {
             message: e.to_string(),
         })?;
         Platform::from_file_struct(file, origin).map_err(|e| match e {
-            PlatformError::Field { .. } | PlatformError::Geometry(_) => PlatformError::InFile {
+            PlatformError::Field { .. }
+            | PlatformError::Geometry(_)
+            | PlatformError::Implausible { .. } => PlatformError::InFile {
                 origin: origin.to_string(),
                 source: Box::new(e),
             },
@@ -662,8 +842,8 @@ impl Platform {
         })
     }
 
-    /// Validates a parsed file step by step (the first problem found is returned) and builds
-    /// the platform.
+    /// Validates a parsed file step by step (the first problem found is returned; the
+    /// plausibility limits last, once everything is valid) and builds the platform.
     fn from_file_struct(f: PlatformFile, origin: &str) -> Result<Platform, PlatformError> {
         let z0 = positive("geometry.z0", f.geometry.z0)?;
         let (base, top) = joints_of(&f.geometry, origin)?;
@@ -683,7 +863,7 @@ impl Platform {
         let head = head_point(&f.cab)?;
         check_name(&f.name)?;
         let platform = Platform {
-            name: f.name,
+            name: f.name.clone(),
             base,
             top,
             z0,
@@ -694,9 +874,10 @@ impl Platform {
             max_accel,
             pose_limits,
             head,
-            hydraulics: f.hydraulics,
+            hydraulics: f.hydraulics.clone(),
         };
         check_not_singular(&platform)?;
+        check_plausible(&f, origin)?;
         Ok(platform)
     }
 

@@ -542,3 +542,182 @@ fn singular_layouts_are_rejected() {
     );
     Platform::from_toml_str(&t, "t").expect("1° from singular is accepted");
 }
+
+#[test]
+fn implausible_values_are_refused_naming_the_value_the_range_and_the_override() {
+    for (old, new, value, range) in [
+        (
+            "max_speed = 0.6",
+            "max_speed = 1e6",
+            "`actuators.max_speed` = 1000000 m/s",
+            "(0, 1.5] m/s",
+        ),
+        (
+            "max_accel = 10.0",
+            "max_accel = 1e9",
+            "`actuators.max_accel` = 1e9 m/s^2",
+            "(0, 30] m/s^2",
+        ),
+        (
+            "stroke_max = 0.33",
+            "stroke_max = 5.0",
+            "`actuators.stroke_max` = 5 m",
+            "(0, 1] m",
+        ),
+        (
+            "stroke_min = -0.33",
+            "stroke_min = -1.01",
+            "`actuators.stroke_min` = -1.01 m",
+            "[-1, 0) m",
+        ),
+        (
+            "x = [-0.3, 0.3]",
+            "x = [-50.0, 50.0]",
+            "`pose_limits.x` = [-50, 50] m",
+            "[-1.5, 1.5] m",
+        ),
+        (
+            "z = [-0.25, 0.25]",
+            "z = [-0.25, 1.6]",
+            "`pose_limits.z` = [-0.25, 1.6] m",
+            "[-1.5, 1.5] m",
+        ),
+        (
+            "roll_deg = [-22.0, 22.0]",
+            "roll_deg = [-89.9, 89.9]",
+            "`pose_limits.roll_deg` = [-89.9, 89.9] deg",
+            "[-35, 35] deg",
+        ),
+        (
+            "pitch_deg = [-22.0, 22.0]",
+            "pitch_deg = [-35.5, 22.0]",
+            "`pose_limits.pitch_deg` = [-35.5, 22] deg",
+            "[-35, 35] deg",
+        ),
+        (
+            "yaw_deg = [-25.0, 25.0]",
+            "yaw_deg = [-25.0, 60.0]",
+            "`pose_limits.yaw_deg` = [-25, 60] deg",
+            "[-45, 45] deg",
+        ),
+    ] {
+        let field = value
+            .split('`')
+            .nth(1)
+            .expect("the field is between back-quotes");
+        let e = rejected(
+            &with(old, new),
+            &[
+                "platform file test.toml: ",
+                value,
+                &format!("plausible range {range}"),
+                &format!("allow_implausible = [\"{field}\"]"),
+            ],
+        );
+        assert!(
+            matches!(e.cause(), PlatformError::Implausible { .. }),
+            "{e:?}"
+        );
+        // Listed in `allow_implausible` (a top-level key, before the first table), the same
+        // value is accepted as written.
+        let allowed = format!("allow_implausible = [\"{field}\"]\n{}", with(old, new));
+        let p = Platform::from_toml_str(&allowed, "test.toml")
+            .unwrap_or_else(|e| panic!("{field} allowed deliberately: {e}"));
+        let default = Platform::default_ifv();
+        assert_ne!(
+            (
+                p.max_speed,
+                p.max_accel,
+                p.stroke_min,
+                p.stroke_max,
+                p.pose_limits
+            ),
+            (
+                default.max_speed,
+                default.max_accel,
+                default.stroke_min,
+                default.stroke_max,
+                default.pose_limits
+            ),
+            "the implausible value is used"
+        );
+    }
+}
+
+#[test]
+fn plausibility_limits_are_inclusive_and_overrides_are_per_key() {
+    // At the limits: accepted.
+    let at = edit(
+        &edit(
+            &with("max_speed = 0.6", "max_speed = 1.5"),
+            "max_accel = 10.0",
+            "max_accel = 30",
+        ),
+        "roll_deg = [-22.0, 22.0]",
+        "roll_deg = [-35.0, 35.0]",
+    );
+    let p = Platform::from_toml_str(&at, "t").expect("values at the limits are plausible");
+    assert_eq!((p.max_speed, p.max_accel), (1.5, 30.0));
+    assert!((p.pose_limits.max.roll - 35f64.to_radians()).abs() < 1e-12);
+    // Just beyond: refused.
+    rejected(
+        &with("max_speed = 0.6", "max_speed = 1.501"),
+        &["`actuators.max_speed` = 1.501 m/s", "(0, 1.5] m/s"],
+    );
+    // Allowing one key does not allow another.
+    let two = edit(
+        &with("max_speed = 0.6", "max_speed = 1e6"),
+        "max_accel = 10.0",
+        "max_accel = 1e9",
+    );
+    let one_allowed = format!("allow_implausible = [\"actuators.max_speed\"]\n{two}");
+    rejected(
+        &one_allowed,
+        &[
+            "`actuators.max_accel` = 1e9 m/s^2",
+            "allow_implausible = [\"actuators.max_accel\"]",
+        ],
+    );
+    let both =
+        format!("allow_implausible = [\"actuators.max_speed\", \"actuators.max_accel\"]\n{two}");
+    let p = Platform::from_toml_str(&both, "t").expect("both allowed");
+    assert_eq!((p.max_speed, p.max_accel), (1e6, 1e9));
+    // A misspelt or unknown override is an error, not silently ignored.
+    let e = rejected(
+        &format!("allow_implausible = [\"max_speed\"]\n{two}"),
+        &[
+            "`allow_implausible` = \"max_speed\"",
+            "not a key with a plausibility limit",
+            "actuators.max_speed",
+        ],
+    );
+    assert!(matches!(e.cause(), PlatformError::Field { .. }));
+    // Validity comes first: a negative speed is "must be positive" even if allowed.
+    rejected(
+        &format!(
+            "allow_implausible = [\"actuators.max_speed\"]\n{}",
+            with("max_speed = 0.6", "max_speed = -1e6")
+        ),
+        &["`actuators.max_speed` = -1000000", "must be positive"],
+    );
+}
+
+#[test]
+fn every_platform_file_of_the_repository_is_plausible() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/platforms");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let text = std::fs::read_to_string(&path).unwrap();
+            assert!(
+                !text.contains("allow_implausible"),
+                "{} overrides a plausibility limit",
+                path.display()
+            );
+            Platform::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+            n += 1;
+        }
+    }
+    assert!(n >= 1, "no platform file in {}", dir.display());
+}
