@@ -1,6 +1,9 @@
 //! `washout rig-emulator`: an emulated Moog 6DOF2000E-compatible motion base on a UDP port
 //! (the [`Emulator`] of washout-rig), until Ctrl-C/SIGTERM or for a set duration.
 //!
+//! Serves one host at a time by default (the sender of the first valid frame; see
+//! [`Emulator`] and `--any-host`, `--release-host-s`).
+//!
 //! Prints `listening on ADDR` (the bound address, useful with port 0) on stdout at start, and
 //! at exit one `key value` line per counter plus the extreme cylinder displacements observed
 //! (sampled every millisecond by a monitor thread) and the final state.
@@ -29,6 +32,16 @@ pub struct EmulatorArgs {
     /// Accept datagrams only from this address (others are ignored and counted).
     #[arg(long)]
     pub allowed_peer: Option<SocketAddr>,
+    /// Serve any sender, like a base without a peer check (default: the sender, address and
+    /// port, of the first valid frame is bound; frames from any other are ignored, counted as
+    /// `foreign_host` and logged).
+    #[arg(long, conflicts_with_all = ["allowed_peer", "release_host_s"])]
+    pub any_host: bool,
+    /// Release the bound host once it has sent nothing for this long while the base is neither
+    /// engaging nor engaged (parked, parking or faulted); the next valid frame binds its
+    /// sender, s (default: the first host stays bound until the emulator exits).
+    #[arg(long)]
+    pub release_host_s: Option<f64>,
     /// Stop after this long, s (default: until Ctrl-C/SIGTERM).
     #[arg(long)]
     pub duration_s: Option<f64>,
@@ -50,12 +63,18 @@ pub fn main(args: EmulatorArgs) -> Result<(), AppError> {
         )
         .into());
     }
+    let release_host_after = args
+        .release_host_s
+        .map(|s| seconds_option("--release-host-s", s, MAX_OPTION_S))
+        .transpose()?;
     let platform = match &args.platform {
         Some(p) => Platform::from_file(p)?,
         None => Platform::default_ifv(),
     };
     let config = EmulatorConfig {
         allowed_peer: args.allowed_peer,
+        bind_first_host: !args.any_host,
+        release_host_after,
         watchdog_timeout: Duration::from_millis(args.watchdog_ms),
         ..EmulatorConfig::default()
     };
@@ -91,7 +110,7 @@ pub fn main(args: EmulatorArgs) -> Result<(), AppError> {
     };
     println!("listening on {}", emulator.local_addr());
     let _ = std::io::stdout().flush();
-    tracing::info!(addr = %emulator.local_addr(), peer = ?args.allowed_peer, "rig emulator listening");
+    tracing::info!(addr = %emulator.local_addr(), peer = ?args.allowed_peer, any_host = args.any_host, release_host_s = ?args.release_host_s, "rig emulator listening");
     let served = emulator.run_until(&stop);
     stop.store(true, Ordering::Relaxed);
     let (lo, hi) = monitor.join().unwrap_or((f64::NAN, f64::NAN));
@@ -106,6 +125,8 @@ pub fn main(args: EmulatorArgs) -> Result<(), AppError> {
     println!("non_finite {}", c.non_finite);
     println!("unknown_command {}", c.unknown_command);
     println!("wrong_peer {}", c.wrong_peer);
+    println!("foreign_host {}", c.foreign_host);
+    println!("host_bindings {}", c.host_bindings);
     println!("unsupported_command {}", c.unsupported_command);
     println!("ignored {}", c.ignored());
     println!("range_faults {}", c.range_faults);

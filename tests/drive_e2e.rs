@@ -605,10 +605,16 @@ fn drive_gives_up_when_the_base_never_engages() {
             if let Ok(cmd) = CommandFrame::decode(&buf[..n]) {
                 seen.push(cmd.command);
             }
+            // Idle (free) until asked to engage, then engaging for ever.
+            let state = if seen.contains(&CommandWord::Engage) {
+                washout_rig::protocol::MachineState::Standby
+            } else {
+                washout_rig::protocol::MachineState::Idle
+            };
             let reply = ResponseFrame {
                 faults: washout_rig::Faults::NONE,
                 discrete_io: 0,
-                state: washout_rig::protocol::MachineState::Standby,
+                state,
                 values: parked,
             };
             let _ = sock.send_to(&reply.encode(), peer);
@@ -807,7 +813,8 @@ fn control_flood_and_idle_client_leave_the_loop_alone() {
 fn a_foreign_position_frame_is_detected_and_the_drive_parks() {
     let platform_file = fast_platform_file("foreign");
     let platform = Platform::from_file(&platform_file).unwrap();
-    let mut emu = Emu::start(&platform_file, &[]);
+    // A base without a peer check (the emulator binds its first host by default).
+    let mut emu = Emu::start(&platform_file, &["--any-host"]);
     let rig = format!("moog://{}", emu.addr);
     let mut drive = DriveProc::start(
         &["--rig", &rig, "--loop", "--duration-s", "20"],

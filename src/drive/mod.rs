@@ -87,6 +87,11 @@ pub struct DriveArgs {
     /// Tracking monitor: consecutive samples beyond the error tolerated (one more faults).
     #[arg(long, default_value_t = 2)]
     pub track_ticks: u32,
+    /// Accept these safety options beyond their plausible range, deliberately (each logs a
+    /// warning): a comma-separated list of `input-timeout-ms`, `track-error-m`, `track-lag-ms`,
+    /// `track-ticks` (ranges: README, "Live driving").
+    #[arg(long, value_delimiter = ',', value_name = "OPTION,...")]
+    pub allow_implausible: Vec<String>,
     /// Control rate, Hz.
     #[arg(long, default_value_t = 100.0)]
     pub rate: f64,
@@ -124,6 +129,71 @@ pub struct DriveArgs {
     /// variable `WASHOUT_HTTP_TOKEN`, if set.
     #[arg(long, requires = "http")]
     pub http_token_file: Option<PathBuf>,
+}
+
+/// The options `--allow-implausible` can name.
+const IMPLAUSIBLE_OPTIONS: [&str; 4] = [
+    "input-timeout-ms",
+    "track-error-m",
+    "track-lag-ms",
+    "track-ticks",
+];
+/// Largest plausible `--input-timeout-ms`.
+const PLAUSIBLE_INPUT_TIMEOUT_MS: u64 = 1000;
+
+/// Safety options beyond their plausible range are errors naming the option, the value, the
+/// range and the override, unless `--allow-implausible` names them (then a warning each).
+fn check_plausible_options(
+    args: &DriveArgs,
+    tracking: &TrackingConfig,
+    platform: &Platform,
+    dt: f64,
+) -> Result<(), AppError> {
+    let allowed: Vec<&str> = args
+        .allow_implausible
+        .iter()
+        .map(|a| a.trim().trim_start_matches("--"))
+        .collect();
+    if let Some(bad) = allowed.iter().find(|a| !IMPLAUSIBLE_OPTIONS.contains(a)) {
+        return Err(format!(
+            "--allow-implausible {bad}: not an option with a plausible range (one of {})",
+            IMPLAUSIBLE_OPTIONS.join(", ")
+        )
+        .into());
+    }
+    let mut found: Vec<(&str, String, String, String)> = Vec::new();
+    if args.input_timeout_ms > PLAUSIBLE_INPUT_TIMEOUT_MS {
+        found.push((
+            "input-timeout-ms",
+            args.input_timeout_ms.to_string(),
+            format!("1..={PLAUSIBLE_INPUT_TIMEOUT_MS} ms"),
+            "the last cue is held this long after the sender stops; beyond a second the occupant feels a cue of a vehicle that is gone".to_string(),
+        ));
+    }
+    for i in tracking.implausible(platform.stroke_min, platform.stroke_max, dt) {
+        let option = match i.setting {
+            "max_error" => "track-error-m",
+            "lag" => "track-lag-ms",
+            _ => "track-ticks",
+        };
+        found.push((option, i.value, i.range, i.why));
+    }
+    for (option, value, range, why) in found {
+        if allowed.contains(&option) {
+            tracing::warn!(
+                option = format_args!("--{option}"),
+                value = %value,
+                plausible = %range,
+                "IMPLAUSIBLE safety option accepted deliberately (--allow-implausible): {why}"
+            );
+        } else {
+            return Err(format!(
+                "--{option} {value}: outside the plausible range {range} ({why}); if it is deliberate, add `--allow-implausible {option}`"
+            )
+            .into());
+        }
+    }
+    Ok(())
 }
 
 /// Everything a drive needs, opened.
@@ -329,15 +399,13 @@ impl Drive {
             )
             .into());
         }
-        let tracking = TrackingMonitor::new(
-            TrackingConfig {
-                max_error: args.track_error_m,
-                lag: Duration::from_millis(args.track_lag_ms),
-                max_ticks: args.track_ticks,
-            },
-            1.0 / args.rate,
-        )
-        .map_err(|e| format!("--track-error-m / --track-lag-ms: {e}"))?;
+        let tracking_config = TrackingConfig {
+            max_error: args.track_error_m,
+            lag: Duration::from_millis(args.track_lag_ms),
+            max_ticks: args.track_ticks,
+        };
+        let tracking = TrackingMonitor::new(tracking_config, 1.0 / args.rate)
+            .map_err(|e| format!("--track-error-m / --track-lag-ms: {e}"))?;
         let key = args
             .input_key
             .as_deref()
@@ -349,6 +417,7 @@ impl Drive {
             args.files.platform(),
             args.files.config(),
         )?;
+        check_plausible_options(args, &tracking_config, &l.platform, dt)?;
         let input = match &args.udp_input {
             Some(url) => {
                 if key.is_some() && url.format != InputFormat::Wvm1 {
@@ -608,6 +677,17 @@ impl Drive {
                 self.emergency_park(Duration::from_millis(150));
                 return Err(format!("motion base feedback lost: {e}").into());
             }
+            Err(RigError::InvalidTransition { request, state })
+                if request == washout_rig::moog_link::TAKE_OVER =>
+            {
+                // Another host drives this base: send it nothing (no park either).
+                tracing::error!(rig = %self.rig_url, %state, "the motion base is in use by another host: refusing it");
+                return Err(format!(
+                    "refusing the motion base at {}: it answered {state} before this drive asked it to engage, so another host is using it; nothing was sent that moves it (stop the other host's drive or wait until the base has parked, then start again)",
+                    self.rig_url
+                )
+                .into());
+            }
             Err(e) => {
                 tracing::error!(error = %e, "motion base error: requesting park and stopping");
                 self.emergency_park(Duration::from_secs(1));
@@ -666,6 +746,13 @@ impl Drive {
                     self.tracking.reset();
                     tracing::info!(mode = %self.pipeline.mode(), "engaged: driving");
                     st.phase = Phase::Driving;
+                } else if now - since > self.engage_timeout && self.never_answered() {
+                    return Err(format!(
+                        "no base answered at {} within {} s (nothing listening there, or a base serving another host, which ignores this one)",
+                        self.rig_url,
+                        self.engage_timeout.as_secs_f64()
+                    )
+                    .into());
                 } else if now - since > self.engage_timeout {
                     self.emergency_park(Duration::from_secs(1));
                     return Err(format!(
@@ -684,6 +771,13 @@ impl Drive {
                     fb.state
                 )
                 .into());
+            }
+            Phase::Parking { then, .. } if self.never_answered() => {
+                tracing::warn!(rig = %self.rig_url, "no base ever answered: nothing to park");
+                match then {
+                    After::Exit => return Ok(true),
+                    After::Hold => st.phase = Phase::Parked,
+                }
             }
             Phase::Parking { since, then } => {
                 if fb.state == RigState::Parked {
@@ -704,6 +798,13 @@ impl Drive {
             _ => {}
         }
         Ok(false)
+    }
+
+    /// A link to a base that has not answered yet (never true of the in-process rigs).
+    fn never_answered(&self) -> bool {
+        self.rig
+            .link_counters()
+            .is_some_and(|l| l.responses_ok == 0)
     }
 
     /// Stop as well as possible after a failure: ask for a park and repeat it every period

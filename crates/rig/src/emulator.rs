@@ -17,6 +17,14 @@
 //! * Ignored without an answer and counted: datagrams of the wrong size, with NaN/infinite
 //!   floats, with an unknown command word, or from an address other than
 //!   [`EmulatorConfig::allowed_peer`] when that is set. Nothing a datagram contains can panic it.
+//! * One host at a time ([`EmulatorConfig::bind_first_host`], the default): the sender (address
+//!   and port) of the first valid frame becomes the bound host; datagrams from any other sender
+//!   are ignored without an answer, counted (`foreign_host`) and logged at warn level (the first
+//!   at once, then at most one line per second with the number ignored since the last). The
+//!   binding lasts for the emulator's life unless [`EmulatorConfig::release_host_after`] is set:
+//!   then it is released when the bound host has sent no valid frame for that long and the base
+//!   is neither engaging nor engaged (parked, parking or faulted; an engaged base whose host
+//!   falls silent trips its watchdog and parks first), and the next valid frame binds its sender.
 //! * Time: the rig is advanced by the wall-clock time elapsed, at least every
 //!   [`EmulatorConfig::poll_interval`].
 
@@ -42,8 +50,14 @@ pub const RANGE_TOLERANCE: f64 = 1e-6;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EmulatorConfig {
     /// Only datagrams from this address are accepted (others are counted as `wrong_peer`).
-    /// Default `None`: any sender.
+    /// Default `None`: any sender, subject to `bind_first_host`.
     pub allowed_peer: Option<SocketAddr>,
+    /// Serve only the sender of the first valid frame (see the module documentation). Default
+    /// `true`.
+    pub bind_first_host: bool,
+    /// Release the bound host after it has been silent this long while the base is neither
+    /// engaging nor engaged. Default `None`: never.
+    pub release_host_after: Option<Duration>,
     /// Host stream silent for longer than this while Engaging/Engaged → `WATCHDOG` fault.
     /// Default 500 ms.
     pub watchdog_timeout: Duration,
@@ -55,6 +69,8 @@ impl Default for EmulatorConfig {
     fn default() -> Self {
         EmulatorConfig {
             allowed_peer: None,
+            bind_first_host: true,
+            release_host_after: None,
             watchdog_timeout: Duration::from_millis(500),
             poll_interval: Duration::from_millis(1),
         }
@@ -78,6 +94,10 @@ pub struct EmulatorCounters {
     pub unknown_command: u64,
     /// Ignored: sender is not the allowed peer.
     pub wrong_peer: u64,
+    /// Ignored: sender is not the bound host.
+    pub foreign_host: u64,
+    /// Hosts bound (the first, and each after a release).
+    pub host_bindings: u64,
     /// Valid frames with a command that is not emulated (DOF_MODE, MDA_MODE, INHIBIT).
     pub unsupported_command: u64,
     /// `CMD_RANGE_ERR` faults latched.
@@ -89,7 +109,11 @@ pub struct EmulatorCounters {
 impl EmulatorCounters {
     /// All ignored datagrams.
     pub fn ignored(&self) -> u64 {
-        self.wrong_size + self.non_finite + self.unknown_command + self.wrong_peer
+        self.wrong_size
+            + self.non_finite
+            + self.unknown_command
+            + self.wrong_peer
+            + self.foreign_host
     }
 }
 
@@ -110,6 +134,8 @@ pub struct EmulatorStatus {
     pub time: f64,
     /// The sender of the latest valid frame.
     pub host: Option<SocketAddr>,
+    /// The bound host, if any (see the module documentation).
+    pub bound_host: Option<SocketAddr>,
 }
 
 /// A shareable view of a running [`Emulator`] (cheap to clone, for tests and monitors).
@@ -132,9 +158,16 @@ pub struct Emulator {
     config: EmulatorConfig,
     counters: EmulatorCounters,
     host: Option<SocketAddr>,
+    bound: Option<SocketAddr>,
     last_frame: Option<Instant>,
+    /// The last warning about an ignored sender, and the datagrams ignored since.
+    ignored_warned: Option<Instant>,
+    ignored_since_warning: u64,
     status: Arc<Mutex<EmulatorStatus>>,
 }
+
+/// Shortest interval between two warnings about ignored senders.
+const IGNORED_WARNING_INTERVAL: Duration = Duration::from_secs(1);
 
 impl Emulator {
     /// Bind `addr` and emulate `platform` with the parameters of its `[hydraulics]` table.
@@ -166,6 +199,13 @@ impl Emulator {
                 "must lie in (0, 100] ms",
             ));
         }
+        if config.release_host_after.is_some_and(|d| d.is_zero()) {
+            return Err(RigError::config(
+                "emulator.release_host_after",
+                "0 s",
+                "must be positive",
+            ));
+        }
         let socket =
             UdpSocket::bind(addr).map_err(|e| RigError::io("bind the emulator socket", &e))?;
         socket
@@ -182,6 +222,7 @@ impl Emulator {
             velocity: rig.velocity(),
             time: rig.time(),
             host: None,
+            bound_host: None,
         };
         Ok(Emulator {
             socket,
@@ -190,7 +231,10 @@ impl Emulator {
             config,
             counters: EmulatorCounters::default(),
             host: None,
+            bound: None,
             last_frame: None,
+            ignored_warned: None,
+            ignored_since_warning: 0,
             status: Arc::new(Mutex::new(status)),
         })
     }
@@ -297,10 +341,54 @@ impl Emulator {
         }
     }
 
+    /// A warning about an ignored sender: the first at once, then at most one per
+    /// [`IGNORED_WARNING_INTERVAL`] with the number ignored since the last.
+    fn warn_ignored(&mut self, from: SocketAddr, now: Instant, why: &'static str) {
+        self.ignored_since_warning += 1;
+        let due = self
+            .ignored_warned
+            .is_none_or(|t| now.saturating_duration_since(t) >= IGNORED_WARNING_INTERVAL);
+        if due {
+            tracing::warn!(
+                %from,
+                bound = ?self.bound.or(self.config.allowed_peer),
+                ignored = self.ignored_since_warning,
+                foreign_host_total = self.counters.foreign_host,
+                wrong_peer_total = self.counters.wrong_peer,
+                "emulator: ignored datagrams from a sender it does not serve ({why})"
+            );
+            self.ignored_warned = Some(now);
+            self.ignored_since_warning = 0;
+        }
+    }
+
+    /// Release the bound host when [`EmulatorConfig::release_host_after`] allows it.
+    fn release_host_if_due(&mut self, now: Instant) {
+        let (Some(bound), Some(after)) = (self.bound, self.config.release_host_after) else {
+            return;
+        };
+        let silent = self
+            .last_frame
+            .map_or(Duration::MAX, |t| now.saturating_duration_since(t));
+        if silent >= after && !matches!(self.rig.state(), RigState::Engaging | RigState::Engaged) {
+            tracing::warn!(host = %bound, ?silent, state = %self.rig.state(), "emulator: bound host released (silent, base not engaged)");
+            self.bound = None;
+        }
+    }
+
     fn handle_datagram(&mut self, bytes: &[u8], from: SocketAddr, now: Instant) {
         if self.config.allowed_peer.is_some_and(|p| p != from) {
             self.counters.wrong_peer += 1;
+            self.warn_ignored(from, now, "not the allowed peer");
             return;
+        }
+        if self.config.bind_first_host && self.config.allowed_peer.is_none() {
+            self.release_host_if_due(now);
+            if self.bound.is_some_and(|b| b != from) {
+                self.counters.foreign_host += 1;
+                self.warn_ignored(from, now, "another host is bound");
+                return;
+            }
         }
         let frame = match CommandFrame::decode(bytes) {
             Ok(f) => f,
@@ -317,6 +405,12 @@ impl Emulator {
                 return;
             }
         };
+        if self.config.bind_first_host && self.config.allowed_peer.is_none() && self.bound.is_none()
+        {
+            self.bound = Some(from);
+            self.counters.host_bindings += 1;
+            tracing::info!(host = %from, "emulator: bound to host (frames from any other are ignored)");
+        }
         self.counters.frames_ok += 1;
         self.last_frame = Some(now);
         self.host = Some(from);
@@ -385,6 +479,7 @@ impl Emulator {
             velocity: self.rig.velocity(),
             time: self.rig.time(),
             host: self.host,
+            bound_host: self.bound,
         };
     }
 }

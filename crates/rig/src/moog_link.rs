@@ -8,6 +8,7 @@
 //!
 //! | request | base state | frame sent |
 //! |---|---|---|
+//! | any | no answer yet, or found in use (below) | `LENGTH_MODE` + neutral lengths (a probe that moves nothing) |
 //! | `engage()` | not yet Standby/Engaged | `ENGAGE` + neutral lengths |
 //! | `engage()` | Standby (engaging) | `NEW_POSITION` + neutral lengths (hold neutral until ENGAGED) |
 //! | `park()` | not yet Parking/Idle | `PARK` + neutral lengths |
@@ -18,12 +19,25 @@
 //! A request is done once the base reports the state it leads to. The setpoint's velocity
 //! feed-forward is not transmitted (length mode has no field for it).
 //!
+//! # One host per base
+//!
+//! Until the base has answered, the link sends only `LENGTH_MODE` probes (the mode it uses;
+//! they move nothing), whatever was requested: a base is engaged only once its first answer has
+//! shown it free. When that first answer reports the base Standby (engaging), Engaged or
+//! Parking, another host is using it: [`poll`](Actuator::poll) returns
+//! [`RigError::InvalidTransition`] with the request [`TAKE_OVER`] and the state reported, and
+//! from then on the link sends nothing at all ([`send`](Actuator::send) returns the same error).
+//! A base that answers Idle (parked), PowerUp/Disabled/Inhibited or a fault is free to engage.
+//!
 //! # Watchdog
 //!
 //! [`poll`](Actuator::poll) drains the socket without blocking. If no valid response arrived for
-//! longer than [`LinkConfig::feedback_timeout`] (measured from the latest valid response, or from
-//! the first command sent), `poll` returns [`RigError::FeedbackLost`] and the state becomes
-//! [`RigState::Offline`] until a response arrives again. Datagrams from any address other than
+//! longer than [`LinkConfig::feedback_timeout`] after the latest valid one, `poll` returns
+//! [`RigError::FeedbackLost`] and the state becomes [`RigState::Offline`] until a response
+//! arrives again. Before the first response there is no watchdog (there was never feedback to
+//! lose, and only probes were sent): `poll` reports [`RigState::Offline`] and the caller decides
+//! how long to wait ([`LinkCounters::responses_ok`] stays 0; `washout drive` waits up to its
+//! `--engage-timeout-s` and then reports that no base answered). Datagrams from any address other than
 //! the base, of the wrong size or with bad content are ignored and counted ([`LinkCounters`]).
 //!
 //! # Pinning the peer
@@ -45,6 +59,10 @@ use crate::protocol::{
     MachineState, ProtocolError, ResponseFrame,
 };
 use crate::{Actuator, Faults, Feedback, RigError, RigState, Setpoint};
+
+/// The `request` of the [`RigError::InvalidTransition`] a link returns when the base's first
+/// answer shows it in use by another host (see the module documentation).
+pub const TAKE_OVER: &str = "take over a base that another host is using";
 
 /// Settings of a [`MoogLink`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,7 +143,8 @@ pub struct MoogLink {
     pose: Option<Pose>,
     guess: Pose,
     last_rx: Option<Instant>,
-    first_tx: Option<Instant>,
+    /// The state of a base found in use by another host at its first answer.
+    in_use: Option<RigState>,
     counters: LinkCounters,
     fk: FkOptions,
     neutral: [f32; 6],
@@ -177,7 +196,7 @@ impl MoogLink {
             pose: None,
             guess: Pose::NEUTRAL,
             last_rx: None,
-            first_tx: None,
+            in_use: None,
             counters: LinkCounters::default(),
             fk: FkOptions {
                 max_iterations: 30,
@@ -214,6 +233,13 @@ impl MoogLink {
     }
 
     fn frame_for(&mut self, setpoint: &Setpoint) -> CommandFrame {
+        if self.machine_state.is_none() {
+            // Nothing that moves the base before it has answered (and shown itself free).
+            return CommandFrame {
+                command: CommandWord::LengthMode,
+                values: self.neutral,
+            };
+        }
         let s = self.state;
         // Drop requests that are complete (or can no longer complete).
         self.request = match self.request {
@@ -299,10 +325,13 @@ impl Actuator for MoogLink {
     fn send(&mut self, setpoint: &Setpoint) -> Result<(), RigError> {
         setpoint.check_finite()?;
         setpoint.check_range(self.platform.stroke_min, self.platform.stroke_max)?;
-        let bytes = self.frame_for(setpoint).encode();
-        if self.first_tx.is_none() {
-            self.first_tx = Some(Instant::now());
+        if let Some(state) = self.in_use {
+            return Err(RigError::InvalidTransition {
+                request: TAKE_OVER,
+                state,
+            });
         }
+        let bytes = self.frame_for(setpoint).encode();
         match self.socket.send_to(&bytes, self.peer) {
             Ok(_) => self.counters.frames_sent += 1,
             // A full buffer or an unreachable peer: the watchdog reports a lasting failure.
@@ -349,10 +378,26 @@ impl Actuator for MoogLink {
         let now = Instant::now();
         let fresh = latest.is_some();
         if let Some(r) = latest {
+            let first = self.machine_state.is_none();
             self.accept(&r);
             self.last_rx = Some(now);
+            if first
+                && matches!(
+                    self.state,
+                    RigState::Engaging | RigState::Engaged | RigState::Parking
+                )
+            {
+                tracing::error!(peer = %self.peer, state = %self.state, "moog link: the base is already in use by another host; sending it nothing");
+                self.in_use = Some(self.state);
+            }
         }
-        if let Some(since) = self.last_rx.or(self.first_tx) {
+        if let Some(state) = self.in_use {
+            return Err(RigError::InvalidTransition {
+                request: TAKE_OVER,
+                state,
+            });
+        }
+        if let Some(since) = self.last_rx {
             let elapsed = now.saturating_duration_since(since);
             if elapsed > self.config.feedback_timeout {
                 self.counters.feedback_lost += 1;

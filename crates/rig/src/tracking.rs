@@ -30,6 +30,29 @@ use crate::RigError;
 /// Longest lag window, ticks.
 pub const MAX_LAG_TICKS: usize = 1000;
 
+/// Largest plausible [`TrackingConfig::max_error`], as a fraction of the smaller side of the
+/// stroke: a larger tolerance lets a base wander a large part of its stroke unnoticed.
+pub const PLAUSIBLE_ERROR_FRACTION: f64 = 0.25;
+/// Longest plausible [`TrackingConfig::lag`]: motion bases respond within about 0.1-0.3 s; a
+/// longer window widens the band to whatever was commanded that long ago.
+pub const PLAUSIBLE_LAG: Duration = Duration::from_secs(1);
+/// Longest plausible run of samples beyond the error ([`TrackingConfig::max_ticks`] periods):
+/// a base moving away at its flow limit for longer has used much of its stroke.
+pub const PLAUSIBLE_RUN: Duration = Duration::from_secs(1);
+
+/// A tracking setting outside its plausible range ([`TrackingConfig::implausible`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImplausibleSetting {
+    /// Which setting: `max_error`, `lag` or `max_ticks`.
+    pub setting: &'static str,
+    /// Its value (m, ms or ticks, without the unit).
+    pub value: String,
+    /// The plausible range, with its unit.
+    pub range: String,
+    /// Why values beyond it are implausible.
+    pub why: String,
+}
+
 /// Settings of a [`TrackingMonitor`] (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackingConfig {
@@ -51,6 +74,60 @@ impl Default for TrackingConfig {
             lag: Duration::from_millis(150),
             max_ticks: 2,
         }
+    }
+}
+
+impl TrackingConfig {
+    /// The settings outside their plausible range for a base with the stroke
+    /// `[stroke_min, stroke_max]` m driven at period `dt` s: `max_error` within
+    /// [`PLAUSIBLE_ERROR_FRACTION`] of the smaller side of the stroke, `lag` within
+    /// [`PLAUSIBLE_LAG`], `max_ticks` periods within [`PLAUSIBLE_RUN`]. Empty when all are
+    /// plausible. (The hard limits are [`TrackingMonitor::new`]'s.)
+    pub fn implausible(
+        &self,
+        stroke_min: f64,
+        stroke_max: f64,
+        dt: f64,
+    ) -> Vec<ImplausibleSetting> {
+        let mut out = Vec::new();
+        let side = stroke_max.min(-stroke_min);
+        let max_error = PLAUSIBLE_ERROR_FRACTION * side;
+        if self.max_error.is_nan() || self.max_error > max_error {
+            out.push(ImplausibleSetting {
+                setting: "max_error",
+                value: format!("{}", self.max_error),
+                range: format!("(0, {max_error:.4}] m"),
+                why: format!(
+                    "at most {PLAUSIBLE_ERROR_FRACTION} of the smaller side of the stroke, {side} m: a larger tolerance lets the base wander unnoticed"
+                ),
+            });
+        }
+        if self.lag > PLAUSIBLE_LAG {
+            out.push(ImplausibleSetting {
+                setting: "lag",
+                value: format!("{}", self.lag.as_millis()),
+                range: format!("1..={} ms", PLAUSIBLE_LAG.as_millis()),
+                why: "motion bases respond within a few hundred ms; a longer window accepts whatever was commanded that long ago".to_string(),
+            });
+        }
+        let max_ticks = if dt > 0.0 {
+            (PLAUSIBLE_RUN.as_secs_f64() / dt + 1e-9).floor()
+        } else {
+            0.0
+        };
+        if f64::from(self.max_ticks) > max_ticks {
+            out.push(ImplausibleSetting {
+                setting: "max_ticks",
+                value: format!("{}", self.max_ticks),
+                range: format!(
+                    "0..={max_ticks} ticks ({} s at {} Hz)",
+                    PLAUSIBLE_RUN.as_secs_f64(),
+                    1.0 / dt
+                ),
+                why: "a base moving away for longer than that has used much of its stroke before it is stopped".to_string(),
+            });
+        }
+        out
     }
 }
 
@@ -315,5 +392,42 @@ mod tests {
         ] {
             assert!(TrackingMonitor::new(bad, 0.01).is_err(), "{bad:?}");
         }
+    }
+
+    #[test]
+    fn implausible_settings_are_named_with_their_range() {
+        let d = TrackingConfig::default();
+        // The IFV stroke ±0.33 m at 100 Hz: the defaults are plausible.
+        assert!(d.implausible(-0.33, 0.33, 0.01).is_empty());
+        // At the limits: 0.25 · 0.33 m, 1 s of lag, 100 ticks (1 s at 100 Hz).
+        let at = TrackingConfig {
+            max_error: 0.0825,
+            lag: Duration::from_millis(1000),
+            max_ticks: 100,
+        };
+        assert!(at.implausible(-0.33, 0.33, 0.01).is_empty(), "{at:?}");
+        let beyond = TrackingConfig {
+            max_error: 1.0,
+            lag: Duration::from_millis(1001),
+            max_ticks: 4_000_000_000,
+        };
+        let found = beyond.implausible(-0.33, 0.33, 0.01);
+        let names: Vec<&str> = found.iter().map(|i| i.setting).collect();
+        assert_eq!(names, ["max_error", "lag", "max_ticks"]);
+        assert_eq!(found[0].value, "1");
+        assert_eq!(found[0].range, "(0, 0.0825] m");
+        assert_eq!(found[1].range, "1..=1000 ms");
+        assert_eq!(found[2].value, "4000000000");
+        assert_eq!(found[2].range, "0..=100 ticks (1 s at 100 Hz)");
+        // The smaller side of an asymmetric stroke counts; at 50 Hz a second is 50 ticks.
+        let c = TrackingConfig {
+            max_error: 0.03,
+            max_ticks: 51,
+            ..d
+        };
+        let found = c.implausible(-0.1, 0.33, 0.02);
+        assert_eq!(found.len(), 2, "{found:?}");
+        assert_eq!(found[0].range, "(0, 0.0250] m");
+        assert_eq!(found[1].range, "0..=50 ticks (1 s at 50 Hz)");
     }
 }

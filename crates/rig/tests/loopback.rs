@@ -165,7 +165,12 @@ fn engage_follow_a_sine_and_park() {
 #[test]
 fn bad_packets_are_counted_and_ignored() {
     let p = fast_platform();
-    let mut emu = spawn(&p, EmulatorConfig::default(), None);
+    // Frames from any host, so that the rogue's are judged by their content.
+    let any_host = EmulatorConfig {
+        bind_first_host: false,
+        ..EmulatorConfig::default()
+    };
+    let mut emu = spawn(&p, any_host, None);
     let mut link = link_to(emu.addr, &p);
     engage(&mut link);
     let rogue = UdpSocket::bind("127.0.0.1:0").unwrap();
@@ -406,29 +411,47 @@ fn stopped_emulator_is_detected_within_the_timeout() {
 }
 
 #[test]
-fn no_base_at_all_is_feedback_lost() {
+fn no_base_at_all_is_offline_and_only_probed() {
     let p = fast_platform();
+    // A silent "base": it receives the frames and never answers.
     let nobody = UdpSocket::bind("127.0.0.1:0").unwrap();
+    nobody
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
     let addr = nobody.local_addr().unwrap();
-    drop(nobody);
     let cfg = LinkConfig {
         feedback_timeout: Duration::from_millis(50),
         local_addr: Some("127.0.0.1:0".parse().unwrap()),
     };
     let mut link = MoogLink::connect(addr, &p, cfg).unwrap();
-    // Before anything was sent there is no watchdog.
     assert_eq!(link.poll(0.005).unwrap().state, RigState::Offline);
     link.engage().unwrap();
+    // Four times the feedback timeout without an answer: no FeedbackLost (there never was
+    // feedback), the state stays Offline.
     let t0 = Instant::now();
-    let err = loop {
+    let mut sent = 0;
+    while t0.elapsed() < Duration::from_millis(200) {
         link.send(&Setpoint::NEUTRAL).unwrap();
-        if let Err(e) = link.poll(0.005) {
-            break e;
-        }
-        assert!(t0.elapsed() < Duration::from_millis(500));
+        sent += 1;
+        let fb = link.poll(0.005).unwrap();
+        assert_eq!(fb.state, RigState::Offline);
+        assert!(!fb.fresh);
         thread::sleep(TICK);
-    };
-    assert!(matches!(err, RigError::FeedbackLost { .. }), "{err}");
+    }
+    assert_eq!(link.counters().responses_ok, 0);
+    assert_eq!(link.counters().feedback_lost, 0);
+    // What the base received: LENGTH_MODE probes only, never ENGAGE nor a position.
+    let mut buf = [0u8; 64];
+    let mut words = Vec::new();
+    while let Ok((n, _)) = nobody.recv_from(&mut buf) {
+        words.push(CommandFrame::decode(&buf[..n]).unwrap().command);
+        assert!(words.len() <= sent);
+    }
+    assert_eq!(words.len(), sent, "every send is one frame");
+    assert!(
+        words.iter().all(|w| *w == CommandWord::LengthMode),
+        "{words:?}"
+    );
     // Setpoints the base must not receive are refused before sending.
     let before = link.counters().frames_sent;
     let bad = Setpoint::hold(Vector6::repeat(1.0));
@@ -439,9 +462,65 @@ fn no_base_at_all_is_feedback_lost() {
     assert_eq!(link.counters().frames_sent, before);
 }
 
-/// A fake base that answers every other frame, and a foreign sender answering too: the link
-/// counts the lost responses and the foreign datagrams, and a PARK requested after a failure is
-/// repeated (`park_confirmed`) until the base reports parking, though every other PARK is lost.
+/// A base whose first answer shows it engaged (another host drives it) is refused: the link
+/// reports it and sends nothing more; a base that answers Idle is engaged as usual.
+#[test]
+fn a_base_found_engaged_is_refused_and_sent_nothing_more() {
+    let p = fast_platform();
+    for (reported, refused) in [
+        (MachineState::Engaged, true),
+        (MachineState::Standby, true),
+        (MachineState::Parking, true),
+        (MachineState::Idle, false),
+    ] {
+        let base = UdpSocket::bind("127.0.0.1:0").unwrap();
+        base.set_read_timeout(Some(Duration::from_millis(200)))
+            .unwrap();
+        let mut link = link_to(base.local_addr().unwrap(), &p);
+        link.engage().unwrap();
+        link.send(&Setpoint::NEUTRAL).unwrap();
+        let mut buf = [0u8; 64];
+        let (n, host) = base.recv_from(&mut buf).unwrap();
+        assert_eq!(
+            CommandFrame::decode(&buf[..n]).unwrap().command,
+            CommandWord::LengthMode
+        );
+        let answer = ResponseFrame {
+            faults: Faults::NONE,
+            discrete_io: 0,
+            state: reported,
+            values: washout_rig::protocol::lengths_from_displacements(&p, &Vector6::zeros()),
+        };
+        base.send_to(&answer.encode(), host).unwrap();
+        thread::sleep(Duration::from_millis(20));
+        let polled = link.poll(0.005);
+        if refused {
+            let e = polled.unwrap_err();
+            assert!(
+                matches!(e, RigError::InvalidTransition { request: washout_rig::moog_link::TAKE_OVER, state } if state == reported.rig_state()),
+                "{reported:?}: {e}"
+            );
+            assert!(e.to_string().contains("another host"), "{e}");
+            let before = link.counters().frames_sent;
+            assert!(link.send(&Setpoint::NEUTRAL).is_err());
+            let _ = link.park();
+            assert!(link.send(&Setpoint::NEUTRAL).is_err());
+            assert_eq!(link.counters().frames_sent, before, "nothing more sent");
+            base.set_read_timeout(Some(Duration::from_millis(50)))
+                .unwrap();
+            assert!(base.recv_from(&mut buf).is_err(), "{reported:?}: a frame");
+        } else {
+            assert_eq!(polled.unwrap().state, RigState::Parked);
+            link.send(&Setpoint::NEUTRAL).unwrap();
+            let (n, _) = base.recv_from(&mut buf).unwrap();
+            assert_eq!(
+                CommandFrame::decode(&buf[..n]).unwrap().command,
+                CommandWord::Engage
+            );
+        }
+    }
+}
+
 #[test]
 fn lost_and_foreign_datagrams_are_counted_and_park_is_repeated() {
     let platform = Platform::default_ifv();
@@ -465,13 +544,24 @@ fn lost_and_foreign_datagrams_are_counted_and_park_is_repeated() {
         link.send(&Setpoint::NEUTRAL).unwrap();
         let (n, host) = base.recv_from(&mut buf).unwrap();
         assert_eq!(n, 32);
+        // The first answer shows the base free (Idle): a base found engaged would be refused.
+        let state = if k == 0 {
+            MachineState::Idle
+        } else {
+            MachineState::Engaged
+        };
         if k % 2 == 0 {
-            base.send_to(&answer(MachineState::Engaged), host).unwrap();
+            base.send_to(&answer(state), host).unwrap();
         }
-        foreign.send_to(&answer(MachineState::Idle), to).unwrap();
+        foreign.send_to(&answer(MachineState::Fault1), to).unwrap();
         thread::sleep(Duration::from_millis(3));
         let fb = link.poll(0.01).unwrap();
-        assert_eq!(fb.state, RigState::Engaged, "foreign responses are ignored");
+        let expected = if k < 2 {
+            RigState::Parked
+        } else {
+            RigState::Engaged
+        };
+        assert_eq!(fb.state, expected, "foreign responses are ignored");
     }
     let c = link.counters();
     assert_eq!((c.frames_sent, c.responses_ok), (10, 5), "{c:?}");
