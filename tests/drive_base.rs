@@ -310,8 +310,20 @@ fn a_base_found_engaged_is_refused_before_engage_and_the_first_drive_is_unaffect
         )),
         "{err}"
     );
-    // One probe, one answer: nothing more was sent.
-    assert!(out.contains("link: frames sent 1 · responses 1"), "{out}");
+    // Refused at its first answer: a probe per tick until then (usually one or two), nothing
+    // after it.
+    assert!(took < Duration::from_secs(1), "refused after {took:?}");
+    let link = out
+        .lines()
+        .find_map(|l| l.strip_prefix("link: frames sent "))
+        .unwrap_or_else(|| panic!("no link line in\n{out}"));
+    let (sent, rest) = link.split_once(" · responses ").unwrap();
+    let sent: u64 = sent.parse().unwrap();
+    let answered: u64 = rest.split(' ').next().unwrap().parse().unwrap();
+    assert!(
+        answered >= 1 && sent <= answered + 3,
+        "sent {sent}, answered {answered}: {link}"
+    );
     let (status, _, out, err) = first.finish(Duration::from_secs(30));
     completed_normally(status, &out, &err);
     let (counters, _) = emu.terminate();
