@@ -11,8 +11,11 @@
 //!   read `/events` get at most 8 streams at once, the rest `503`; beside them the trickling
 //!   connections and 80 connections that send nothing (more than the 64 the console lets wait:
 //!   the oldest are closed early); the operator's commands are still answered within 1 s.
+mod common;
+
+use common::free_tcp_port;
 use std::io::{BufRead, BufReader, ErrorKind, Read, Write};
-use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::net::{SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
@@ -21,6 +24,14 @@ use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
 const EXE: &str = env!("CARGO_BIN_EXE_washout");
+
+fn tmp(name: &str) -> PathBuf {
+    common::tmp("console_lock", name)
+}
+
+fn fast_platform_file(test: &str) -> PathBuf {
+    common::fast_platform_file(tmp(&format!("{test}-platform.toml")))
+}
 const TOKEN: &str = "operator-token-0123456789";
 /// The console's whole-request deadline (`REQUEST_DEADLINE`, README).
 const DEADLINE: Duration = Duration::from_secs(2);
@@ -30,35 +41,6 @@ const MAX_STREAMS: usize = 8;
 const ANSWER_LIMIT: Duration = Duration::from_secs(1);
 /// Every loop of every thread in these tests ends by this time after its start.
 const HARD_LIMIT: Duration = Duration::from_secs(40);
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("console_lock");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(format!("{}-{name}", std::process::id()))
-}
-
-/// The default platform file with a fast engage (0.5 s), written to a temporary file.
-fn fast_platform_file(test: &str) -> PathBuf {
-    let mut out = String::new();
-    for line in washout_kinematics::DEFAULT_PLATFORM_TOML.lines() {
-        out.push_str(line);
-        out.push('\n');
-        if line.trim() == "[hydraulics]" {
-            out.push_str("engage_time_s = 0.5\npark_displacement = -0.05\n");
-        }
-    }
-    assert!(out.contains("engage_time_s = 0.5"), "no [hydraulics] table");
-    let path = tmp(&format!("{test}-platform.toml"));
-    std::fs::write(&path, out).unwrap();
-    path
-}
-
-fn free_tcp_port() -> SocketAddr {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-}
 
 /// A drive child with its stderr lines forwarded to a channel.
 struct DriveProc {

@@ -12,7 +12,10 @@
 //!   feedback-lost error after 200 ms.
 //! * Implausible platform values and safety options are refused with the value, the plausible
 //!   range and the override, and accepted with a warning when overridden.
-use std::io::{BufRead, BufReader, Read};
+mod common;
+
+use common::{read_all, wait_timeout};
+use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
@@ -23,46 +26,15 @@ use std::time::{Duration, Instant};
 const EXE: &str = env!("CARGO_BIN_EXE_washout");
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("drive_base");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(format!("{}-{name}", std::process::id()))
+    common::tmp("drive_base", name)
 }
 
-/// The default platform file with a fast engage, with `edit` applied, written to a file.
 fn platform_file(test: &str, edit: impl Fn(String) -> String) -> PathBuf {
-    let mut out = String::new();
-    for line in washout_kinematics::DEFAULT_PLATFORM_TOML.lines() {
-        out.push_str(line);
-        out.push('\n');
-        if line.trim() == "[hydraulics]" {
-            out.push_str("engage_time_s = 0.5\npark_displacement = -0.05\n");
-        }
-    }
-    assert!(out.contains("engage_time_s = 0.5"));
-    let path = tmp(&format!("{test}-platform.toml"));
-    std::fs::write(&path, edit(out)).unwrap();
-    path
+    common::platform_file(tmp(&format!("{test}-platform.toml")), edit)
 }
 
 fn fast_platform_file(test: &str) -> PathBuf {
     platform_file(test, |t| t)
-}
-
-fn read_all<R: Read>(mut r: R) -> String {
-    let mut s = String::new();
-    let _ = r.read_to_string(&mut s);
-    s
-}
-
-fn wait_timeout(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
-    let end = Instant::now() + limit;
-    while Instant::now() < end {
-        if let Some(s) = child.try_wait().unwrap() {
-            return Some(s);
-        }
-        thread::sleep(Duration::from_millis(2));
-    }
-    None
 }
 
 /// The value of a `key value` line.

@@ -14,11 +14,14 @@
 //!
 //! The platform is the default IFV base with a fast engage (0.5 s) and a park position 5 cm
 //! below neutral, to keep the tests short.
+mod common;
+
+use common::{free_tcp_port, read_all, wait_timeout};
 use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
+use std::net::{SocketAddr, TcpStream, UdpSocket};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdout, Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
@@ -29,29 +32,11 @@ use washout_rig::protocol::{lengths_from_displacements, CommandFrame, CommandWor
 const EXE: &str = env!("CARGO_BIN_EXE_washout");
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("drive_e2e");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(format!("{}-{name}", std::process::id()))
+    common::tmp("drive_e2e", name)
 }
 
-/// The default platform file with a fast engage, written to a temporary file.
 fn fast_platform_file(test: &str) -> PathBuf {
-    let text = washout_kinematics::DEFAULT_PLATFORM_TOML;
-    assert!(
-        text.trim_end().lines().any(|l| l.trim() == "[hydraulics]"),
-        "the default platform file has a [hydraulics] table"
-    );
-    let mut out = String::new();
-    for line in text.lines() {
-        out.push_str(line);
-        out.push('\n');
-        if line.trim() == "[hydraulics]" {
-            out.push_str("engage_time_s = 0.5\npark_displacement = -0.05\n");
-        }
-    }
-    let path = tmp(&format!("{test}-platform.toml"));
-    std::fs::write(&path, out).unwrap();
-    path
+    common::fast_platform_file(tmp(&format!("{test}-platform.toml")))
 }
 
 struct Emu {
@@ -111,23 +96,6 @@ impl Drop for Emu {
     }
 }
 
-fn read_all(mut r: BufReader<ChildStdout>) -> String {
-    let mut s = String::new();
-    let _ = r.read_to_string(&mut s);
-    s
-}
-
-fn wait_timeout(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
-    let end = Instant::now() + limit;
-    while Instant::now() < end {
-        if let Some(s) = child.try_wait().unwrap() {
-            return Some(s);
-        }
-        thread::sleep(Duration::from_millis(2));
-    }
-    None
-}
-
 /// The value of a `key value` line.
 fn counter(out: &str, key: &str) -> f64 {
     out.lines()
@@ -136,13 +104,6 @@ fn counter(out: &str, key: &str) -> f64 {
         .trim()
         .parse()
         .unwrap_or_else(|_| panic!("`{key}` is not a number in\n{out}"))
-}
-
-fn free_tcp_port() -> SocketAddr {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
 }
 
 /// A drive child with its stderr lines forwarded to a channel (and kept).

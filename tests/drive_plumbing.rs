@@ -9,10 +9,13 @@
 //!
 //! The platform is the default IFV base with a fast engage (0.5 s) and a park position 5 cm
 //! below neutral, to keep the tests short.
+mod common;
+
+use common::{free_tcp_port, wait_timeout};
 use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::net::TcpStream;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::thread;
 use std::time::{Duration, Instant};
 
@@ -21,39 +24,11 @@ use washout::drive::summary::DriveSummary;
 const EXE: &str = env!("CARGO_BIN_EXE_washout");
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("drive_plumbing");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(format!("{}-{name}", std::process::id()))
+    common::tmp("drive_plumbing", name)
 }
 
-/// The default platform file with a fast engage, written to a temporary file.
 fn fast_platform_file(test: &str) -> PathBuf {
-    let text = washout_kinematics::DEFAULT_PLATFORM_TOML;
-    let mut out = String::new();
-    let mut found = false;
-    for line in text.lines() {
-        out.push_str(line);
-        out.push('\n');
-        if line.trim() == "[hydraulics]" {
-            found = true;
-            out.push_str("engage_time_s = 0.5\npark_displacement = -0.05\n");
-        }
-    }
-    assert!(found, "the default platform file has a [hydraulics] table");
-    let path = tmp(&format!("{test}-platform.toml"));
-    std::fs::write(&path, out).unwrap();
-    path
-}
-
-fn wait_timeout(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
-    let end = Instant::now() + limit;
-    while Instant::now() < end {
-        if let Some(s) = child.try_wait().unwrap() {
-            return Some(s);
-        }
-        thread::sleep(Duration::from_millis(2));
-    }
-    None
+    common::fast_platform_file(tmp(&format!("{test}-platform.toml")))
 }
 
 /// Single-quoted for `sh`.
@@ -331,13 +306,6 @@ fn a_killed_drive_loses_at_most_0_2_s_of_its_recording() {
             "killed at {ms} ms: {lost:.3} s of the recording lost ({rows} rows)"
         );
     }
-}
-
-fn free_tcp_port() -> SocketAddr {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
 }
 
 /// A supervising script's pattern: 60 rounds of connect, `status`, read the answer, close and

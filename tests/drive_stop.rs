@@ -7,8 +7,11 @@
 //! emergency stop `estop` is faster than that (the piston limits alone) and parks.
 //!
 //! Real time: each drive takes about 9 s; the drives run side by side.
+mod common;
+
+use common::free_tcp_port;
 use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::net::{SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::thread;
@@ -17,23 +20,14 @@ use std::time::{Duration, Instant};
 use washout_kinematics::{FkOptions, Platform, Pose};
 
 const EXE: &str = env!("CARGO_BIN_EXE_washout");
-const DT: f64 = 0.01;
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("drive_stop");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(format!("{}-{name}", std::process::id()))
+    common::tmp("drive_stop", name)
 }
+const DT: f64 = 0.01;
 
 fn scenario() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/scenarios/accel-step.toml")
-}
-
-fn free_tcp_port() -> SocketAddr {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -397,6 +397,20 @@ pub fn tolerated_false_rate(config: &CueingConfig) -> f64 {
 mod tests {
     use super::*;
 
+    /// A classical pipeline at tick `dt`, started at rest.
+    fn started_classical(platform: &Platform, config: &CueingConfig, dt: f64) -> Pipeline {
+        let mut p = Pipeline::new(
+            platform,
+            config,
+            Mode::Classical,
+            dt,
+            SupervisorConfig::default(),
+        )
+        .unwrap();
+        p.start(&VehicleMotion::at_rest()).unwrap();
+        p
+    }
+
     /// A sustained surge step: the classical washout's tilt coordination tilts the platform at
     /// its rate limit while the vehicle does not rotate, so the command's false rotation rate
     /// is the tilt rate, the configured `tilt_rate_limit_deg_s` (3 deg/s), and no more.
@@ -406,16 +420,8 @@ mod tests {
         let config = CueingConfig::baseline();
         let limit = config.classical.tilt_rate_limit_deg_s;
         let dt = 0.01;
-        let mut p = Pipeline::new(
-            &platform,
-            &config,
-            Mode::Classical,
-            dt,
-            SupervisorConfig::default(),
-        )
-        .unwrap();
+        let mut p = started_classical(&platform, &config, dt);
         let rest = VehicleMotion::at_rest();
-        p.start(&rest).unwrap();
         let mut braking = rest;
         braking.specific_force.x = -3.0;
         let mut largest = 0.0f64;
@@ -451,16 +457,8 @@ mod tests {
         );
         let config = CueingConfig::load(std::path::Path::new(path)).unwrap();
         let dt = 0.01;
-        let mut p = Pipeline::new(
-            &platform,
-            &config,
-            Mode::Classical,
-            dt,
-            SupervisorConfig::default(),
-        )
-        .unwrap();
+        let mut p = started_classical(&platform, &config, dt);
         let rest = VehicleMotion::at_rest();
-        p.start(&rest).unwrap();
         let mut hard = rest;
         hard.specific_force.x = -3.0;
         let mut far = 0.0f64;
