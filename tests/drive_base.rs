@@ -14,16 +14,12 @@
 //!   range and the override, and accepted with a warning when overridden.
 mod common;
 
-use common::{read_all, wait_timeout};
-use std::io::{BufRead, BufReader};
-use std::net::{SocketAddr, UdpSocket};
+use common::{counter, DriveProc, Emu, EXE};
+use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdout, Command, Stdio};
-use std::sync::mpsc;
-use std::thread::{self, JoinHandle};
-use std::time::{Duration, Instant};
-
-const EXE: &str = env!("CARGO_BIN_EXE_washout");
+use std::process::Command;
+use std::thread::{self};
+use std::time::Duration;
 
 fn tmp(name: &str) -> PathBuf {
     common::tmp("drive_base", name)
@@ -35,170 +31,6 @@ fn platform_file(test: &str, edit: impl Fn(String) -> String) -> PathBuf {
 
 fn fast_platform_file(test: &str) -> PathBuf {
     platform_file(test, |t| t)
-}
-
-/// The value of a `key value` line.
-fn counter(out: &str, key: &str) -> f64 {
-    out.lines()
-        .find_map(|l| l.strip_prefix(key).and_then(|v| v.strip_prefix(' ')))
-        .unwrap_or_else(|| panic!("no `{key}` in\n{out}"))
-        .trim()
-        .parse()
-        .unwrap_or_else(|_| panic!("`{key}` is not a number in\n{out}"))
-}
-
-/// `washout rig-emulator` on an ephemeral loopback port; its stdout (counters) and stderr
-/// (warnings) are collected.
-struct Emu {
-    child: Child,
-    addr: SocketAddr,
-    rest: Option<JoinHandle<String>>,
-    err: Option<JoinHandle<String>>,
-}
-
-impl Emu {
-    fn start(platform: &Path, extra: &[&str]) -> Emu {
-        let mut child = Command::new(EXE)
-            .args(["rig-emulator", "--listen", "127.0.0.1:0", "--platform"])
-            .arg(platform)
-            .args(extra)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut out = BufReader::new(child.stdout.take().unwrap());
-        let err = child.stderr.take().unwrap();
-        let err = Some(thread::spawn(move || read_all(err)));
-        let mut first = String::new();
-        out.read_line(&mut first).unwrap();
-        let addr = first
-            .trim()
-            .strip_prefix("listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {first:?}"))
-            .parse()
-            .unwrap();
-        let rest = Some(thread::spawn(move || {
-            read_all::<BufReader<ChildStdout>>(out)
-        }));
-        Emu {
-            child,
-            addr,
-            rest,
-            err,
-        }
-    }
-
-    /// SIGTERM by pid; the counters it prints and its log.
-    fn terminate(&mut self) -> (String, String) {
-        let pid = self.child.id().to_string();
-        let ok = Command::new("kill")
-            .args(["-TERM", &pid])
-            .status()
-            .unwrap()
-            .success();
-        assert!(ok, "kill -TERM {pid}");
-        let status =
-            wait_timeout(&mut self.child, Duration::from_secs(10)).expect("emulator exits");
-        assert!(status.success(), "emulator: {status}");
-        let out = self.rest.take().unwrap().join().unwrap();
-        let err = self.err.take().unwrap().join().unwrap();
-        (out, err)
-    }
-}
-
-impl Drop for Emu {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// A drive child with its stderr lines forwarded to a channel (and kept).
-struct DriveProc {
-    child: Child,
-    lines: mpsc::Receiver<String>,
-    stderr: Vec<String>,
-    stdout: Option<JoinHandle<String>>,
-    started: Instant,
-}
-
-impl DriveProc {
-    fn start(args: &[&str], platform: &Path) -> DriveProc {
-        let started = Instant::now();
-        let mut child = Command::new(EXE)
-            .arg("drive")
-            .args(args)
-            .arg("--platform")
-            .arg(platform)
-            .env("RUST_LOG", "info")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let err = child.stderr.take().unwrap();
-        let (tx, lines) = mpsc::channel();
-        thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let out = child.stdout.take().unwrap();
-        let stdout = Some(thread::spawn(move || read_all(out)));
-        DriveProc {
-            child,
-            lines,
-            stderr: Vec::new(),
-            stdout,
-            started,
-        }
-    }
-
-    /// Wait for a stderr line containing `text`.
-    fn wait_for(&mut self, text: &str, limit: Duration) {
-        let end = Instant::now() + limit;
-        while let Some(left) = end.checked_duration_since(Instant::now()) {
-            match self.lines.recv_timeout(left) {
-                Ok(l) => {
-                    let hit = l.contains(text);
-                    self.stderr.push(l);
-                    if hit {
-                        return;
-                    }
-                }
-                Err(_) => break,
-            }
-        }
-        panic!(
-            "no `{text}` on the drive's stderr within {limit:?}:\n{}",
-            self.stderr.join("\n")
-        );
-    }
-
-    /// Wait for the exit: status, time since the start, stdout, stderr.
-    fn finish(&mut self, limit: Duration) -> (std::process::ExitStatus, Duration, String, String) {
-        let status = wait_timeout(&mut self.child, limit).unwrap_or_else(|| {
-            panic!(
-                "the drive did not exit within {limit:?}:\n{}",
-                self.stderr.join("\n")
-            )
-        });
-        let took = self.started.elapsed();
-        let out = self.stdout.take().unwrap().join().unwrap();
-        while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
-            self.stderr.push(l);
-        }
-        (status, took, out, self.stderr.join("\n"))
-    }
-}
-
-impl Drop for DriveProc {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
 }
 
 /// The first drive ended as it should: exit 0, parked, no fault of any kind.

@@ -16,7 +16,7 @@
 //! below neutral, to keep the tests short.
 mod common;
 
-use common::{free_tcp_port, read_all, wait_timeout};
+use common::{counter, free_tcp_port, wait_timeout, DriveProc, Emu, EXE};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream, UdpSocket};
 use std::os::unix::process::CommandExt;
@@ -29,158 +29,12 @@ use std::time::{Duration, Instant};
 use washout_kinematics::Platform;
 use washout_rig::protocol::{lengths_from_displacements, CommandFrame, CommandWord, ResponseFrame};
 
-const EXE: &str = env!("CARGO_BIN_EXE_washout");
-
 fn tmp(name: &str) -> PathBuf {
     common::tmp("drive_e2e", name)
 }
 
 fn fast_platform_file(test: &str) -> PathBuf {
     common::fast_platform_file(tmp(&format!("{test}-platform.toml")))
-}
-
-struct Emu {
-    child: Child,
-    addr: SocketAddr,
-    rest: Option<JoinHandle<String>>,
-}
-
-impl Emu {
-    fn start(platform: &Path, extra: &[&str]) -> Emu {
-        let mut child = Command::new(EXE)
-            .args(["rig-emulator", "--listen", "127.0.0.1:0", "--platform"])
-            .arg(platform)
-            .args(extra)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut out = BufReader::new(child.stdout.take().unwrap());
-        let mut first = String::new();
-        out.read_line(&mut first).unwrap();
-        let addr = first
-            .trim()
-            .strip_prefix("listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {first:?}"))
-            .parse()
-            .unwrap();
-        let rest = thread::spawn(move || read_all(out));
-        Emu {
-            child,
-            addr,
-            rest: Some(rest),
-        }
-    }
-
-    /// SIGTERM by pid, then the counters it prints.
-    fn terminate(&mut self) -> (bool, String) {
-        let pid = self.child.id().to_string();
-        let ok = Command::new("kill")
-            .args(["-TERM", &pid])
-            .status()
-            .unwrap()
-            .success();
-        assert!(ok, "kill -TERM {pid}");
-        let status =
-            wait_timeout(&mut self.child, Duration::from_secs(10)).expect("emulator exits");
-        let out = self.rest.take().unwrap().join().unwrap();
-        (status.success(), out)
-    }
-}
-
-impl Drop for Emu {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// The value of a `key value` line.
-fn counter(out: &str, key: &str) -> f64 {
-    out.lines()
-        .find_map(|l| l.strip_prefix(key).and_then(|v| v.strip_prefix(' ')))
-        .unwrap_or_else(|| panic!("no `{key}` in\n{out}"))
-        .trim()
-        .parse()
-        .unwrap_or_else(|_| panic!("`{key}` is not a number in\n{out}"))
-}
-
-/// A drive child with its stderr lines forwarded to a channel (and kept).
-struct DriveProc {
-    child: Child,
-    lines: mpsc::Receiver<String>,
-    stderr: Vec<String>,
-    stdout: Option<JoinHandle<String>>,
-}
-
-impl DriveProc {
-    fn start(args: &[&str], platform: &Path) -> DriveProc {
-        let mut child = Command::new(EXE)
-            .arg("drive")
-            .args(args)
-            .arg("--platform")
-            .arg(platform)
-            .env("RUST_LOG", "info")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let err = child.stderr.take().unwrap();
-        let (tx, lines) = mpsc::channel();
-        thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let out = BufReader::new(child.stdout.take().unwrap());
-        let stdout = Some(thread::spawn(move || read_all(out)));
-        DriveProc {
-            child,
-            lines,
-            stderr: Vec::new(),
-            stdout,
-        }
-    }
-
-    /// Wait for a stderr line containing `text`.
-    fn wait_for(&mut self, text: &str, limit: Duration) {
-        let end = Instant::now() + limit;
-        while let Some(left) = end.checked_duration_since(Instant::now()) {
-            match self.lines.recv_timeout(left) {
-                Ok(l) => {
-                    let hit = l.contains(text);
-                    self.stderr.push(l);
-                    if hit {
-                        return;
-                    }
-                }
-                Err(_) => break,
-            }
-        }
-        panic!(
-            "no `{text}` on the drive's stderr within {limit:?}:\n{}",
-            self.stderr.join("\n")
-        );
-    }
-
-    fn finish(&mut self, limit: Duration) -> (std::process::ExitStatus, String, String) {
-        let status = wait_timeout(&mut self.child, limit).expect("the drive exits");
-        let out = self.stdout.take().unwrap().join().unwrap();
-        while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
-            self.stderr.push(l);
-        }
-        (status, out, self.stderr.join("\n"))
-    }
-}
-
-impl Drop for DriveProc {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
 }
 
 /// One control command over a fresh line, one answer line.
@@ -238,15 +92,15 @@ fn drive_follows_and_switches_mode_over_the_link() {
     drop(reader);
     drop(stream);
 
-    let (status, out, err) = drive.finish(Duration::from_secs(40));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(40));
     println!("{out}");
     assert!(status.success(), "drive failed: {status}\n{err}");
     assert!(out.contains("final mode mpc · mode switches 1"), "{out}");
     assert!(err.contains("cueing switched (bumpless)"), "{err}");
 
-    let (ok, counters) = emu.terminate();
+    let (counters, _) = emu.terminate();
     println!("{counters}");
-    assert!(ok, "the emulator exits 0 on SIGTERM");
+    // (Emu::terminate asserts that the emulator exits 0 on SIGTERM.)
     assert!(counter(&counters, "frames_ok") > 1000.0);
     assert_eq!(counter(&counters, "ignored"), 0.0);
     assert_eq!(counter(&counters, "range_faults"), 0.0);
@@ -343,7 +197,7 @@ fn drive_stops_when_the_base_dies() {
     let killed = Instant::now();
     let status = wait_timeout(&mut drive.child, Duration::from_secs(10)).expect("the drive exits");
     let latency = killed.elapsed();
-    let (_, out, err) = drive.finish(Duration::from_secs(1));
+    let (_, _, out, err) = drive.finish(Duration::from_secs(1));
     println!("drive exited {latency:?} after the emulator was killed ({status})\n{out}");
     assert!(!status.success(), "the drive must fail: {status}");
     assert!(
@@ -409,8 +263,7 @@ fn emulator_cli_ignores_bad_datagrams() {
         "the stranger got an answer"
     );
 
-    let (ok, counters) = emu.terminate();
-    assert!(ok);
+    let (counters, _) = emu.terminate();
     assert_eq!(counter(&counters, "wrong_size"), 2.0, "{counters}");
     assert_eq!(counter(&counters, "non_finite"), 1.0, "{counters}");
     assert_eq!(counter(&counters, "wrong_peer"), 1.0, "{counters}");
@@ -449,7 +302,7 @@ fn drive_stops_on_a_base_fault() {
         &platform_file,
     );
     let status = wait_timeout(&mut drive.child, Duration::from_secs(25)).expect("the drive exits");
-    let (_, out, err) = drive.finish(Duration::from_secs(1));
+    let (_, _, out, err) = drive.finish(Duration::from_secs(1));
     println!("{out}");
     assert!(
         !status.success(),
@@ -502,7 +355,7 @@ fn drive_takes_live_udp_input() {
         }
         thread::sleep(Duration::from_millis(10));
     }
-    let (status, out, err) = drive.finish(Duration::from_secs(20));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(20));
     assert!(status.success(), "{status}\n{err}");
     let line = out
         .lines()
@@ -683,15 +536,14 @@ fn drive_parks_and_engages_again_on_the_control_port() {
     assert_eq!(control(&mut stream, &mut reader, "quit"), "ok quitting");
     drop(reader);
     drop(stream);
-    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(30));
     println!("{out}");
     assert!(status.success(), "drive failed: {status}\n{err}");
     assert!(
         err.contains("park requested") && err.contains("engage requested"),
         "{err}"
     );
-    let (ok, counters) = emu.terminate();
-    assert!(ok, "{counters}");
+    let (counters, _) = emu.terminate();
     assert!(counters.contains("state parked"), "{counters}");
     assert_eq!(counter(&counters, "range_faults"), 0.0);
 }
@@ -754,15 +606,14 @@ fn control_flood_and_idle_client_leave_the_loop_alone() {
     BufReader::new(idle).read_line(&mut line).unwrap();
     assert_eq!(line, "err busy: another client is connected\n");
     let (sent, flood) = writer.join().unwrap();
-    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(30));
     drop(flood);
     println!("flood client wrote {sent} bytes\n{out}");
     assert!(status.success(), "drive failed: {status}\n{err}");
     let max_us = max_lateness_us(&out);
     assert!(max_us < 50_000.0, "a tick {max_us} µs late:\n{out}");
     assert!(out.contains("refused busy 1"), "{out}");
-    let (ok, counters) = emu.terminate();
-    assert!(ok);
+    let (counters, _) = emu.terminate();
     assert_eq!(counter(&counters, "watchdog_trips"), 0.0, "{counters}");
     assert!(counters.contains("state parked"), "{counters}");
 }
@@ -806,7 +657,7 @@ fn a_foreign_position_frame_is_detected_and_the_drive_parks() {
     let detected = started.elapsed();
     let _ = stop_tx.send(());
     let frames = sender.join().unwrap();
-    let (status, out, err) = drive.finish(Duration::from_secs(5));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(5));
     println!("detected {detected:?} after the first of {frames} foreign frames\n{out}");
     assert!(!status.success(), "the drive must fail: {status}");
     assert!(
@@ -816,7 +667,7 @@ fn a_foreign_position_frame_is_detected_and_the_drive_parks() {
     assert!(detected < Duration::from_millis(100), "{detected:?}");
     // The drive asked for a park and the base took it.
     thread::sleep(Duration::from_millis(100));
-    let (_, counters) = emu.terminate();
+    let (counters, _) = emu.terminate();
     assert!(
         counters.contains("state parking") || counters.contains("state parked"),
         "{counters}"
@@ -846,10 +697,10 @@ fn a_pinned_link_is_not_parked_by_a_foreign_port() {
         evil.send_to(&park, emu.addr).unwrap();
         thread::sleep(Duration::from_millis(2));
     }
-    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(30));
     println!("{out}");
     assert!(status.success(), "drive failed: {status}\n{err}");
-    let (_, counters) = emu.terminate();
+    let (counters, _) = emu.terminate();
     assert_eq!(counter(&counters, "wrong_peer"), 50.0, "{counters}");
     assert!(counters.contains("state parked"), "{counters}");
 }
@@ -1311,7 +1162,7 @@ fn operator_console_in_a_headless_browser() {
     let (code, _) = http(wd, "DELETE", &format!("/session/{}", b.session), &[], "");
     assert_eq!(code, 200, "session closed");
     assert_eq!(control(&mut stream, &mut reader, "quit"), "ok quitting");
-    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(30));
     println!("{out}");
     assert!(status.success(), "drive failed: {status}\n{err}");
     assert!(out.contains("console: connections"), "{out}");
@@ -1505,7 +1356,7 @@ fn a_stalled_console_client_drops_frames_not_ticks() {
             })
         })
         .collect();
-    let (status, out, err) = drive.finish(Duration::from_secs(40));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(40));
     drop(stalled);
     println!("{out}");
     assert!(status.success(), "drive failed: {status}\n{err}");
@@ -1719,7 +1570,7 @@ fn send_once(format: &str, mode: &str, preview: bool, attempt: usize) -> (f64, f
         "{}",
         String::from_utf8_lossy(&sent.stderr)
     );
-    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(30));
     assert!(status.success(), "{status}\n{err}");
     let off_dir = tmp(&format!("{name}-offline"));
     let mut run = Command::new(EXE);
