@@ -563,8 +563,10 @@ fn reset_is_bumpless() {
         },
         // Roll rate 0.1 rad/s is beyond the 3 deg/s tilt limit: the excess goes to the
         // rotational channel. The body rates lie inside the false-rotation band of `v` (as the
-        // MPC leaves them): w_x = 0.1 + sin(0.06) 0.03 = 0.1018 <= 0.05 + 3 deg/s.
-        velocity: Vector6::new(0.1, -0.05, 0.02, 0.1, -0.02, 0.03),
+        // MPC leaves them), roll and pitch combined: w_x = 0.1 + sin(0.06) 0.03 = 0.1018 (0.0518
+        // beyond the vehicle's 0.05), w_y = cos(0.04) (-0.005) + sin(0.04) cos(0.06) 0.03 =
+        // -0.0038, hypot(0.0518, 0.0038) = 0.0519 <= 3 deg/s = 0.0524.
+        velocity: Vector6::new(0.1, -0.05, 0.02, 0.1, -0.005, 0.03),
         acceleration: Vector6::new(0.5, 0.0, -0.2, 0.0, 0.1, 0.0),
     };
     let v = vehicle([1.0, -0.5, 0.3], [0.05, 0.0, -0.1]);
@@ -825,9 +827,9 @@ fn the_whole_config_is_validated_whichever_mode_runs() {
 
 /// After a bumpless switch from a platform that yaws and is pitched (as the MPC leaves it),
 /// the classical tilt at its rate limit must keep the *body* rates within the tilt-rate
-/// threshold: `w_x = roll' - sin(pitch) yaw'` (hand-worked, [`Pose::body_rate_matrix`]). Without
-/// the coupling taken off the limit, roll' = 3 deg/s with pitch 4 deg and yaw' = -1 deg/s gives
-/// w_x = 3.07 deg/s.
+/// threshold, roll and pitch combined: `w_x = roll' - sin(pitch) yaw'` (hand-worked,
+/// [`Pose::body_rate_matrix`]). Without the coupling taken off the limit, roll' = 3 deg/s with
+/// pitch 4 deg and yaw' = -1 deg/s gives w_x = 3.07 deg/s.
 #[test]
 fn tilt_at_its_limit_keeps_body_rates_within_the_threshold_while_yawing() {
     let cfg = CueingConfig::baseline().classical;
@@ -842,7 +844,7 @@ fn tilt_at_its_limit_keeps_body_rates_within_the_threshold_while_yawing() {
         velocity: Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, -DEG),
         acceleration: Vector6::zeros(),
     };
-    // Sustained leftward and forward acceleration: both tilts run at their rate limit.
+    // Sustained leftward and forward acceleration: both tilts run at their combined limit.
     let v = vehicle([1.5, 2.0, 0.0], [0.0; 3]);
     cw.reset(&state, &vehicle([1.5, 0.0, 0.0], [0.0; 3]))
         .unwrap();
@@ -851,8 +853,8 @@ fn tilt_at_its_limit_keeps_body_rates_within_the_threshold_while_yawing() {
         let c = tick(&mut cw, v).command;
         let m = c.pose.body_rate_matrix();
         let w = m * Vector3::new(c.velocity[3], c.velocity[4], c.velocity[5]);
-        worst = worst.max(w.x.abs()).max(w.y.abs());
-        roll_rate_max = roll_rate_max.max(c.velocity[3].abs());
+        worst = worst.max(w.x.hypot(w.y));
+        roll_rate_max = roll_rate_max.max(c.velocity[3].hypot(c.velocity[4]));
     }
     assert!(
         worst <= limit * (1.0 + 1e-9),
@@ -863,7 +865,7 @@ fn tilt_at_its_limit_keeps_body_rates_within_the_threshold_while_yawing() {
     // The tilt still runs close to its limit (the coupling is small).
     assert!(
         roll_rate_max > 0.95 * limit,
-        "roll rate {}",
+        "combined tilt rate {}",
         roll_rate_max / DEG
     );
 }
@@ -961,4 +963,41 @@ fn the_rotational_return_stays_inside_the_false_rotation_band() {
     );
     assert!(guarded > 10, "the guard engaged on {guarded} ticks");
     assert!(last.abs() < 1e-3, "washed out: {last}");
+}
+
+/// A combined surge and sway step (2 m/s² each, the vehicle not rotating): tilt coordination
+/// tilts in roll and pitch at once. Each axis at its 3 deg/s limit would make 4.24 deg/s about
+/// the diagonal (the per-axis design, measured below); the guard keeps the combined body rate,
+/// the false rotation the canals feel, at the limit, and both tilts still reach their targets.
+#[test]
+fn a_diagonal_cue_tilts_within_the_combined_rate() {
+    let cfg = CueingConfig::baseline().classical;
+    let limit = cfg.tilt_rate_limit_deg_s * DEG;
+    let mut cw = washout(&cfg);
+    let (mut worst, mut per_axis) = (0.0f64, 0.0f64);
+    let mut last = None;
+    for _ in 0..3000 {
+        let v = vehicle([2.0, 2.0, 0.0], [0.0; 3]);
+        let c = tick(&mut cw, v).command;
+        let w =
+            c.pose.body_rate_matrix() * Vector3::new(c.velocity[3], c.velocity[4], c.velocity[5]);
+        worst = worst.max(w.x.hypot(w.y));
+        per_axis = per_axis.max(c.velocity[3].abs().max(c.velocity[4].abs()));
+        last = Some(c);
+    }
+    assert!(
+        worst <= limit * (1.0 + 1e-9),
+        "combined tilt rate {} deg/s",
+        worst / DEG
+    );
+    assert!(worst >= 0.95 * limit, "{}", worst / DEG);
+    // Each axis alone then stays well below the per-axis limit.
+    assert!(per_axis < 0.8 * limit, "per axis {} deg/s", per_axis / DEG);
+    let c = last.unwrap();
+    // The low-frequency share of 2 m/s² tilts towards asin(a/g) ≈ 11.8 deg on both axes (sway
+    // to roll with the opposite sign).
+    assert!(
+        c.pose.pitch.abs() > 5.0 * DEG && c.pose.roll.abs() > 5.0 * DEG,
+        "{c:?}"
+    );
 }

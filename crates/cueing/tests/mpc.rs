@@ -42,8 +42,9 @@ fn tiny_qp_equals_hand_derived() {
     let platform = Platform::default_ifv();
     let j0 = platform.jacobian_pose(&Pose::NEUTRAL);
     let mut qp = Qp::new(&model, vec![step], &w, &j0);
-    // Variables z = [u (0..6), q (6..12), q' (12..18)].
-    assert_eq!(qp.n(), 18);
+    // Variables z = [u (0..6), q (6..12), q' (12..18), e (18..20)].
+    assert_eq!(qp.n(), 20);
+    assert_eq!((qp.e_col(1, 0), qp.e_col(1, 1)), (18, 19));
     let p = dense(qp.p());
     let (u, q, qd) = (0, 6, 12);
     // Perceived error (unit vestibular gain): e_fx = u_x - G pitch, e_fy = u_y + G roll,
@@ -130,8 +131,8 @@ fn the_pose_box_holds_one_tick_after_node_one() {
 }
 
 /// The named setters write the limits they name: with every limit set to distinct values and an
-/// arbitrary point z, the inequality slacks `b - A z` are exactly the hand-formed slacks of each
-/// limit (as a multiset: the test does not know the row layout).
+/// arbitrary point z, the inequality and cone slacks `b - A z` are exactly the hand-formed
+/// slacks of each limit (as a multiset: the test does not know the row layout).
 #[test]
 fn qp_setters_write_the_limits_they_name() {
     let unit: [TransferFunction; 6] = std::array::from_fn(|_| TransferFunction::gain(1.0));
@@ -157,8 +158,10 @@ fn qp_setters_write_the_limits_they_name() {
     for a in 0..3 {
         qp.set_rate_band(1, a, r_lo[a], r_hi[a]);
     }
+    let radius = 0.47;
+    qp.set_tilt_radius(1, radius);
     qp.set_input_box(0, &u_lo, &u_hi);
-    // z = [u, q, q'] (unit vestibular gains: no vestibular states).
+    // z = [u, q, q', e] (unit vestibular gains: no vestibular states).
     let z: Vec<f64> = (0..qp.n())
         .map(|i| 0.05 * ((i * 7 % 11) as f64 - 5.0))
         .collect();
@@ -166,6 +169,7 @@ fn qp_setters_write_the_limits_they_name() {
     let jq = jac * q;
     let jqd = jac * Vector6::from_column_slice(qd);
     let wb = eb * Vector3::new(qd[3], qd[4], qd[5]);
+    let e = [z[18], z[19]];
     let mut hand = Vec::new();
     for i in 0..6 {
         hand.extend([
@@ -181,9 +185,13 @@ fn qp_setters_write_the_limits_they_name() {
             u[i] - u_lo[i],
         ]);
     }
+    // Roll and pitch: the rate less its false rotation e inside the band; yaw alone.
     for a in 0..3 {
-        hand.extend([r_hi[a] - wb[a], wb[a] - r_lo[a]]);
+        let w = if a < 2 { wb[a] - e[a] } else { wb[a] };
+        hand.extend([r_hi[a] - w, w - r_lo[a]]);
     }
+    // The cone's rows: (radius, e) in SOC(3).
+    hand.extend([radius, e[0], e[1]]);
     // Node 1's one-tick look-ahead (one step: node 1 is the last, no second input).
     for i in 0..6 {
         let ahead = q[i] + 0.1 * qd[i];
@@ -865,4 +873,41 @@ fn reference_prediction_holds_decays_and_extrapolates_the_trend() {
         .err()
         .expect("negative trend refused");
     assert!(e.to_string().contains("reference_trend_s"), "{e}");
+}
+
+/// A combined surge and sway step (2 m/s² each, the vehicle not rotating), with the tuned
+/// default: the MPC tilts in roll and pitch at once, and its combined roll/pitch body rate (the
+/// false rotation the canals feel, checked by [`assert_commands_inside`] through
+/// `false_rotation_rate`) stays within 3 deg/s (+0.01), the second-order cone of its QP; the
+/// tilt is used (both angles beyond 2 deg).
+#[test]
+fn a_diagonal_cue_tilts_within_the_combined_rate() {
+    let dt = 0.01;
+    let cfg = tuned_classical();
+    let platform = Platform::default_ifv();
+    let mut mpc = MpcWashout::new(&cfg.mpc, &platform, dt).unwrap();
+    let still = VehicleMotion::from_acceleration(Vector3::zeros(), Vector3::zeros());
+    let step = VehicleMotion::from_acceleration(Vector3::new(2.0, 2.0, 0.0), Vector3::zeros());
+    let motions: Vec<VehicleMotion> = (0..800)
+        .map(|k| if k < 50 { still } else { step })
+        .collect();
+    assert_commands_inside("diagonal", &mut mpc, &motions, dt, Stroke::Command);
+    let mut m2 = MpcWashout::new(&cfg.mpc, &platform, dt).unwrap();
+    let (mut roll, mut pitch) = (0.0f64, 0.0f64);
+    for v in &motions {
+        let c = m2
+            .step(&CueInput {
+                now: *v,
+                dt,
+                preview: &[],
+            })
+            .unwrap()
+            .command;
+        roll = roll.max(c.pose.roll.abs());
+        pitch = pitch.max(c.pose.pitch.abs());
+    }
+    assert!(
+        roll > 2f64.to_radians() && pitch > 2f64.to_radians(),
+        "{roll} {pitch}"
+    );
 }

@@ -144,7 +144,8 @@ pub struct Summary {
     pub stroke_violations: usize,
     /// Ticks with the pose outside a per-axis pose limit.
     pub pose_limit_violations: usize,
-    /// Largest platform rotation rate beyond the vehicle's own, deg/s.
+    /// Largest platform rotation rate beyond the vehicle's own (roll and pitch combined, or
+    /// yaw: [`false_rotation_rate`]), deg/s.
     pub max_false_rotation_rate_deg_s: f64,
     /// Largest piston speed, m/s.
     pub max_piston_speed: f64,

@@ -21,6 +21,8 @@
 //!   design's rate) until it is back on the design. The band always contains `[-r, r]`, so the
 //!   angle washes out like the design, only slower.
 
+use washout_perception::false_rotation::{false_rotation_band, project_tilt_rates};
+
 use super::chain::RotationOut;
 
 /// Time constant of the catch-up with the design, s.
@@ -125,15 +127,18 @@ impl BandFollower {
 }
 
 /// The Euler rates `(roll', pitch', yaw')` nearest to `wanted` (at the platform's `roll` and
-/// `pitch`, rad) whose body rates lie inside `band[i] = (lo, hi)` on each axis: the wanted body
-/// rates clamped axis by axis and mapped back. Exact inverse of the body-rate matrix (pitch inside
-/// ±90 degrees); body rates already inside are returned unchanged up to rounding, so the caller
-/// keeps its own values where nothing was clamped.
+/// `pitch`, rad) whose body rates lie inside the false-rotation band of the vehicle's rates `w`
+/// with the tolerated false rate `r`: roll and pitch **combined** (the body rates `(w_x, w_y)`
+/// projected onto the vehicle's rectangle widened by a disc of radius `r`,
+/// [`project_tilt_rates`]), yaw on its own axis, then mapped back. Exact inverse of the
+/// body-rate matrix (pitch inside ±90 degrees); body rates already inside are returned
+/// unchanged up to rounding, so the caller keeps its own values where nothing was clamped.
 pub(crate) fn clamp_body_rates(
     roll: f64,
     pitch: f64,
     wanted: [f64; 3],
-    band: &[(f64, f64); 3],
+    w_vehicle: &[f64; 3],
+    r: f64,
 ) -> ([f64; 3], [bool; 3]) {
     let (sr, cr) = roll.sin_cos();
     let (sp, cp) = pitch.sin_cos();
@@ -143,7 +148,9 @@ pub(crate) fn clamp_body_rates(
         cr * pd + sr * cp * yd,
         -sr * pd + cr * cp * yd,
     ];
-    let c: [f64; 3] = std::array::from_fn(|i| w[i].clamp(band[i].0, band[i].1));
+    let tilt = project_tilt_rates([w[0], w[1]], [w_vehicle[0], w_vehicle[1]], r);
+    let (ylo, yhi) = false_rotation_band(w_vehicle[2], r);
+    let c = [tilt[0], tilt[1], w[2].clamp(ylo, yhi)];
     let clamped: [bool; 3] = std::array::from_fn(|i| c[i] != w[i]);
     if !clamped.iter().any(|&b| b) {
         return (wanted, clamped);
@@ -227,32 +234,58 @@ mod tests {
         m * Vector3::new(e[0], e[1], e[2])
     }
 
-    /// Against the pose's body-rate matrix: inside the band nothing changes; outside, each
-    /// clamped body rate lands on its band's edge and the others stay where they were.
+    /// Against the pose's body-rate matrix: inside the band nothing changes; outside, the
+    /// roll/pitch body rates land on the combined band's edge (their false rotation, the
+    /// distance from the vehicle's rectangle, equals `r`) and yaw on its band's edge.
     #[test]
     fn clamped_body_rates_land_on_the_band() {
-        let band = [(-0.05, 0.05), (-0.05, 0.30), (-0.25, 0.05)];
+        let r = 0.05;
+        let wv = [0.0, 0.25, -0.2];
         let (roll, pitch) = (0.2, -0.15);
         let inside = [0.01, 0.02, -0.03];
-        assert_eq!(clamp_body_rates(roll, pitch, inside, &band).0, inside);
+        assert_eq!(clamp_body_rates(roll, pitch, inside, &wv, r).0, inside);
         for wanted in [
             [0.2, 0.0, 0.0],
             [0.0, -0.4, 0.1],
             [0.03, 0.1, -0.9],
             [-1.0, 1.0, 1.0],
+            [0.04, -0.04, 0.0],
         ] {
             let w0 = body(roll, pitch, wanted);
-            let (e, clamped) = clamp_body_rates(roll, pitch, wanted, &band);
+            let (e, clamped) = clamp_body_rates(roll, pitch, wanted, &wv, r);
             let w = body(roll, pitch, e);
-            for i in 0..3 {
-                let expect = w0[i].clamp(band[i].0, band[i].1);
-                assert!(
-                    (w[i] - expect).abs() < 1e-12,
-                    "{wanted:?} axis {i}: {} vs {expect}",
-                    w[i]
-                );
-                assert_eq!(clamped[i], w0[i] != expect);
+            // Independent expectation: the excess over the rectangle, per axis.
+            let ex = |a: usize, x: f64| {
+                let (lo, hi) = (wv[a].min(0.0), wv[a].max(0.0));
+                (x - hi).max(lo - x).max(0.0)
+            };
+            let before = ex(0, w0[0]).hypot(ex(1, w0[1]));
+            let after = ex(0, w[0]).hypot(ex(1, w[1]));
+            if before > r {
+                assert!((after - r).abs() < 1e-12, "{wanted:?}: {after}");
+                assert!(clamped[0] || clamped[1]);
+            } else {
+                assert!((w[0] - w0[0]).abs() < 1e-12 && (w[1] - w0[1]).abs() < 1e-12);
             }
+            let yaw = w0[2].clamp(wv[2].min(0.0) - r, wv[2].max(0.0) + r);
+            assert!(
+                (w[2] - yaw).abs() < 1e-12,
+                "{wanted:?}: yaw {} vs {yaw}",
+                w[2]
+            );
+            assert_eq!(clamped[2], w0[2] != yaw);
         }
+        // The diagonal case by hand: (0.04, -0.04) against a still vehicle has magnitude 0.0566,
+        // more than r: it is scaled along itself to r, each axis 0.0354 (per axis it was inside).
+        let w = body(
+            0.0,
+            0.0,
+            clamp_body_rates(0.0, 0.0, [0.04, -0.04, 0.0], &[0.0; 3], r).0,
+        );
+        let k = r / 2f64.sqrt();
+        assert!(
+            (w[0] - k).abs() < 1e-12 && (w[1] + k).abs() < 1e-12,
+            "{w:?}"
+        );
     }
 }

@@ -37,8 +37,10 @@
 //!
 //! **Limits.** The classical washout keeps one limit itself: every command's body rates lie
 //! inside the false-rotation band of the vehicle's rates, with the tilt-rate threshold
-//! `tilt_rate_limit_deg_s` as the tolerated false rate. The tilt's rate limit leaves room for the
-//! yaw coupling and the rotational channels ([`ClassicalWashout::limit_tilt_rates_in_body_axes`]),
+//! `tilt_rate_limit_deg_s` as the tolerated false rate, roll and pitch by their combined rate
+//! (the two tilt limiters share one budget, [`ClassicalWashout::step_tilt`]). The tilt's rate
+//! limit leaves room for the yaw coupling and the rotational channels
+//! ([`ClassicalWashout::limit_tilt_rates_in_body_axes`]),
 //! and a guard on the rotational channels clamps what is left, so that the channels' washout
 //! never turns the platform against the vehicle faster than the threshold (the [`band`] module;
 //! where it does not act, the command is the design bit for bit). It has no workspace limits other
@@ -56,7 +58,7 @@ pub use tilt::{TiltLimiter, TiltSample};
 
 use nalgebra::{Vector3, Vector6};
 use washout_kinematics::{Platform, Pose, G};
-use washout_perception::false_rotation::{false_rotation_band, false_rotation_excess};
+use washout_perception::false_rotation::false_rotation_excess;
 
 use crate::{
     CueInput, CueOutput, CueStatus, CueingAlgorithm, CueingError, PlatformMotion, VehicleMotion,
@@ -223,7 +225,12 @@ impl ClassicalWashout {
     /// decides the next tick's rate now, so the shares are those of the next command, predicted
     /// from this tick's angles, rates and accelerations (`r`: the rotational channels' output).
     /// Without yaw and rotation the limits are the configured ones.
-    fn limit_tilt_rates_in_body_axes(&mut self, r: &[RotationOut; 3], w: &Vector3<f64>) {
+    ///
+    /// Returns the budget of the two tilt rates together (their combined magnitude, rad/s):
+    /// the limit less the magnitudes of the coupling and false-rotation vectors, at least half
+    /// the limit; [`ClassicalWashout::step_tilt`] keeps the combined tilt rate within it, so a
+    /// surge and a sway cue together tilt at the threshold about the diagonal, not faster.
+    fn limit_tilt_rates_in_body_axes(&mut self, r: &[RotationOut; 3], w: &Vector3<f64>) -> f64 {
         let dt = self.dt;
         let next_rate = |o: &RotationOut| o.rate + o.acc * dt;
         let roll = self.tilt[0].angle() + r[0].angle + (self.tilt[0].rate() + r[0].rate) * dt;
@@ -233,10 +240,51 @@ impl ClassicalWashout {
             (pitch.sin() * yaw_rate).abs(),
             (roll.sin() * pitch.cos() * yaw_rate).abs(),
         ];
+        let mut false_rotation = [0.0; 2];
         for i in 0..2 {
-            let false_rotation = false_rotation_excess(next_rate(&r[i]), w[i]);
-            self.tilt[i].set_rate_max(self.tilt_rate - coupling[i] - false_rotation);
+            false_rotation[i] = false_rotation_excess(next_rate(&r[i]), w[i]);
+            self.tilt[i].set_rate_max(self.tilt_rate - coupling[i] - false_rotation[i]);
         }
+        let combined = self.tilt_rate
+            - coupling[0].hypot(coupling[1])
+            - false_rotation[0].hypot(false_rotation[1]);
+        combined.max(0.5 * self.tilt_rate)
+    }
+
+    /// One tick of both tilt limiters towards `target`, their rates scaled together so that the
+    /// combined tilt rate stays within `budget` (rad/s); with one axis at rest this is each
+    /// limiter's own step. Each rate stays within one tick of its acceleration limit
+    /// (`w ± h`): the scaled rates are clamped into that box and, where that clamp raised the
+    /// magnitude again, moved back along the segment from the current rates `w` (inside both
+    /// the box and the budget) to the budget. A current rate already beyond the budget (the
+    /// budget shrank with the yaw coupling) is brought to it at once: the rate limit wins over
+    /// the acceleration limit, as in [`TiltLimiter::set_rate_max`].
+    fn step_tilt(&mut self, target: &[f64; 2], budget: f64) -> [TiltSample; 2] {
+        let u = [
+            self.tilt[0].next_rate(target[0]),
+            self.tilt[1].next_rate(target[1]),
+        ];
+        let m = u[0].hypot(u[1]);
+        if m <= budget {
+            return [self.tilt[0].advance(u[0]), self.tilt[1].advance(u[1])];
+        }
+        let w = [self.tilt[0].rate(), self.tilt[1].rate()];
+        let h = [self.tilt[0].rate_step(), self.tilt[1].rate_step()];
+        let s = budget / m;
+        let mut v: [f64; 2] = std::array::from_fn(|i| (s * u[i]).clamp(w[i] - h[i], w[i] + h[i]));
+        let wn = w[0].hypot(w[1]);
+        if wn >= budget {
+            v = [w[0] * budget / wn, w[1] * budget / wn];
+        } else if v[0].hypot(v[1]) > budget {
+            // Largest t in [0, 1] with |w + t (v - w)| = budget (|w| < budget).
+            let d = [v[0] - w[0], v[1] - w[1]];
+            let a = d[0] * d[0] + d[1] * d[1];
+            let b = 2.0 * (w[0] * d[0] + w[1] * d[1]);
+            let c = wn * wn - budget * budget;
+            let t = ((-b + (b * b - 4.0 * a * c).max(0.0).sqrt()) / (2.0 * a)).clamp(0.0, 1.0);
+            v = [w[0] + t * d[0], w[1] + t * d[1]];
+        }
+        [self.tilt[0].advance(v[0]), self.tilt[1].advance(v[1])]
     }
 }
 
@@ -250,13 +298,12 @@ impl ClassicalWashout {
         tilt: &[TiltSample; 2],
         w: &Vector3<f64>,
     ) -> [RotationOut; 3] {
-        let band: [(f64, f64); 3] =
-            std::array::from_fn(|i| false_rotation_band(w[i], self.tilt_rate));
         let roll = tilt[0].angle + self.guard[0].angle(&d[0]);
         let pitch = tilt[1].angle + self.guard[1].angle(&d[1]);
         let q: [f64; 3] = std::array::from_fn(|i| self.guard[i].wanted_rate(&d[i]));
         let wanted = [tilt[0].rate + q[0], tilt[1].rate + q[1], q[2]];
-        let (e, clamped) = clamp_body_rates(roll, pitch, wanted, &band);
+        let wv = [w[0], w[1], w[2]];
+        let (e, clamped) = clamp_body_rates(roll, pitch, wanted, &wv, self.tilt_rate);
         let q = if clamped.iter().any(|&c| c) {
             [e[0] - tilt[0].rate, e[1] - tilt[1].rate, e[2]]
         } else {
@@ -334,8 +381,8 @@ impl CueingAlgorithm for ClassicalWashout {
         for (i, out) in r.iter_mut().enumerate() {
             *out = self.rotation[i].step(w[i]);
         }
-        self.limit_tilt_rates_in_body_axes(&r, w);
-        let tilt = [self.tilt[0].step(target[0]), self.tilt[1].step(target[1])];
+        let budget = self.limit_tilt_rates_in_body_axes(&r, w);
+        let tilt = self.step_tilt(&target, budget);
         let design = r;
         let r = self.guard_rotation(&design, &tilt, w);
         let pose = Pose {

@@ -97,6 +97,13 @@ impl TiltLimiter {
     /// One tick toward `target`: returns the angle and rate now and the acceleration chosen for
     /// this tick, then advances. No allocation.
     pub fn step(&mut self, target: f64) -> TiltSample {
+        let next = self.next_rate(target);
+        self.advance(next)
+    }
+
+    /// The rate [`TiltLimiter::step`] would choose for the next tick toward `target`, without
+    /// advancing.
+    pub fn next_rate(&self, target: f64) -> f64 {
         let dt = self.dt;
         let h = self.accel_max * dt;
         let e_signed = target - self.theta;
@@ -106,7 +113,21 @@ impl TiltLimiter {
         let hi = (w + h).min(self.rate_max);
         let lo = (w - h).max(-self.rate_max).min(hi);
         let u = braking_rate(e, w, dt, h).clamp(lo, hi);
-        let next = (s * u).clamp(-self.rate_max, self.rate_max);
+        (s * u).clamp(-self.rate_max, self.rate_max)
+    }
+
+    /// The largest rate change of one tick, `accel_max dt`, rad/s.
+    pub fn rate_step(&self) -> f64 {
+        self.accel_max * self.dt
+    }
+
+    /// Advance one tick to the rate `next` (clamped to the rate limit; the caller keeps it
+    /// within [`TiltLimiter::rate_step`] of the current rate); returns the angle and rate now
+    /// and the acceleration of the tick. A rate below [`TiltLimiter::next_rate`]'s (toward the
+    /// target) never overshoots a fixed target: it only brakes earlier.
+    pub fn advance(&mut self, next: f64) -> TiltSample {
+        let dt = self.dt;
+        let next = next.clamp(-self.rate_max, self.rate_max);
         let out = TiltSample {
             angle: self.theta,
             rate: self.omega,

@@ -5,8 +5,9 @@
 //!
 //! The **emergency brake** [`emergency_input`] is a state feedback: every pose coordinate
 //! decelerates at its full acceleration limit towards rest, stopping exactly
-//! (`u = clamp(-v / dt, ±a)`), and body rates beyond 95 % of the false-rate limit `r` are set
-//! within it at once. Its trajectory from a state `x`, `B(x)`, is a function of `x` alone,
+//! (`u = clamp(-v / dt, ±a)`), and body rates beyond 95 % of the false-rate limit's per-axis
+//! share are set within it at once (the share is `r / √2` on roll and pitch, so that their
+//! combined rate stays within `0.95 r`, and `r` on yaw: [`MotionLimits::axis_false_rate`]). Its trajectory from a state `x`, `B(x)`, is a function of `x` alone,
 //! simulated tick by tick with the same one-tick update [`advance`] that produces the commands.
 //! Call a state *safe* when every pose of `B(x)` is inside the stroke (true inverse kinematics)
 //! and the pose limits until rest ([`brake_trajectory_inside`]; at rest it stays inside).
@@ -15,9 +16,9 @@
 //! state now is safe, the emergency brake's next state is the second point of `B(x)` and its own
 //! brake trajectory is the rest of `B(x)` (same law, same numbers), so it is safe too: the
 //! emergency brake is always available, and by induction from a safe start (neutral at rest)
-//! every command stays inside the stroke and the pose limits whatever the input. Its body rates
-//! stay within about `0.95 r`, inside the false-rotation band `[min(0, w) - r, max(0, w) + r]`
-//! for any vehicle rate `w`.
+//! every command stays inside the stroke and the pose limits whatever the input. Its combined
+//! roll/pitch body rate and its yaw rate stay within about `0.95 r`, inside the false-rotation
+//! band for any vehicle rate `w`.
 //!
 //! The other fallback candidates, the previous plan and the brake to neutral, are clamped in
 //! body rates into the band ([`keep_body_rates_in_band`]) with the angular acceleration limits
@@ -26,7 +27,7 @@
 //! ([`crate::CueingAlgorithm::reset`]) into a state that is not safe is outside this argument.
 use nalgebra::{DVector, Matrix3, Vector3};
 use washout_kinematics::{Platform, Pose};
-use washout_perception::false_rotation_band;
+use washout_perception::{false_rotation_band, false_rotation_excess};
 
 /// Natural frequency of the brake's pull back to neutral, rad/s.
 pub const BRAKE_PULL_RAD_S: f64 = 0.6;
@@ -57,6 +58,25 @@ pub struct MotionLimits {
     pub yaw_accel: f64,
 }
 
+impl MotionLimits {
+    /// The tolerated combined roll/pitch false rotation, rad/s: the smaller of the roll and
+    /// pitch limits.
+    pub fn tilt_false_rate(&self) -> f64 {
+        self.false_rate[0].min(self.false_rate[1])
+    }
+
+    /// The share of the false-rate limit that one body axis may use on its own: on roll and
+    /// pitch `tilt_false_rate / √2` (both at their share make the combined limit), on yaw its
+    /// limit.
+    pub fn axis_false_rate(&self, axis: usize) -> f64 {
+        if axis < 2 {
+            self.tilt_false_rate() * std::f64::consts::FRAC_1_SQRT_2
+        } else {
+            self.false_rate[2]
+        }
+    }
+}
+
 /// Braking input towards neutral from the state `x` (pose, pose rate first): a pull back to
 /// neutral (ω [`BRAKE_PULL_RAD_S`], angles within the false-rate limit) through a speed loop,
 /// overridden by full deceleration on any axis whose braking distance reaches the limit it is
@@ -74,7 +94,7 @@ pub fn brake_input(x: &DVector<f64>, lim: &MotionLimits) -> [f64; 6] {
         }
         let mut target_v = -BRAKE_PULL_RAD_S * q;
         if c >= 3 {
-            let r = BRAKE_RATE_FRACTION * lim.false_rate[c - 3];
+            let r = BRAKE_RATE_FRACTION * lim.axis_false_rate(c - 3);
             target_v = target_v.clamp(-r, r);
         }
         let u = (target_v - v) * BRAKE_SPEED_GAIN;
@@ -96,7 +116,7 @@ pub fn emergency_input(q: &[f64; 6], v: &[f64; 6], lim: &MotionLimits, dt: f64) 
     let va = Vector3::new(v[3], v[4], v[5]);
     // The body rates after the braked tick.
     let wb = eb * Vector3::new(v1[3], v1[4], v1[5]);
-    let r = lim.false_rate.map(|r| FALLBACK_BAND_FRACTION * r);
+    let r: [f64; 3] = std::array::from_fn(|a| FALLBACK_BAND_FRACTION * lim.axis_false_rate(a));
     // The 1e-6 keeps a rate set to the bound on the last tick from being set again by rounding.
     if (0..3).all(|a| wb[a].abs() <= r[a] * (1.0 + 1e-6)) {
         return u;
@@ -182,8 +202,10 @@ pub fn keep_body_rates_in_band(
     let wanted = eb * (va + Vector3::new(u[3], u[4], u[5]) * dt);
     let mut target = Vector3::zeros();
     for a in 0..3 {
-        let (lo, hi) =
-            false_rotation_band(w_vehicle[a], FALLBACK_BAND_FRACTION * lim.false_rate[a]);
+        let (lo, hi) = false_rotation_band(
+            w_vehicle[a],
+            FALLBACK_BAND_FRACTION * lim.axis_false_rate(a),
+        );
         let reach = (if a < 2 { lim.tilt_accel } else { lim.yaw_accel } + alpha0[a].abs()) * dt;
         let (rlo, rhi) = (free[a] - reach, free[a] + reach);
         let (lo, hi) = (lo.max(rlo), hi.min(rhi));
@@ -202,16 +224,16 @@ pub fn keep_body_rates_in_band(
 }
 
 /// True when the body rates of pose `q` at Euler rates `v` lie in the false-rotation band of
-/// tolerance `r` around the vehicle's rates.
+/// the vehicle's rates: the combined roll/pitch false rotation at most `tilt_r`
+/// (`washout_perception::false_rotation_rate`), the yaw one at most `yaw_r`.
 pub fn body_rates_in_band(
     q: &[f64; 6],
     v: &[f64; 6],
     w_vehicle: &Vector3<f64>,
-    r: &[f64; 3],
+    tilt_r: f64,
+    yaw_r: f64,
 ) -> bool {
     let wb = Pose::from_array(*q).body_rate_matrix() * Vector3::new(v[3], v[4], v[5]);
-    (0..3).all(|a| {
-        let (lo, hi) = false_rotation_band(w_vehicle[a], r[a]);
-        lo <= wb[a] && wb[a] <= hi
-    })
+    let e: [f64; 3] = std::array::from_fn(|a| false_rotation_excess(wb[a], w_vehicle[a]));
+    e[0].hypot(e[1]) <= tilt_r && e[2] <= yaw_r
 }

@@ -237,10 +237,18 @@ impl MpcWashout {
                 .set_piston_speed_limit(j, p.max_speed * (1.0 - self.cfg.speed_margin));
             self.qp.set_pose_box(j, &box_lo, &box_hi);
             let y = &self.reference.steps()[j - 1];
+            // Roll and pitch combined: the rectangle between 0 and the vehicle's rates, and
+            // the cone of the tolerated false rate around it; yaw on its own.
             for a in 0..3 {
-                let (lo, hi) = false_rotation_band(y[3 + a], self.limits.false_rate[a]);
+                let r = if a < 2 {
+                    0.0
+                } else {
+                    self.limits.false_rate[a]
+                };
+                let (lo, hi) = false_rotation_band(y[3 + a], r);
                 self.qp.set_rate_band(j, a, lo, hi);
             }
+            self.qp.set_tilt_radius(j, self.limits.tilt_false_rate());
         }
         let lim = self.limits.accel;
         for k in 0..self.qp.n_steps() {
@@ -342,11 +350,10 @@ impl MpcWashout {
     fn keeps_band(&self, u: &[f64; 6], w_vehicle: &Vector3<f64>) -> bool {
         let (q, v) = self.pose_and_rate();
         let (q1, v1) = advance(&q, &v, u, self.dt);
-        let r = self
-            .limits
-            .false_rate
-            .map(|r| r + BAND_CHECK_TOLERANCE_RAD_S);
-        body_rates_in_band(&q1, &v1, w_vehicle, &r)
+        let tol = BAND_CHECK_TOLERANCE_RAD_S;
+        let tilt = self.limits.tilt_false_rate() + tol;
+        let yaw = self.limits.false_rate[2] + tol;
+        body_rates_in_band(&q1, &v1, w_vehicle, tilt, yaw)
     }
 
     /// True when one tick of `u` leads to a safe state: inside the stroke and pose limits, and

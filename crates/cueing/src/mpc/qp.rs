@@ -1,15 +1,18 @@
 //! The sparse QP of one MPC tick, assembled once with a fixed sparsity pattern and updated in
 //! place every tick (Jacobian entries of `A`, the vectors `q` and `b`).
 //!
-//! Variables, stage by stage: `z = [u_0, X_1, u_1, X_2, ..., u_{N-1}, X_N]` (`X_0` is data).
+//! Variables, stage by stage: `z = [u_0, X_1, u_1, X_2, ..., u_{N-1}, X_N, e_1, ..., e_N]`
+//! (`X_0` is data; `e_j` the 2-vector of node j's roll/pitch false rotation).
 //! Clarabel's form: minimise `½ zᵀ P z + qᵀ z` subject to `A z + s = b`, `s ∈ K`; `K` is a zero
-//! cone (equalities) followed by a nonnegative cone (`A z ≤ b`).
+//! cone (equalities), a nonnegative cone (`A z ≤ b`), then one second-order cone of dimension 3
+//! per node (`‖e_j‖ ≤ r`).
 //!
 //! Rows, in order:
 //! * dynamics `X_{k+1} - Ad_k X_k - Bd_k u_k = Ed_k y_k` (`+ Ad_0 X_0` for k = 0), `N nx` rows;
 //! * terminal rest `q'_N = 0`, 6 rows;
 //! * per node j = 1..N: leg strokes `±J_j q_j` (12), piston speeds `±J_j q'_j` (12), pose box
-//!   `±q_j` (12), false rotation rate `±E_b(q̄_j) q'_ang,j` (6);
+//!   `±q_j` (12), false rotation rate `±(E_b(q̄_j) q'_ang,j - [e_j; 0])` (6): roll and pitch
+//!   inside the rectangle between 0 and the vehicle's rates up to `e_j`, yaw inside its band;
 //! * per step k: acceleration box `±u_k` (12);
 //! * one-tick look-ahead of node 1: pose box `±(q_1 + dt q'_1 + ½ dt² u_1)` (12), the pose one
 //!   tick after node 1 under the plan's second input. The pose box holds only at the nodes, and
@@ -17,7 +20,9 @@
 //!   between nodes 1 and 2 and the next tick's QP (whose node 1 lies one tick after this one's)
 //!   would be infeasible (found on the double lane change with 5 steps: the node-1 box
 //!   against the acceleration limit). With them the next tick can repeat `u_1` for one tick and
-//!   land inside the box.
+//!   land inside the box;
+//! * per node j: the cone `(r, e_j) ∈ SOC(3)`, 3 rows: the combined roll/pitch false rotation
+//!   (`washout_perception::false_rotation_rate`) at most `r`.
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::SupportedConeT;
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6};
@@ -40,6 +45,8 @@ pub struct Qp {
     nz: usize,
     /// Number of variables.
     n: usize,
+    /// Variables of the stages (`e_j` follow).
+    n_stage: usize,
     /// Equality rows.
     n_eq: usize,
     /// Inequality rows.
@@ -82,6 +89,8 @@ const INPUT_DOWN: usize = 6;
 /// Rows of node 1's one-tick look-ahead box: up (6), down (6).
 const LOOKAHEAD_ROWS: usize = 12;
 const LOOKAHEAD_DOWN: usize = 6;
+/// Rows of one node's second-order cone: the radius, then `e_j`.
+const SOC_ROWS: usize = 3;
 
 impl Qp {
     /// Number of prediction steps N.
@@ -96,9 +105,9 @@ impl Qp {
     pub fn n(&self) -> usize {
         self.n
     }
-    /// Number of constraint rows (equalities and inequalities).
+    /// Number of constraint rows (equalities, inequalities and cones).
     pub fn rows(&self) -> usize {
-        self.n_eq + self.n_ineq
+        self.n_eq + self.n_ineq + SOC_ROWS * self.n_steps
     }
     /// The discretised prediction steps.
     pub fn steps(&self) -> &[Step] {
@@ -120,12 +129,23 @@ impl Qp {
     pub fn b(&self) -> &Vec<f64> {
         &self.b
     }
-    /// The cones of Clarabel's form: the equality rows, then the inequality rows.
-    pub fn cones(&self) -> [SupportedConeT<f64>; 2] {
-        [
+    /// The cones of Clarabel's form: the equality rows, the inequality rows, then one
+    /// second-order cone of dimension 3 per node.
+    pub fn cones(&self) -> Vec<SupportedConeT<f64>> {
+        let mut c = vec![
             SupportedConeT::ZeroConeT(self.n_eq),
             SupportedConeT::NonnegativeConeT(self.n_ineq),
-        ]
+        ];
+        c.extend((0..self.n_steps).map(|_| SupportedConeT::SecondOrderConeT(SOC_ROWS)));
+        c
+    }
+    /// Column of node j's roll/pitch false rotation `e_j[axis]` (j = 1..=N, axis 0 or 1).
+    pub fn e_col(&self, j: usize, axis: usize) -> usize {
+        self.n_stage + 2 * (j - 1) + axis
+    }
+    /// First row of node j's cone.
+    fn soc_row(&self, j: usize) -> usize {
+        self.n_eq + self.n_ineq + SOC_ROWS * (j - 1)
     }
     /// Column of `u_k`.
     pub fn u_col(&self, k: usize) -> usize {
@@ -155,20 +175,23 @@ impl Qp {
         let nx = model.nx;
         let nz = NQ + nx;
         let n_steps = steps.len();
-        let n = n_steps * nz;
+        let n_stage = n_steps * nz;
+        let n = n_stage + 2 * n_steps;
         let n_eq = n_steps * nx + NQ;
         let n_ineq = n_steps * (NODE_ROWS + INPUT_ROWS) + LOOKAHEAD_ROWS;
+        let m = n_eq + n_ineq + SOC_ROWS * n_steps;
         let mut qp = Qp {
             n_steps,
             nx,
             nz,
             n,
+            n_stage,
             n_eq,
             n_ineq,
             p: CscMatrix::zeros((n, n)),
-            a: CscMatrix::zeros((n_eq + n_ineq, n)),
+            a: CscMatrix::zeros((m, n)),
             q: vec![0.0; n],
-            b: vec![0.0; n_eq + n_ineq],
+            b: vec![0.0; m],
             q_ref: Vec::with_capacity(n_steps),
             jerk0: [0.0; 6],
             leg_slots: vec![[0; 4]; n_steps * 36],
@@ -312,6 +335,14 @@ impl Qp {
                     t.push((xc + 9 + c, r + RATE_DOWN + a, -v, Tag::Rate(flat, 1)));
                 }
             }
+            // Roll and pitch: the rate less e_j inside the rectangle; e_j in the cone.
+            let soc = self.soc_row(j);
+            for a in 0..2 {
+                let ec = self.e_col(j, a);
+                t.push((ec, r + RATE_UP + a, -1.0, Tag::None));
+                t.push((ec, r + RATE_DOWN + a, 1.0, Tag::None));
+                t.push((ec, soc + 1 + a, -1.0, Tag::None));
+            }
         }
         for k in 0..ns {
             let r = self.input_row(k);
@@ -336,7 +367,7 @@ impl Qp {
             }
         }
         t.sort_by_key(|e| (e.0, e.1));
-        let m = self.n_eq + self.n_ineq;
+        let m = self.rows();
         let mut colptr = vec![0usize; self.n + 1];
         let mut rowval = Vec::with_capacity(t.len());
         let mut nzval = Vec::with_capacity(t.len());
@@ -460,6 +491,14 @@ impl Qp {
         let r = self.node_row(j);
         self.b[r + RATE_UP + axis] = hi;
         self.b[r + RATE_DOWN + axis] = -lo;
+    }
+
+    /// Radius of node j's cone: the combined roll/pitch false rotation `‖e_j‖ <= radius`
+    /// (rad/s; with [`Qp::set_rate_band`] of roll and pitch the rectangle between 0 and the
+    /// vehicle's rates).
+    pub fn set_tilt_radius(&mut self, j: usize, radius: f64) {
+        let r = self.soc_row(j);
+        self.b[r] = radius;
     }
 
     /// Input box of step k (0-based): `lo[c] <= u_k[c] <= hi[c]` (pose accelerations).
