@@ -402,9 +402,21 @@ fn operator_parks(web: SocketAddr, token: Option<&str>, rounds: usize) -> (Vec<D
             .all(|s| ["washing-out", "parking", "parked"].contains(&s.as_str())),
         "{states:?}"
     );
-    assert_eq!(
-        states.last().map(String::as_str),
-        Some("parked"),
+    // The controlled stop washes the tilt out at 2.7 deg/s, so parking may take longer than
+    // the rounds: the operator's status keeps being answered until the drive is parked.
+    let end = Instant::now() + Duration::from_secs(30);
+    while states.last().map(String::as_str) != Some("parked") {
+        assert!(Instant::now() < end, "not parked within 30 s: {states:?}");
+        thread::sleep(Duration::from_millis(250));
+        let (code, body, took) = request(web, "POST", "/cmd", token, "status");
+        assert_eq!(code, 200, "status: {body}");
+        times.push(took);
+        states.push(field(&body, "state").to_string());
+    }
+    assert!(
+        states
+            .iter()
+            .all(|s| ["washing-out", "parking", "parked"].contains(&s.as_str())),
         "{states:?}"
     );
     let ((t0, n0), (t1, n1)) = (first.unwrap(), last.unwrap());
