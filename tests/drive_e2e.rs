@@ -1445,8 +1445,10 @@ fn console_shows_a_fault_with_its_reason() {
 /// 100 Hz: per 1 s window of the recording the RMS difference over the six legs at the window's
 /// best offset into the offline run (the drive engages before the sender starts, and a deadline
 /// the loaded machine made the drive skip shifts the rest of the recording by a tick), over all
-/// windows, relative to the offline amplitude. Returns (relative RMS, amplitude).
-fn relative_rms_windowed(recording: &Path, offline: &Path) -> (f64, f64) {
+/// windows that end within the first `sent_ticks` engaged ticks (after the sender stops the drive
+/// holds and then drops its last input while the offline run plays the scenario on), relative to
+/// the offline amplitude. Returns (relative RMS, amplitude).
+fn relative_rms_windowed(recording: &Path, offline: &Path, sent_ticks: usize) -> (f64, f64) {
     let read = |p: &Path, cols: &[String], engaged_only: bool| {
         let text = std::fs::read_to_string(p).unwrap();
         let mut lines = text.lines();
@@ -1475,7 +1477,7 @@ fn relative_rms_windowed(recording: &Path, offline: &Path) -> (f64, f64) {
     const W: usize = 100;
     let (mut sq, mut n) = (0.0, 0usize);
     let mut start = 0;
-    while start + W <= rec.len() {
+    while start + W <= rec.len().min(sent_ticks) {
         let lo = start.saturating_sub(250);
         let hi = (start + 50).min(off.len().saturating_sub(W));
         let best = (lo..=hi)
@@ -1496,6 +1498,9 @@ fn relative_rms_windowed(recording: &Path, offline: &Path) -> (f64, f64) {
     let amp = off.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
     ((sq / n.max(1) as f64).sqrt() / amp, amp)
 }
+
+/// Seconds of the scenario each `send_*` test sends.
+const SENT_S: u32 = 5;
 
 /// The `send_*` tests run one at a time: each is two real-time processes.
 static SEND_TESTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -1557,7 +1562,7 @@ fn send_once(format: &str, mode: &str, preview: bool, attempt: usize) -> (f64, f
         "--to",
         &addr,
         "--duration-s",
-        "5",
+        &SENT_S.to_string(),
     ])
     .arg("--scenario")
     .arg(&scenario);
@@ -1589,7 +1594,8 @@ fn send_once(format: &str, mode: &str, preview: bool, attempt: usize) -> (f64, f
         "{}",
         String::from_utf8_lossy(&ran.stderr)
     );
-    let (rel, amp) = relative_rms_windowed(&rec, &off_dir.join("timeseries.csv"));
+    let (rel, amp) =
+        relative_rms_windowed(&rec, &off_dir.join("timeseries.csv"), 100 * SENT_S as usize);
     let skipped = summary_number(&out, "timing:", "skipped");
     println!(
         "{format} {mode} preview {preview} attempt {attempt}: relative rms {rel:.3}, amplitude {:.1} mm, skipped {skipped}\n{out}",

@@ -908,7 +908,7 @@ fn a_reset_beyond_the_tilt_limit_is_brought_inside_the_band_at_once() {
 }
 
 /// The rotational channel's return against a vehicle still turning (the defect found by the
-/// property test in `mpc.rs`): the tuned baseline's yaw channel `0.1 HP(s)/s` after the
+/// property test in `mpc.rs`): a yaw channel `0.1 HP(s)/s` (the baseline otherwise) after the
 /// vehicle's yaw rate steps from 1.2 to 0.2 rad/s would command the step's share at once,
 /// `0.1 (0.2 - 1.2) = -0.1 rad/s` (hand-worked: the high-pass passes a step whole), 5.7 deg/s
 /// against the turn. Guarded, the body yaw rate never leaves the false-rotation band
@@ -916,11 +916,8 @@ fn a_reset_beyond_the_tilt_limit_is_brought_inside_the_band_at_once() {
 /// angle still washes out to zero.
 #[test]
 fn the_rotational_return_stays_inside_the_false_rotation_band() {
-    let cfg = CueingConfig::baseline().classical;
-    assert_eq!(
-        cfg.rotation_gain[2], 0.1,
-        "the case is worked for the baseline's gain"
-    );
+    let mut cfg = CueingConfig::baseline().classical;
+    cfg.rotation_gain[2] = 0.1;
     let limit = cfg.tilt_rate_limit_deg_s * DEG;
     let mut cw = washout(&cfg);
     let mut design = washout(&ClassicalConfig {

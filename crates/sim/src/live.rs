@@ -438,8 +438,9 @@ mod tests {
         );
     }
 
-    /// A sustained 3 m/s² braking on a base with a short stroke (±8 cm): tilt coordination
-    /// asks for 17.8 deg of pitch, legs far beyond the stroke. The pipeline must not answer that
+    /// A sustained 4 m/s² braking on a base with a short stroke (±8 cm): tilt coordination
+    /// asks for about 20 deg of pitch (the tilt gain of the tuned baseline), legs more than
+    /// 0.1 m beyond the stroke (where the supervisor rejects a command). The pipeline must not answer that
     /// by swinging back to neutral (the supervisor's old rejection moved 19 deg to 0 in 0.6 s).
     /// Through an independent forward kinematics of the setpoints: every leg inside the stroke
     /// and the combined roll/pitch rate at most 3 deg/s on every tick, and the platform stays
@@ -460,7 +461,7 @@ mod tests {
         let mut p = started_classical(&platform, &config, dt);
         let rest = VehicleMotion::at_rest();
         let mut hard = rest;
-        hard.specific_force.x = -3.0;
+        hard.specific_force.x = -4.0;
         let mut far = 0.0f64;
         let mut prev = Pose::default();
         let (mut worst, mut limited, mut tilt) = (0.0f64, 0u64, 0.0f64);
