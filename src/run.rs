@@ -96,8 +96,15 @@ pub fn main(args: RunArgs) -> Result<(), AppError> {
     print_summary(&res);
     if let Some(c) = res.preview {
         println!(
-            "preview: accepted {} · rejected {} · used ticks {} · stale ticks {} · inconsistent ticks {}",
-            c.accepted, c.rejected, c.used_ticks, c.stale_ticks, c.inconsistent_ticks
+            "preview: accepted {} · rejected {} · used ticks {} · stale ticks {} · inconsistent ticks {} · broken promises {} of {} · limited ticks {}",
+            c.accepted,
+            c.rejected,
+            c.used_ticks,
+            c.stale_ticks,
+            c.inconsistent_ticks,
+            c.broken_promises,
+            c.promises_checked,
+            c.limited_ticks
         );
     }
     println!("wrote {}", out.display());

@@ -54,6 +54,14 @@ pub struct SendArgs {
     /// `--preview-shift-s`, `--preview-scale`.
     #[command(flatten)]
     pub wrong: crate::args::WrongPreviewArgs,
+    /// For tests of the drive's defences: make every preview lie, adding M m/s² (in [-50, 50])
+    /// to the surge of every sample from `--preview-lie-ahead-s` ahead on, a motion the drive
+    /// never delivers.
+    #[arg(long, value_name = "M_S2", requires = "preview_s")]
+    pub preview_lie_surge: Option<f64>,
+    /// Where the lie of `--preview-lie-surge` starts, s ahead of each preview's start.
+    #[arg(long, value_name = "S", default_value_t = 0.3)]
+    pub preview_lie_ahead_s: f64,
     /// Packets per second (and the rate of `--input`), Hz.
     #[arg(long, default_value_t = 100.0)]
     pub rate: f64,
@@ -147,6 +155,12 @@ pub fn main(args: SendArgs) -> Result<(), AppError> {
         })
         .transpose()
         .map_err(|e| format!("--preview-s: {e}"))?;
+    if let (Some(surge), Some(m)) = (args.preview_lie_surge, maker.take()) {
+        maker = Some(
+            m.with_lie(args.preview_lie_ahead_s, surge)
+                .map_err(|e| format!("--preview-lie-surge / --preview-lie-ahead-s: {e}"))?,
+        );
+    }
     let replay = Replay::new(trace, args.repeat)?;
     let pass = replay.duration() + 1.0 / args.rate;
     let socket = UdpSocket::bind(args.bind)

@@ -158,6 +158,8 @@ pub struct Snapshot {
     input_rejected: u64,
     input_stale_ticks: u64,
     input_stale: bool,
+    preview_inconsistent_ticks: u64,
+    preview_broken_promises: u64,
     link: Option<LinkCounters>,
     reason: [u8; REASON_MAX],
     reason_len: usize,
@@ -194,6 +196,8 @@ impl Snapshot {
             input_rejected: 0,
             input_stale_ticks: 0,
             input_stale: false,
+            preview_inconsistent_ticks: 0,
+            preview_broken_promises: 0,
             link: None,
             reason: [0; REASON_MAX],
             reason_len: 0,
@@ -240,6 +244,8 @@ impl Snapshot {
                 "source": input_source, "accepted": self.input_accepted,
                 "rejected": self.input_rejected, "stale_ticks": self.input_stale_ticks,
                 "stale": self.input_stale,
+                "preview_inconsistent_ticks": self.preview_inconsistent_ticks,
+                "preview_broken_promises": self.preview_broken_promises,
             },
             "link": link,
         })
@@ -507,6 +513,8 @@ impl Console {
         s.input_rejected = v.input.rejected();
         s.input_stale_ticks = v.input.stale_ticks;
         s.input_stale = v.input_stale;
+        s.preview_inconsistent_ticks = v.input.preview_inconsistent_ticks;
+        s.preview_broken_promises = v.input.preview_broken_promises;
         s.link = v.link;
         self.store();
     }

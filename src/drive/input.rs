@@ -331,6 +331,10 @@ pub struct InputCounters {
     /// Preview datagrams refused: malformed, unauthenticated, not newer than the last, while
     /// no motion stream is bound, from a format without time stamps, or refused by the channel.
     pub preview_rejected: u64,
+    /// The preview channel's ticks with the preview inconsistent with the measured motion, and
+    /// its broken promises (see `washout_sim::preview::PreviewCounters`).
+    pub preview_inconsistent_ticks: u64,
+    pub preview_broken_promises: u64,
 }
 
 impl InputCounters {
@@ -517,7 +521,12 @@ impl UdpInput {
 
     /// Counters so far.
     pub fn counters(&self) -> InputCounters {
-        self.counters
+        let mut c = self.counters;
+        if let Some(p) = self.preview.as_ref().map(|p| p.counters()) {
+            c.preview_inconsistent_ticks = p.inconsistent_ticks;
+            c.preview_broken_promises = p.broken_promises;
+        }
+        c
     }
 
     /// Drain the socket (never blocks) and give this tick's motion at time `now`.

@@ -938,8 +938,15 @@ impl Drive {
         );
         if let Some(p) = self.input.preview_counters() {
             println!(
-                "preview: datagrams {} · refused {} · used ticks {} · stale ticks {} · inconsistent ticks {}",
-                i.previews, i.preview_rejected, p.used_ticks, p.stale_ticks, p.inconsistent_ticks
+                "preview: datagrams {} · refused {} · used ticks {} · stale ticks {} · inconsistent ticks {} · broken promises {} of {} · limited ticks {}",
+                i.previews,
+                i.preview_rejected,
+                p.used_ticks,
+                p.stale_ticks,
+                p.inconsistent_ticks,
+                p.broken_promises,
+                p.promises_checked,
+                p.limited_ticks
             );
         }
         if let Some(l) = self.rig.link_counters() {
@@ -988,6 +995,7 @@ impl Drive {
         let c = self.pipeline.supervisor().counters();
         let i = s.input;
         let l = self.rig.link_counters().unwrap_or_default();
+        let pv = self.input.preview_counters().unwrap_or_default();
         let k = self
             .control
             .as_ref()
@@ -1024,6 +1032,11 @@ impl Drive {
             input_seq_gaps: i.seq_gaps,
             input_bindings: i.bindings,
             input_stale_ticks: i.stale_ticks,
+            preview_used_ticks: pv.used_ticks,
+            preview_inconsistent_ticks: pv.inconsistent_ticks,
+            preview_promises_checked: pv.promises_checked,
+            preview_broken_promises: pv.broken_promises,
+            preview_limited_ticks: pv.limited_ticks,
             link_frames_sent: l.frames_sent,
             link_responses: l.responses_ok,
             link_lost: l.lost(),

@@ -48,6 +48,18 @@ pub struct DriveSummary {
     pub input_seq_gaps: u64,
     pub input_bindings: u64,
     pub input_stale_ticks: u64,
+    /// Preview channel (live UDP input): ticks the preview was used, ticks it disagreed with
+    /// the measured motion, promises checked and broken, ticks the deviation cap limited it.
+    #[serde(default)]
+    pub preview_used_ticks: u64,
+    #[serde(default)]
+    pub preview_inconsistent_ticks: u64,
+    #[serde(default)]
+    pub preview_promises_checked: u64,
+    #[serde(default)]
+    pub preview_broken_promises: u64,
+    #[serde(default)]
+    pub preview_limited_ticks: u64,
     /// Link: frames sent, responses, responses lost, foreign and malformed datagrams, feedback
     /// timeouts.
     pub link_frames_sent: u64,

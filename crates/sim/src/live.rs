@@ -331,4 +331,113 @@ mod tests {
             "false rate {deg} deg/s, tilt-rate limit {limit} deg/s"
         );
     }
+
+    /// Largest stroke fraction of any leg and largest tilt (roll/pitch combined, through the
+    /// forward kinematics of the setpoints) over `secs` s of an MPC drive with the vehicle at
+    /// rest and a host preview (2 s, re-sent every 50 ms) promising `surge` m/s² from `ahead_s`
+    /// on, never delivered; and the channel's counters.
+    fn lying_preview_drive(
+        surge: f64,
+        ahead_s: f64,
+        cfg: crate::preview::PreviewConfig,
+        secs: f64,
+    ) -> (f64, f64, crate::preview::PreviewCounters) {
+        use crate::preview::{PreviewChannel, PreviewFrame};
+        use washout_kinematics::{FkOptions, Pose};
+        let l = crate::load(&crate::MotionSource::Scenario(None), None, None).unwrap();
+        let mut config = l.config.clone();
+        config.mpc.preview = true;
+        let dt = 0.01;
+        let platform = l.platform;
+        let mut p = Pipeline::new(
+            &platform,
+            &config,
+            Mode::Mpc,
+            dt,
+            SupervisorConfig::default(),
+        )
+        .unwrap();
+        let mut ch = PreviewChannel::new(cfg, dt, config.mpc.horizon_s).unwrap();
+        let rest = VehicleMotion::at_rest();
+        p.start(&rest).unwrap();
+        let samples: Vec<[f64; 6]> = (0..101)
+            .map(|i| {
+                let ax = if 0.02 * i as f64 >= ahead_s - 1e-9 {
+                    surge
+                } else {
+                    0.0
+                };
+                [ax, 0.0, 0.0, 0.0, 0.0, 0.0]
+            })
+            .collect();
+        let (mut stroke, mut tilt) = (0.0f64, 0.0f64);
+        let mut pose = Pose::default();
+        for k in 0..(secs / dt).round() as usize {
+            let t = k as f64 * dt;
+            if k % 5 == 0 {
+                let frame = PreviewFrame {
+                    t0: t,
+                    interval: 0.02,
+                    samples: &samples,
+                };
+                ch.offer(&frame, t).unwrap();
+            }
+            let tick = ch.tick(Some(t), t, &rest);
+            let out = p.step_previewed(&rest, tick.preview, tick.weight);
+            assert!(out.error.is_none());
+            let d = out.setpoint.displacement;
+            for v in d.iter() {
+                stroke = stroke.max(platform.stroke_fraction(*v));
+            }
+            pose = platform
+                .forward_kinematics(&d, &pose, &FkOptions::default())
+                .unwrap()
+                .pose;
+            tilt = tilt.max(pose.roll.hypot(pose.pitch).to_degrees());
+        }
+        (stroke, tilt, ch.counters())
+    }
+
+    /// A lying preview (+5 or +50 m/s² surge promised 0.3 s ahead, never delivered, the vehicle
+    /// at rest) moves the MPC's platform by at most 10 % of the stroke and 2 deg of tilt: its
+    /// broken promises drop it before it is used, and it is counted. Promised 1.5 s ahead
+    /// (beyond the promises kept) it is used, and the deviation cap alone bounds it. Without
+    /// these defences the same lie takes the platform far out (the check can fail).
+    #[test]
+    fn a_lying_preview_moves_the_platform_at_most_a_tenth_of_the_stroke() {
+        use crate::preview::{PreviewConfig, PROMISE_OFFSETS};
+        let cfg = PreviewConfig::default();
+        for surge in [5.0, 50.0] {
+            let (stroke, tilt, c) = lying_preview_drive(surge, 0.3, cfg, 8.0);
+            println!("{surge} m/s² at 0.3 s: stroke {stroke:.3}, tilt {tilt:.2} deg, {c:?}");
+            assert!(
+                stroke <= 0.10 && tilt <= 2.0,
+                "stroke {stroke}, tilt {tilt} deg"
+            );
+            assert!(
+                c.inconsistent_ticks > 700 && c.broken_promises > 700,
+                "{c:?}"
+            );
+            assert_eq!(c.used_ticks, 0, "{c:?}");
+            let (stroke, tilt, c) = lying_preview_drive(surge, 1.5, cfg, 8.0);
+            println!("{surge} m/s² at 1.5 s: stroke {stroke:.3}, tilt {tilt:.2} deg, {c:?}");
+            assert!(
+                stroke <= 0.10 && tilt <= 2.0,
+                "stroke {stroke}, tilt {tilt} deg"
+            );
+            assert!(c.used_ticks > 700 && c.limited_ticks > 700, "{c:?}");
+        }
+        let open = PreviewConfig {
+            promise_ahead_s: [0.0; PROMISE_OFFSETS],
+            cap_f: 100.0,
+            cap_gain: 0.0,
+            ..cfg
+        };
+        let (stroke, tilt, c) = lying_preview_drive(5.0, 0.3, open, 8.0);
+        println!("undefended: stroke {stroke:.3}, tilt {tilt:.2} deg, {c:?}");
+        assert!(
+            stroke > 0.5 && tilt > 10.0,
+            "stroke {stroke}, tilt {tilt} deg"
+        );
+    }
 }

@@ -24,6 +24,7 @@
 //!   axis (rad/s), or when the same difference low-passed over `filter_s` exceeds
 //!   `avg_tol_f` / `avg_tol_w` `+ avg_rel ·` the low-passed measured value (a preview off by a
 //!   steady factor or offset): the host's prediction does not describe what is happening;
+//!   or when one of its **promises** was broken this tick (below);
 //! * **used** otherwise, once it has been consistent for `settle_s` plus `distrust_gain` times
 //!   the time it was recently inconsistent (that time decays with a 10 s time constant while it
 //!   agrees). A preview that lags the drive disagrees at every onset and then agrees while the
@@ -40,6 +41,46 @@
 //!   it is 3.2 %; the honest preview's gain on the training set shrinks by 1.2 % of `J_xy`
 //!   (0.3003 → 0.3039 m/s²; 0.7 s: 0.3125).
 //!
+//! # Promises
+//!
+//! Each tick with a fresh preview, for each horizon `a` of `promise_ahead_s` (default 0.1,
+//! 0.25, 0.5 and 1.0 s) the channel keeps the range (per channel, min and max) the preview
+//! spans over sender times `[now + a − w, now + a + w]` (`w` = `promise_window_s`, 0.1 s: a
+//! preview early or late by up to `w` keeps its promises), when the preview reaches `now + a`.
+//! When the sender's time reaches `now + a` the measured motion must lie within that range
+//! widened by the tolerance of the instantaneous check (`tol_f + rel_f · |f|`, `tol_w + rel_w ·
+//! |ω|`, of the measured value); otherwise the promise is **broken** (counted), and the tick is
+//! inconsistent. Promises are kept in fixed rings (one per horizon, `a / dt + 8` entries),
+//! checked whether or not the preview is still fresh, and discarded when the sender's clock
+//! runs back by more than 0.25 s (a restarted sender). A preview that promises a motion that
+//! does not come is found at the first horizon `a` with `a − w` at or beyond the promise's
+//! lead: a surge promised from 0.3 s ahead on, after 0.5 s, the end of the first settling, so
+//! such a preview is never used. After a broken promise the preview is used again only after
+//! it has been consistent (now, filtered, and every promise due kept) for `recover_s` (1 s,
+//! the longest horizon: every promise made after the last broken one has been checked) plus
+//! the distrust term, instead of `settle_s`.
+//!
+//! # Bound
+//!
+//! What a preview alone can ask of the MPC is bounded before the vehicle's own motion
+//! confirms it. The samples up to `cap_after_s` (1 s, the longest promise) ahead are held to
+//! account by the promises: a lie there is caught before the first use if it starts less
+//! than 0.4 s ahead, and otherwise within its horizon plus 0.1 s, after which the weight falls
+//! within `blend_s`. Each sample further ahead given to the algorithm is clamped per channel
+//! to the span between
+//! the measured value `m` and zero, widened by `cap_f` (0.3 m/s², force axes) or `cap_w`
+//! (0.03 rad/s, rate axes) plus `cap_gain` (2) times the measured motion's departure from its
+//! own low-pass (time constant `confirm_s`, 0.5 s) in that direction: `[min(m, 0) − cap −
+//! gain · max(0, lp − m), max(m, 0) + cap + gain · max(0, m − lp)]`. A preview may always
+//! predict the motion ending (towards zero); with the vehicle steady it may lead it by the cap
+//! only, and as the vehicle starts to move the way the preview says, the bound opens. With the
+//! vehicle at rest a lie of any size beyond 1 s so asks for at most 0.3 m/s² (under 2 deg of
+//! tilt coordination) and 0.03 rad/s. Measured on the lane change (training set, MPC, perceived
+//! lateral RMSE): no preview 1.471, honest preview uncapped 0.884, capped beyond 1 s 1.051,
+//! capped everywhere 1.575 m/s² (the clamped near samples are a wrong prediction at every
+//! reversal, worse than the MPC's own). Ticks on which the cap acted are counted (`limited_ticks`);
+//! the promises compare the host's unclamped prediction.
+//!
 //! The weight of the preview against the algorithm's own prediction
 //! ([`washout_cueing::CueingAlgorithm::set_preview_weight`]) moves towards 1 while it is used and
 //! towards 0 otherwise, by at most `dt / blend_s` per tick, so the reference the MPC tracks
@@ -54,6 +95,12 @@ use washout_scenario::{MAX_ACCEL, MAX_OMEGA};
 
 /// Most samples in one preview.
 pub const MAX_SAMPLES: usize = 128;
+/// Number of horizons at which promises are kept ([`PreviewConfig::promise_ahead_s`]).
+pub const PROMISE_OFFSETS: usize = 4;
+/// Longest promise horizon, s.
+pub const MAX_PROMISE_S: f64 = 5.0;
+/// A sender time this far behind the last one (a restarted sender) discards the promises, s.
+const CLOCK_BACK_S: f64 = 0.25;
 /// Time constant of the decay of the distrust while the preview agrees, s.
 const DISTRUST_DECAY_S: f64 = 10.0;
 /// Shortest and longest sample interval of a preview, s.
@@ -87,6 +134,29 @@ pub struct PreviewConfig {
     pub avg_tol_w: f64,
     /// Relative tolerance of the filtered check (share of the filtered measured value).
     pub avg_rel: f64,
+    /// How far ahead each preview's predictions are kept and later compared with the motion
+    /// that then arrives ("promises"), s; 0 switches an entry off.
+    pub promise_ahead_s: [f64; PROMISE_OFFSETS],
+    /// Time tolerance of that comparison: the measured motion is compared with the range the
+    /// promise spanned over `± promise_window_s` about its due time, s.
+    pub promise_window_s: f64,
+    /// After a broken promise the preview must be consistent at least this long (instead of
+    /// `settle_s`, plus the distrust term) before it is used again, s.
+    pub recover_s: f64,
+    /// Largest deviation of the preview given to the MPC from the measured specific force, per
+    /// axis, beyond the span between the measured value and zero, while the measured motion
+    /// does not move that way, m/s².
+    pub cap_f: f64,
+    /// The same for each angular-velocity axis, rad/s.
+    pub cap_w: f64,
+    /// The cap grows by this times the measured motion's departure from its low-passed value
+    /// in the same direction.
+    pub cap_gain: f64,
+    /// Time constant of that low-pass, s.
+    pub confirm_s: f64,
+    /// The cap applies to the samples more than this far ahead (the nearer ones are held to
+    /// account by the promises), s.
+    pub cap_after_s: f64,
 }
 
 impl Default for PreviewConfig {
@@ -104,6 +174,14 @@ impl Default for PreviewConfig {
             avg_tol_f: 0.1,
             avg_tol_w: 0.01,
             avg_rel: 0.1,
+            promise_ahead_s: [0.1, 0.25, 0.5, 1.0],
+            promise_window_s: 0.1,
+            recover_s: 1.0,
+            cap_f: 0.3,
+            cap_w: 0.03,
+            cap_gain: 2.0,
+            confirm_s: 0.5,
+            cap_after_s: 1.0,
         }
     }
 }
@@ -163,8 +241,16 @@ pub struct PreviewCounters {
     pub used_ticks: u64,
     /// Ticks on which a received preview was stale.
     pub stale_ticks: u64,
-    /// Ticks on which the preview disagreed with the measured motion.
+    /// Ticks on which the preview disagreed with the measured motion (now, filtered, or a
+    /// broken promise).
     pub inconsistent_ticks: u64,
+    /// Promises (a preview's value at one horizon, see [`PreviewConfig::promise_ahead_s`])
+    /// compared with the motion that then arrived.
+    pub promises_checked: u64,
+    /// Of those, the ones the measured motion broke.
+    pub broken_promises: u64,
+    /// Ticks on which the deviation cap limited the preview given to the MPC.
+    pub limited_ticks: u64,
 }
 
 /// This tick's preview for the cueing algorithm.
@@ -193,6 +279,64 @@ pub enum PreviewConfigError {
     },
 }
 
+/// One kept prediction: the range a preview spanned about sender time `due`.
+#[derive(Debug, Clone, Copy)]
+struct Promise {
+    due: f64,
+    lo: [f64; 6],
+    hi: [f64; 6],
+}
+
+/// The promises of one horizon in order of their due time (a ring, fixed capacity).
+#[derive(Debug, Clone)]
+struct Promises {
+    buf: Vec<Promise>,
+    head: usize,
+    len: usize,
+}
+
+impl Promises {
+    fn new(capacity: usize) -> Promises {
+        let none = Promise {
+            due: 0.0,
+            lo: [0.0; 6],
+            hi: [0.0; 6],
+        };
+        Promises {
+            buf: vec![none; capacity.max(1)],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.head = 0;
+        self.len = 0;
+    }
+
+    /// Append; when full the oldest is dropped unchecked.
+    fn push(&mut self, p: Promise) {
+        let cap = self.buf.len();
+        if self.len == cap {
+            self.head = (self.head + 1) % cap;
+            self.len -= 1;
+        }
+        self.buf[(self.head + self.len) % cap] = p;
+        self.len += 1;
+    }
+
+    /// The oldest promise if it is due at sender time `t`.
+    fn pop_due(&mut self, t: f64) -> Option<Promise> {
+        let p = self.buf[self.head];
+        if self.len == 0 || p.due > t {
+            return None;
+        }
+        self.head = (self.head + 1) % self.buf.len();
+        self.len -= 1;
+        Some(p)
+    }
+}
+
 /// The preview channel (see the module documentation).
 #[derive(Debug, Clone)]
 pub struct PreviewChannel {
@@ -213,6 +357,14 @@ pub struct PreviewChannel {
     /// Filtered difference preview − measured and filtered measured motion, per channel.
     lp_err: [f64; 6],
     lp_meas: [f64; 6],
+    /// Kept predictions per horizon of [`PreviewConfig::promise_ahead_s`].
+    promises: [Promises; PROMISE_OFFSETS],
+    /// A promise was broken since the preview was last used: recovery takes `recover_s`.
+    broken: bool,
+    /// The last sender time seen (a restarted sender's clock runs back).
+    last_sender: Option<f64>,
+    /// Measured motion (acceleration without gravity, rates), low-passed over `confirm_s`.
+    lp_confirm: [f64; 6],
 }
 
 impl PreviewChannel {
@@ -279,7 +431,57 @@ impl PreviewChannel {
             "must lie in [0, 10] rad/s",
         )?;
         check("avg_rel", cfg.avg_rel, 0.0, 10.0, "must lie in [0, 10]")?;
+        for a in cfg.promise_ahead_s {
+            if a != 0.0 {
+                check(
+                    "promise_ahead_s",
+                    a,
+                    dt,
+                    MAX_PROMISE_S,
+                    "each must be 0 (off) or lie in [dt, 5] s",
+                )?;
+            }
+        }
+        check(
+            "promise_window_s",
+            cfg.promise_window_s,
+            0.0,
+            1.0,
+            "must lie in [0, 1] s",
+        )?;
+        check(
+            "recover_s",
+            cfg.recover_s,
+            0.0,
+            10.0,
+            "must lie in [0, 10] s",
+        )?;
+        check("cap_f", cfg.cap_f, 0.0, 100.0, "must lie in [0, 100] m/s²")?;
+        check("cap_w", cfg.cap_w, 0.0, 20.0, "must lie in [0, 20] rad/s")?;
+        check("cap_gain", cfg.cap_gain, 0.0, 100.0, "must lie in [0, 100]")?;
+        check(
+            "confirm_s",
+            cfg.confirm_s,
+            1e-3,
+            10.0,
+            "must lie in [1e-3, 10] s",
+        )?;
+        check(
+            "cap_after_s",
+            cfg.cap_after_s,
+            0.0,
+            MAX_PROMISE_S,
+            "must lie in [0, 5] s",
+        )?;
         let ticks = (horizon_s / dt).ceil() as usize;
+        // One promise per tick and horizon, each kept until due (a margin for jitter).
+        let promises = cfg.promise_ahead_s.map(|a| {
+            Promises::new(if a > 0.0 {
+                (a / dt).ceil() as usize + 8
+            } else {
+                1
+            })
+        });
         Ok(PreviewChannel {
             cfg,
             dt,
@@ -295,6 +497,10 @@ impl PreviewChannel {
             counters: PreviewCounters::default(),
             lp_err: [0.0; 6],
             lp_meas: [0.0; 6],
+            promises,
+            broken: false,
+            last_sender: None,
+            lp_confirm: [0.0; 6],
         })
     }
 
@@ -322,6 +528,10 @@ impl PreviewChannel {
         self.distrust_s = 0.0;
         self.lp_err = [0.0; 6];
         self.lp_meas = [0.0; 6];
+        self.promises.iter_mut().for_each(Promises::clear);
+        self.broken = false;
+        self.last_sender = None;
+        self.lp_confirm = [0.0; 6];
     }
 
     /// Take a new preview received at local time `local_now` (s); it replaces the previous one.
@@ -384,17 +594,33 @@ impl PreviewChannel {
     ) -> PreviewTick<'_> {
         let have = self.n > 0;
         let now = sender_now.filter(|t| t.is_finite());
-        let state = match (self.received_at, now) {
-            _ if !have => PreviewState::None,
-            (Some(at), Some(t))
-                if local_now - at <= self.cfg.timeout_s
+        let meas = measured_channels(measured);
+        let g = self.dt / (self.cfg.confirm_s + self.dt);
+        for (lp, m) in self.lp_confirm.iter_mut().zip(meas) {
+            *lp += g * (m - *lp);
+        }
+        let broken_now = now.is_some_and(|t| self.check_promises(t, &meas));
+        let fresh = match (self.received_at, now) {
+            (Some(at), Some(t)) if have => {
+                local_now - at <= self.cfg.timeout_s
                     && t >= self.t0 - self.interval
-                    && t <= self.t0 + (self.n - 1) as f64 * self.interval =>
-            {
-                if self.consistent(t, measured) {
+                    && t <= self.t_end()
+            }
+            _ => false,
+        };
+        let state = match now {
+            _ if !have => PreviewState::None,
+            Some(t) if fresh => {
+                let agrees = self.consistent(t, measured);
+                if agrees && !broken_now {
                     let since = *self.consistent_since.get_or_insert(local_now);
                     self.distrust_s *= 1.0 - self.dt / DISTRUST_DECAY_S;
-                    let settle = self.cfg.settle_s + self.cfg.distrust_gain * self.distrust_s;
+                    let base = if self.broken {
+                        self.cfg.settle_s.max(self.cfg.recover_s)
+                    } else {
+                        self.cfg.settle_s
+                    };
+                    let settle = base + self.cfg.distrust_gain * self.distrust_s;
                     if local_now - since >= settle {
                         PreviewState::Used
                     } else {
@@ -411,11 +637,20 @@ impl PreviewChannel {
                 PreviewState::Stale
             }
         };
+        if broken_now {
+            self.broken = true;
+        }
         match state {
-            PreviewState::Used => self.counters.used_ticks += 1,
+            PreviewState::Used => {
+                self.broken = false;
+                self.counters.used_ticks += 1;
+            }
             PreviewState::Stale => self.counters.stale_ticks += 1,
             PreviewState::Inconsistent => self.counters.inconsistent_ticks += 1,
             _ => {}
+        }
+        if let Some(t) = now.filter(|_| fresh) {
+            self.keep_promises(t);
         }
         let target = if state == PreviewState::Used {
             1.0
@@ -426,13 +661,22 @@ impl PreviewChannel {
         self.weight += (target - self.weight).clamp(-step, step);
         let preview: &[VehicleMotion] = match now {
             Some(t) if have && self.weight > 0.0 => {
+                let (lo, hi) = self.cap_bounds(&meas);
+                let mut limited = false;
+                let from = (self.cfg.cap_after_s / self.dt - 1e-9).floor().max(0.0) as usize;
                 for i in 0..self.out.len() {
-                    let s = self.at(t + (i + 1) as f64 * self.dt);
+                    let mut s = self.at(t + (i + 1) as f64 * self.dt);
+                    for c in (0..6).filter(|_| i >= from) {
+                        let v = s[c].clamp(lo[c], hi[c]);
+                        limited |= v != s[c];
+                        s[c] = v;
+                    }
                     self.out[i] = VehicleMotion::from_acceleration(
                         Vector3::new(s[0], s[1], s[2]),
                         Vector3::new(s[3], s[4], s[5]),
                     );
                 }
+                self.counters.limited_ticks += limited as u64;
                 &self.out
             }
             _ => {
@@ -450,14 +694,97 @@ impl PreviewChannel {
         }
     }
 
+    /// Sender time of the preview's last sample.
+    fn t_end(&self) -> f64 {
+        self.t0 + (self.n - 1) as f64 * self.interval
+    }
+
+    /// Compare the promises due at sender time `t` with the measured motion `meas`; true when
+    /// one was broken. A clock that ran back (a restarted sender) discards them unchecked.
+    fn check_promises(&mut self, t: f64, meas: &[f64; 6]) -> bool {
+        if self.last_sender.is_some_and(|last| t < last - CLOCK_BACK_S) {
+            self.promises.iter_mut().for_each(Promises::clear);
+        }
+        self.last_sender = Some(t);
+        let c = &self.cfg;
+        let mut broken = false;
+        for ring in self.promises.iter_mut() {
+            while let Some(p) = ring.pop_due(t + 0.5 * self.dt) {
+                self.counters.promises_checked += 1;
+                let kept = (0..6).all(|i| {
+                    let (tol, rel) = if i < 3 {
+                        (c.tol_f, c.rel_f)
+                    } else {
+                        (c.tol_w, c.rel_w)
+                    };
+                    let slack = tol + rel * meas[i].abs();
+                    meas[i] >= p.lo[i] - slack && meas[i] <= p.hi[i] + slack
+                });
+                if !kept {
+                    self.counters.broken_promises += 1;
+                    broken = true;
+                }
+            }
+        }
+        broken
+    }
+
+    /// Keep this tick's promises: for each horizon `a` the range of the preview over
+    /// `[t + a − w, t + a + w]` (`w` = `promise_window_s`), when the preview reaches `t + a`.
+    fn keep_promises(&mut self, t: f64) {
+        let w = self.cfg.promise_window_s;
+        for j in 0..PROMISE_OFFSETS {
+            let a = self.cfg.promise_ahead_s[j];
+            let due = t + a;
+            if a <= 0.0 || due > self.t_end() {
+                continue;
+            }
+            let (mut lo, mut hi) = (self.at(due - w), self.at(due - w));
+            let mut widen = |s: &[f64; 6]| {
+                for c in 0..6 {
+                    lo[c] = lo[c].min(s[c]);
+                    hi[c] = hi[c].max(s[c]);
+                }
+            };
+            widen(&self.at(due + w));
+            // The preview is linear between samples: its extremes over the window are at the
+            // window's ends or at the samples inside it.
+            let first = ((due - w - self.t0) / self.interval).ceil().max(0.0) as usize;
+            let last = ((due + w - self.t0) / self.interval).floor();
+            if last >= 0.0 {
+                let last = (last as usize).min(self.n - 1);
+                for s in self.samples.iter().take(last + 1).skip(first) {
+                    widen(s);
+                }
+            }
+            self.promises[j].push(Promise { due, lo, hi });
+        }
+    }
+
+    /// Bounds of the preview given to the MPC, per channel: the span between the measured
+    /// value and zero, widened by the cap plus `cap_gain` times the measured motion's
+    /// departure from its low-pass in that direction.
+    fn cap_bounds(&self, meas: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
+        let (mut lo, mut hi) = ([0.0; 6], [0.0; 6]);
+        for c in 0..6 {
+            let cap = if c < 3 {
+                self.cfg.cap_f
+            } else {
+                self.cfg.cap_w
+            };
+            let d = meas[c] - self.lp_confirm[c];
+            hi[c] = meas[c].max(0.0) + cap + self.cfg.cap_gain * d.max(0.0);
+            lo[c] = meas[c].min(0.0) - cap - self.cfg.cap_gain * (-d).max(0.0);
+        }
+        (lo, hi)
+    }
+
     /// Is the preview at sender time `t` within the tolerances of the measured motion, both
     /// now and filtered (a preview off by a steady factor or offset passes the instantaneous
     /// check on small motions but not the filtered one)? Updates the filters.
     fn consistent(&mut self, t: f64, m: &VehicleMotion) -> bool {
         let p = self.at(t);
-        let a = m.specific_force - Vector3::new(0.0, 0.0, G);
-        let w = m.angular_velocity;
-        let meas = [a.x, a.y, a.z, w.x, w.y, w.z];
+        let meas = measured_channels(m);
         let g = self.dt / (self.cfg.filter_s + self.dt);
         for c in 0..6 {
             self.lp_err[c] += g * (p[c] - meas[c] - self.lp_err[c]);
@@ -476,6 +803,13 @@ impl PreviewChannel {
     }
 }
 
+/// The measured motion as preview channels: acceleration without gravity, angular velocity.
+fn measured_channels(m: &VehicleMotion) -> [f64; 6] {
+    let a = m.specific_force - Vector3::new(0.0, 0.0, G);
+    let w = m.angular_velocity;
+    [a.x, a.y, a.z, w.x, w.y, w.z]
+}
+
 /// Builds the previews a host would send from a drive it knows in advance (`washout send
 /// --preview-s`, `washout run --preview-s`): at sender time `t`, `count` samples of `source` at
 /// `t + shift_s + i · interval`, each scaled by `scale` (a shift or a scale other than 0 and 1
@@ -487,6 +821,9 @@ pub struct PreviewMaker {
     count: usize,
     shift_s: f64,
     scale: f64,
+    /// A lie: `lie_surge` added to the surge of every sample from `lie_ahead_s` ahead on.
+    lie_surge: f64,
+    lie_ahead_s: f64,
     buf: Vec<[f64; 6]>,
 }
 
@@ -530,8 +867,37 @@ impl PreviewMaker {
             count: count.min(MAX_SAMPLES),
             shift_s,
             scale,
+            lie_surge: 0.0,
+            lie_ahead_s: 0.0,
             buf: vec![[0.0; 6]; MAX_SAMPLES],
         })
+    }
+
+    /// Make every preview lie (for tests of the channel's defences): `surge` m/s² added to the
+    /// surge (x) of every sample `ahead_s` or more ahead of the preview's start, a motion that
+    /// the drive never delivers. `surge` in [−50, 50] m/s², `ahead_s` in [0, 30] s.
+    pub fn with_lie(
+        mut self,
+        ahead_s: f64,
+        surge: f64,
+    ) -> Result<PreviewMaker, PreviewConfigError> {
+        if !(surge.is_finite() && surge.abs() <= MAX_ACCEL) {
+            return Err(PreviewConfigError::Setting {
+                name: "preview_lie_surge",
+                value: surge,
+                limit: "must lie in [-50, 50] m/s²",
+            });
+        }
+        if !(ahead_s.is_finite() && (0.0..=30.0).contains(&ahead_s)) {
+            return Err(PreviewConfigError::Setting {
+                name: "preview_lie_ahead_s",
+                value: ahead_s,
+                limit: "must lie in [0, 30] s",
+            });
+        }
+        self.lie_surge = surge;
+        self.lie_ahead_s = ahead_s;
+        Ok(self)
     }
 
     /// The sample interval, s.
@@ -560,6 +926,9 @@ impl PreviewMaker {
                 let o = tr.omega[k][c] + w * (tr.omega[l][c] - tr.omega[k][c]);
                 self.buf[i][c] = (self.scale * a).clamp(-MAX_ACCEL, MAX_ACCEL);
                 self.buf[i][3 + c] = (self.scale * o).clamp(-MAX_OMEGA, MAX_OMEGA);
+            }
+            if self.lie_surge != 0.0 && i as f64 * self.interval >= self.lie_ahead_s - 1e-9 {
+                self.buf[i][0] = (self.buf[i][0] + self.lie_surge).clamp(-MAX_ACCEL, MAX_ACCEL);
             }
         }
         PreviewFrame {
@@ -833,7 +1202,16 @@ mod tests {
     /// 0.2 · 1) but not the filtered one, and is dropped within about a filter time constant.
     #[test]
     fn a_steadily_scaled_preview_is_dropped_by_the_filtered_check() {
-        let mut ch = channel();
+        // The filtered check alone (no promises kept).
+        let mut ch = PreviewChannel::new(
+            PreviewConfig {
+                promise_ahead_s: [0.0; PROMISE_OFFSETS],
+                ..PreviewConfig::default()
+            },
+            DT,
+            1.0,
+        )
+        .unwrap();
         let s = [[1.5, 0.0, 0.0, 0.0, 0.0, 0.0]; 101];
         let mut first_inconsistent = None;
         for k in 0..200 {
@@ -862,8 +1240,10 @@ mod tests {
     fn a_preview_that_disagreed_settles_longer() {
         let mut first_used = Vec::new();
         for gain in [0.0, 2.0] {
+            // The check of the present alone (no promises kept, see the tests below for those).
             let cfg = PreviewConfig {
                 distrust_gain: gain,
+                promise_ahead_s: [0.0; PROMISE_OFFSETS],
                 ..PreviewConfig::default()
             };
             let mut ch = PreviewChannel::new(cfg, DT, 1.0).unwrap();
@@ -909,5 +1289,177 @@ mod tests {
             "{first_used:?}"
         );
         assert!(first_used[1] >= first_used[0] + 55, "{first_used:?}");
+    }
+
+    /// A lying preview: every preview (2 s, re-sent every 50 ms) shows the vehicle at rest now
+    /// and +5 m/s² surge from 0.3 s ahead on; the vehicle stays at rest. Its present agrees, so
+    /// it settles; the first promise it cannot keep is the one 0.5 s ahead (its window
+    /// `[0.4, 0.6]` s ahead lies wholly in the lie; the 0.25 s one spans the lie's start, the
+    /// 0.1 s one precedes it), made at 0 s and due at 0.5 s, the tick on which the 0.5 s
+    /// settling would have ended: the preview is never used. From then on every due 0.5 s
+    /// promise (from 1.0 s also every 1.0 s one) is broken. Once it stops lying it is used
+    /// again only after its last broken promise (the 1.0 s one of its last lying tick) plus
+    /// `recover_s` and the distrust term.
+    #[test]
+    fn a_promise_that_never_arrives_is_flagged_and_the_preview_dropped() {
+        let mut ch = channel();
+        let lie = |ahead: f64| if ahead >= 0.3 - 1e-9 { 5.0 } else { 0.0 };
+        let mut buf = vec![[0.0; 6]; 101];
+        let (mut states, mut weights) = (Vec::new(), Vec::new());
+        let lying = 300;
+        for k in 0..900usize {
+            let t = k as f64 * DT;
+            if k % 5 == 0 {
+                for (i, s) in buf.iter_mut().enumerate() {
+                    s[0] = if k < lying { lie(0.02 * i as f64) } else { 0.0 };
+                }
+                offer(&mut ch, t, 0.02, &buf, t);
+            }
+            let tick = ch.tick(Some(t), t, &motion(0.0, 0.0));
+            states.push(tick.state);
+            weights.push(tick.weight);
+            if k == lying - 1 {
+                // Hand-counted: promises due by tick 299 at 0.1 / 0.25 / 0.5 / 1.0 s (10, 25,
+                // 50, 100 ticks): made on ticks 0..=289, 0..=274, 0..=249, 0..=199.
+                let c = ch.counters();
+                assert_eq!(c.promises_checked, 290 + 275 + 250 + 200);
+                assert_eq!(c.broken_promises, 250 + 200);
+                assert_eq!(c.inconsistent_ticks, 250);
+                assert_eq!(c.used_ticks, 0);
+            }
+        }
+        assert!(states[..50].iter().all(|s| *s == PreviewState::Settling));
+        assert!(states[50..400]
+            .iter()
+            .all(|s| *s == PreviewState::Inconsistent));
+        assert!(weights[..400].iter().all(|w| *w == 0.0));
+        // The last lying 1.0 s promise (made on tick 299) is due on tick 399; consistent from
+        // tick 400 on, used once recover_s (1.0 s) plus 0.5 times the distrust (350 ticks of
+        // disagreement, decaying by 1 − dt/10 s per agreeing tick) have passed.
+        let cfg = PreviewConfig::default();
+        let mut distrust = 350.0 * DT;
+        let mut k = 400usize;
+        loop {
+            distrust *= 1.0 - DT / 10.0;
+            if (k - 400) as f64 * DT >= cfg.recover_s + cfg.distrust_gain * distrust - 1e-12 {
+                break;
+            }
+            k += 1;
+        }
+        let used = states
+            .iter()
+            .position(|s| *s == PreviewState::Used)
+            .unwrap();
+        assert!(used.abs_diff(k) <= 1, "used at {used}, expected {k}");
+        assert!(states[400..used]
+            .iter()
+            .all(|s| *s == PreviewState::Settling));
+        // Longer than recover_s alone: the distrust adds about 1.4 s.
+        assert!(used - 400 > 200, "{used}");
+        // The lying promises due after tick 299: 0.5 s ones until tick 349, 1.0 s ones until 399.
+        assert_eq!(ch.counters().broken_promises, 250 + 200 + 50 + 100);
+    }
+
+    /// A truthful preview on a sender clock 1000 s ahead of the local one, 40 ms late (it shows
+    /// the drive 40 ms behind), of a braking ramp (0 to −6 m/s² at 5 m/s³ from 1 s, then held)
+    /// keeps every promise: the measured value lies within the range the preview spanned
+    /// over ±0.1 s about each due time. Used from the end of the settling on; every promise
+    /// that came due was checked.
+    #[test]
+    fn a_truthful_shifted_preview_keeps_its_promises() {
+        let mut ch = channel();
+        let drive = |t: f64| -(5.0 * (t - 1.0)).clamp(0.0, 6.0);
+        let epoch = 1000.0;
+        let mut buf = vec![[0.0; 6]; 101];
+        let mut first_used = None;
+        for k in 0..500usize {
+            let t = k as f64 * DT;
+            if k % 5 == 0 {
+                for (i, s) in buf.iter_mut().enumerate() {
+                    s[0] = drive(t - 0.04 + 0.02 * i as f64);
+                }
+                offer(&mut ch, epoch + t, 0.02, &buf, t);
+            }
+            let tick = ch.tick(Some(epoch + t), t, &motion(drive(t), 0.0));
+            assert_ne!(tick.state, PreviewState::Inconsistent, "tick {k}");
+            if tick.state == PreviewState::Used && first_used.is_none() {
+                first_used = Some(k);
+            }
+        }
+        let c = ch.counters();
+        assert_eq!(c.broken_promises, 0);
+        assert_eq!(c.inconsistent_ticks, 0);
+        // Due by tick 499: made on ticks 0..=489, 0..=474, 0..=449, 0..=399.
+        assert_eq!(c.promises_checked, 490 + 475 + 450 + 400);
+        assert_eq!(first_used, Some(50));
+        assert_eq!(c.used_ticks, 450);
+    }
+
+    /// The cap: the preview given to the MPC stays within the span between the measured value
+    /// and zero widened by `cap_f` (here on every sample, with promises off and no settling, so
+    /// the weight is 1 at once), and the bound grows by `cap_gain` times the measured motion's departure from
+    /// its low-pass, computed here by hand.
+    #[test]
+    fn the_cap_bounds_what_the_motion_has_not_confirmed() {
+        let cfg = PreviewConfig {
+            settle_s: 0.0,
+            blend_s: DT,
+            promise_ahead_s: [0.0; PROMISE_OFFSETS],
+            cap_after_s: 0.0,
+            ..PreviewConfig::default()
+        };
+        let mut ch = PreviewChannel::new(cfg, DT, 1.0).unwrap();
+        // +5 m/s² surge and 0.5 rad/s yaw from 0.3 s ahead; now at rest.
+        let s: Vec<[f64; 6]> = (0..51)
+            .map(|i| {
+                if i >= 15 {
+                    [5.0, 0.0, 0.0, 0.0, 0.0, 0.5]
+                } else {
+                    [0.0; 6]
+                }
+            })
+            .collect();
+        let max = |tick: &PreviewTick<'_>| {
+            tick.preview.iter().fold((0.0f64, 0.0f64), |(f, w), m| {
+                (f.max(m.specific_force.x), w.max(m.angular_velocity.z))
+            })
+        };
+        offer(&mut ch, 0.0, 0.02, &s, 0.0);
+        let tick = ch.tick(Some(0.0), 0.0, &motion(0.0, 0.0));
+        assert_eq!(tick.state, PreviewState::Used);
+        assert_eq!(tick.weight, 1.0);
+        let (f, w) = max(&tick);
+        assert!((f - cfg.cap_f).abs() < 1e-12, "{f}");
+        assert!((w - cfg.cap_w).abs() < 1e-12, "{w}");
+        assert_eq!(ch.counters().limited_ticks, 1);
+        // The vehicle starts to move: ax 1 m/s² now (the preview agrees now). The low-pass
+        // (gain g = dt / (confirm_s + dt)) went 0 → g · 1 this tick: the bound is
+        // 1 + cap_f + cap_gain · (1 − g).
+        let s2: Vec<[f64; 6]> = s
+            .iter()
+            .map(|x| [x[0].max(1.0), 0.0, 0.0, 0.0, 0.0, 0.0])
+            .collect();
+        offer(&mut ch, DT, 0.02, &s2, DT);
+        let tick = ch.tick(Some(DT), DT, &motion(1.0, 0.0));
+        let g = DT / (cfg.confirm_s + DT);
+        let (f, _) = max(&tick);
+        let bound = 1.0 + cfg.cap_f + cfg.cap_gain * (1.0 - g);
+        assert!((f - bound).abs() < 1e-9, "{f} vs {bound}");
+        // A preview of the motion ending (towards zero) is never limited: braking at −4 m/s²
+        // predicted to end, 0 from 0.3 s ahead.
+        let mut ch = PreviewChannel::new(cfg, DT, 1.0).unwrap();
+        let s3: Vec<[f64; 6]> = (0..51)
+            .map(|i| [if i >= 15 { 0.0 } else { -4.0 }, 0.0, 0.0, 0.0, 0.0, 0.0])
+            .collect();
+        offer(&mut ch, 0.0, 0.02, &s3, 0.0);
+        let tick = ch.tick(Some(0.0), 0.0, &motion(-4.0, 0.0));
+        assert_eq!(tick.state, PreviewState::Used);
+        let top = tick
+            .preview
+            .iter()
+            .map(|m| m.specific_force.x)
+            .fold(f64::MIN, f64::max);
+        assert_eq!(top, 0.0);
+        assert_eq!(ch.counters().limited_ticks, 0);
     }
 }

@@ -183,6 +183,7 @@ function update(snap) {
   $('h-skipped').textContent = String(h.skipped);
   const i = snap.input;
   $('h-input').textContent = `${i.source} · accepted ${i.accepted} · rejected ${i.rejected} · stale ticks ${i.stale_ticks}${i.stale ? ' · STALE' : ''}`;
+  $('h-input').textContent += ` · preview inconsistent ticks ${i.preview_inconsistent_ticks} · broken promises ${i.preview_broken_promises}`;
   const l = snap.link;
   $('h-link').textContent = l ? `sent ${l.sent} · responses ${l.responses} · lost ${l.lost} · foreign ${l.foreign} · malformed ${l.malformed}` : 'in-process (no link)';
 }
