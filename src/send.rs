@@ -155,11 +155,11 @@ pub fn main(args: SendArgs) -> Result<(), AppError> {
         })
         .transpose()
         .map_err(|e| format!("--preview-s: {e}"))?;
-    if let (Some(surge), Some(m)) = (args.preview_lie_surge, maker.take()) {
-        maker = Some(
-            m.with_lie(args.preview_lie_ahead_s, surge)
-                .map_err(|e| format!("--preview-lie-surge / --preview-lie-ahead-s: {e}"))?,
-        );
+    if let Some(surge) = args.preview_lie_surge {
+        maker = maker
+            .map(|m| m.with_lie(args.preview_lie_ahead_s, surge))
+            .transpose()
+            .map_err(|e| format!("--preview-lie-surge / --preview-lie-ahead-s: {e}"))?;
     }
     let replay = Replay::new(trace, args.repeat)?;
     let pass = replay.duration() + 1.0 / args.rate;

@@ -476,9 +476,10 @@ fn a_deliberately_wrong_preview_reaches_the_run() {
         (line, rmse)
     };
     let inconsistent = |line: &str| -> u64 {
-        line.rsplit("inconsistent ticks ")
-            .next()
-            .and_then(|s| s.trim().parse().ok())
+        line.split("inconsistent ticks ")
+            .nth(1)
+            .and_then(|s| s.split(|c: char| !c.is_ascii_digit()).next())
+            .and_then(|s| s.parse().ok())
             .unwrap_or_else(|| panic!("no count in {line}"))
     };
     let (honest, honest_rmse) = go(&[], "honest");
