@@ -11,6 +11,7 @@ pub mod error;
 #[cfg(test)]
 mod fuzz;
 pub mod plot;
+pub mod predictor_cmd;
 pub mod report;
 pub mod run;
 pub mod send;

@@ -71,11 +71,13 @@ pub struct TuneArgs {
     /// Threads per evaluation (scenarios are split among them).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
-    /// Instead of the classical search: fit the MPC's reference prediction (decay and trend per
-    /// channel) to the training scenarios' vehicle motion (`washout_sim::predictor`) and print the
-    /// `[mpc]` keys.
-    #[arg(long)]
-    pub predictor: bool,
+    /// Instead of the classical search: fit the MPC's reference prediction to the training
+    /// scenarios' vehicle motion (`washout_sim::predictor`): `decay` (the default when the value
+    /// is left out: decay and trend per channel, printed as `[mpc]` keys) or `linear` (the
+    /// linear predictor `[mpc.predictor]`, written to `--out` as a layered config, with its
+    /// prediction error per step on the training and the validation scenarios).
+    #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "decay")]
+    pub predictor: Option<crate::predictor_cmd::PredictorKind>,
     /// Which washout to tune: `classical` (the baseline of `default.toml`) or `mpc` (a coordinate
     /// search of the MPC's weights and horizon, `washout::tune_mpc`, from the config's `[mpc]`).
     #[arg(long, default_value = "classical")]
@@ -539,24 +541,33 @@ pub fn main(args: TuneArgs) -> Result<(), AppError> {
         })
         .collect::<Result<Vec<_>, _>>()?;
     // The protocol: every tuning choice on the training set only.
-    let (scenarios, files): (Vec<Loaded>, Vec<PathBuf>) = scenarios
+    let (training, validation): (Vec<_>, Vec<_>) = scenarios
         .into_iter()
         .zip(files)
-        .filter(|(l, f)| {
-            let training = l.set == ScenarioSet::Training;
-            if !training {
-                eprintln!("skipping {} (validation set: never tuned on)", f.display());
-            }
-            training
-        })
-        .unzip();
+        .partition(|(l, _)| l.set == ScenarioSet::Training);
+    for (_, f) in &validation {
+        eprintln!("skipping {} (validation set: never tuned on)", f.display());
+    }
+    let (scenarios, files): (Vec<Loaded>, Vec<PathBuf>) = training.into_iter().unzip();
     if scenarios.is_empty() {
         return Err(
             "no training scenarios to tune on (every file given is in the validation set)".into(),
         );
     }
-    if args.predictor {
-        return predictor_main(&scenarios, &files);
+    match args.predictor {
+        Some(crate::predictor_cmd::PredictorKind::Decay) => {
+            return predictor_main(&scenarios, &files)
+        }
+        Some(crate::predictor_cmd::PredictorKind::Linear) => {
+            let validation: Vec<Loaded> = validation.into_iter().map(|(l, _)| l).collect();
+            return crate::predictor_cmd::linear_main(
+                &scenarios,
+                &files,
+                &validation,
+                args.out.as_deref(),
+            );
+        }
+        None => {}
     }
     if args.mode == Mode::Mpc {
         return mpc_main(&scenarios, &args);

@@ -16,7 +16,7 @@
 //! below neutral, to keep the tests short.
 mod common;
 
-use common::{counter, free_tcp_port, wait_timeout, DriveProc, Emu, EXE};
+use common::{counter, free_tcp_port, summary_number, wait_timeout, DriveProc, Emu, EXE};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream, UdpSocket};
 use std::os::unix::process::CommandExt;
@@ -1504,25 +1504,6 @@ const SENT_S: u32 = 5;
 
 /// The `send_*` tests run one at a time: each is two real-time processes.
 static SEND_TESTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-/// A number after `key` on the summary line starting with `prefix`.
-fn summary_number(out: &str, prefix: &str, key: &str) -> f64 {
-    let line = out
-        .lines()
-        .find(|l| l.starts_with(prefix))
-        .unwrap_or_else(|| panic!("no {prefix} line in\n{out}"));
-    let i = line
-        .find(key)
-        .unwrap_or_else(|| panic!("`{key}` in {line}"))
-        + key.len();
-    line[i..]
-        .trim_start()
-        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap()
-}
 
 /// One `washout send` into `washout drive`: (relative RMS against the offline run, amplitude,
 /// deadlines the drive skipped, the drive's stdout).

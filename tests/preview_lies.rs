@@ -4,41 +4,20 @@
 //! through an independent forward kinematics, stay within 10 % of the stroke and 2 deg of tilt,
 //! and the drive's summary (stdout and `--summary-json`) counts the broken promises and the
 //! inconsistent ticks, with the preview never used.
-use std::io::{BufRead, BufReader, Read};
+mod common;
+
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
-use std::thread::{self, JoinHandle};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
+use common::{summary_number, DriveProc, EXE};
 use washout_kinematics::{FkOptions, Platform, Pose};
-
-const EXE: &str = env!("CARGO_BIN_EXE_washout");
 
 static ONE_DRIVE: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("preview_lies");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(format!("{}-{name}", std::process::id()))
-}
-
-/// The default platform file with a fast engage, written to a temporary file.
-fn fast_platform_file(test: &str) -> PathBuf {
-    let text = washout_kinematics::DEFAULT_PLATFORM_TOML;
-    let mut out = String::new();
-    for line in text.lines() {
-        out.push_str(line);
-        out.push('\n');
-        if line.trim() == "[hydraulics]" {
-            out.push_str("engage_time_s = 0.5\npark_displacement = -0.05\n");
-        }
-    }
-    assert!(out.contains("engage_time_s = 0.5"), "no [hydraulics] table");
-    let path = tmp(&format!("{test}-platform.toml"));
-    std::fs::write(&path, out).unwrap();
-    path
+    common::tmp("preview_lies", name)
 }
 
 /// The vehicle at rest for `secs` s at 100 Hz, as a motion CSV.
@@ -50,115 +29,6 @@ fn rest_csv(test: &str, secs: f64) -> PathBuf {
     let path = tmp(&format!("{test}-rest.csv"));
     std::fs::write(&path, text).unwrap();
     path
-}
-
-fn wait_timeout(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
-    let end = Instant::now() + limit;
-    while Instant::now() < end {
-        if let Some(s) = child.try_wait().unwrap() {
-            return Some(s);
-        }
-        thread::sleep(Duration::from_millis(5));
-    }
-    None
-}
-
-/// A drive child: stderr lines forwarded to a channel, stdout collected.
-struct DriveProc {
-    child: Child,
-    lines: mpsc::Receiver<String>,
-    stderr: Vec<String>,
-    stdout: Option<JoinHandle<String>>,
-}
-
-impl DriveProc {
-    fn start(args: &[&str]) -> DriveProc {
-        let mut child = Command::new(EXE)
-            .arg("drive")
-            .args(args)
-            .env("RUST_LOG", "info")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let err = child.stderr.take().unwrap();
-        let (tx, lines) = mpsc::channel();
-        thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let mut out = child.stdout.take().unwrap();
-        let stdout = Some(thread::spawn(move || {
-            let mut s = String::new();
-            let _ = out.read_to_string(&mut s);
-            s
-        }));
-        DriveProc {
-            child,
-            lines,
-            stderr: Vec::new(),
-            stdout,
-        }
-    }
-
-    /// Wait for a stderr line containing `text`.
-    fn wait_for(&mut self, text: &str, limit: Duration) {
-        let end = Instant::now() + limit;
-        while let Some(left) = end.checked_duration_since(Instant::now()) {
-            match self.lines.recv_timeout(left) {
-                Ok(l) => {
-                    let hit = l.contains(text);
-                    self.stderr.push(l);
-                    if hit {
-                        return;
-                    }
-                }
-                Err(_) => break,
-            }
-        }
-        panic!(
-            "no `{text}` on the drive's stderr within {limit:?}:\n{}",
-            self.stderr.join("\n")
-        );
-    }
-
-    fn finish(&mut self, limit: Duration) -> (std::process::ExitStatus, String, String) {
-        let status = wait_timeout(&mut self.child, limit).expect("the drive exits");
-        let out = self.stdout.take().unwrap().join().unwrap();
-        while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
-            self.stderr.push(l);
-        }
-        (status, out, self.stderr.join("\n"))
-    }
-}
-
-impl Drop for DriveProc {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// The number after `key` on the summary line starting with `prefix`.
-fn summary_number(out: &str, prefix: &str, key: &str) -> f64 {
-    let line = out
-        .lines()
-        .find(|l| l.starts_with(prefix))
-        .unwrap_or_else(|| panic!("no {prefix} line in\n{out}"));
-    let i = line
-        .find(key)
-        .unwrap_or_else(|| panic!("no `{key}` in {line}"))
-        + key.len();
-    line[i..]
-        .trim_start()
-        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap_or_else(|_| panic!("`{key}` is not a number in {line}"))
 }
 
 /// Largest stroke fraction of any leg, largest tilt (deg, roll and pitch combined) and largest
@@ -202,7 +72,7 @@ fn lying_drive(surge: f64) {
     // One real-time drive at a time.
     let _one = ONE_DRIVE.lock().unwrap_or_else(|e| e.into_inner());
     let name = format!("lie-{surge}");
-    let platform_file = fast_platform_file(&name);
+    let platform_file = common::fast_platform_file(tmp(&format!("{name}-platform.toml")));
     let platform = Platform::from_file(&platform_file).unwrap();
     let rest = rest_csv(&name, 6.0);
     let port = UdpSocket::bind("127.0.0.1:0")
@@ -215,20 +85,21 @@ fn lying_drive(surge: f64) {
     let rec = tmp(&format!("{name}.csv"));
     let rig = format!("record:{}", rec.display());
     let json = tmp(&format!("{name}-summary.json"));
-    let mut drive = DriveProc::start(&[
-        "--udp-input",
-        &url,
-        "--rig",
-        &rig,
-        "--mode",
-        "mpc",
-        "--duration-s",
-        "7",
-        "--platform",
-        platform_file.to_str().unwrap(),
-        "--summary-json",
-        json.to_str().unwrap(),
-    ]);
+    let mut drive = DriveProc::start(
+        &[
+            "--udp-input",
+            &url,
+            "--rig",
+            &rig,
+            "--mode",
+            "mpc",
+            "--duration-s",
+            "7",
+            "--summary-json",
+            json.to_str().unwrap(),
+        ],
+        &platform_file,
+    );
     drive.wait_for("engaged: driving", Duration::from_secs(10));
     let sent = Command::new(EXE)
         .args(["send", "--to", &addr, "--rate", "100", "--preview-s", "2"])
@@ -243,7 +114,7 @@ fn lying_drive(surge: f64) {
         "{}",
         String::from_utf8_lossy(&sent.stderr)
     );
-    let (status, out, err) = drive.finish(Duration::from_secs(30));
+    let (status, _, out, err) = drive.finish(Duration::from_secs(30));
     assert!(status.success(), "{status}\n{out}\n{err}");
     println!("{surge} m/s²:\n{out}");
     let (stroke, tilt, x, rows) = recorded_extremes(&rec, &platform);

@@ -238,3 +238,22 @@ impl Drop for DriveProc {
         let _ = self.child.wait();
     }
 }
+
+/// A number after `key` on the summary line starting with `prefix`.
+pub fn summary_number(out: &str, prefix: &str, key: &str) -> f64 {
+    let line = out
+        .lines()
+        .find(|l| l.starts_with(prefix))
+        .unwrap_or_else(|| panic!("no {prefix} line in\n{out}"));
+    let i = line
+        .find(key)
+        .unwrap_or_else(|| panic!("`{key}` in {line}"))
+        + key.len();
+    line[i..]
+        .trim_start()
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
+}

@@ -73,6 +73,11 @@ pub struct Scenario {
     pub motion: Motion,
     /// Training or validation (key `set`, default training).
     pub set: ScenarioSet,
+    /// Weight of this drive's samples in fits of the MPC's reference prediction (key
+    /// `prediction_weight`, in [0, 1], default 1). A recording whose accelerations were
+    /// high-passed by its source (a phone's attitude filter) is no evidence of how long an
+    /// acceleration lasts and sets 0.
+    pub prediction_weight: f64,
 }
 
 #[derive(Deserialize)]
@@ -94,6 +99,8 @@ struct RawScenario {
     profile: Option<Vec<Component>>,
     #[serde(default)]
     set: ScenarioSet,
+    #[serde(default)]
+    prediction_weight: Option<f64>,
 }
 
 impl Scenario {
@@ -149,6 +156,14 @@ impl Scenario {
                 )));
             }
         }
+        let prediction_weight = raw.prediction_weight.unwrap_or(1.0);
+        if !(0.0..=1.0).contains(&prediction_weight) {
+            return Err(err(ParamError::new(
+                "prediction_weight",
+                prediction_weight,
+                "must be in [0, 1]",
+            )));
+        }
         let resolve = |p: &str| base_dir.join(p);
         let motion = match (raw.csv, raw.profile) {
             (Some(csv), None) => Motion::Csv(resolve(&csv)),
@@ -193,6 +208,7 @@ impl Scenario {
             rate_hz,
             duration_s: raw.duration_s,
             set: raw.set,
+            prediction_weight,
             motion,
         })
     }

@@ -41,6 +41,9 @@ pub struct Loaded {
     pub config: CueingConfig,
     /// Training or validation (a recording given by itself counts as training).
     pub set: ScenarioSet,
+    /// Weight in fits of the MPC's prediction (the scenario's `prediction_weight`; 1 for a
+    /// recording given by itself).
+    pub prediction_weight: f64,
 }
 
 /// Why loading failed; every variant names the file.
@@ -73,7 +76,7 @@ pub fn load(
     platform: Option<&Path>,
     config: Option<&Path>,
 ) -> Result<Loaded, LoadError> {
-    let (name, trace, sc_platform, sc_config, set) = match source {
+    let (name, trace, sc_platform, sc_config, set, prediction_weight) = match source {
         MotionSource::Csv { path, rate_hz } => {
             let name = path
                 .file_stem()
@@ -85,6 +88,7 @@ pub fn load(
                 None,
                 None,
                 ScenarioSet::Training,
+                1.0,
             )
         }
         MotionSource::Scenario(file) => {
@@ -99,6 +103,7 @@ pub fn load(
                 sc.platform.clone(),
                 sc.config.clone(),
                 sc.set,
+                sc.prediction_weight,
             )
         }
     };
@@ -127,5 +132,6 @@ pub fn load(
         platform,
         config,
         set,
+        prediction_weight,
     })
 }

@@ -127,6 +127,10 @@ pub struct MpcConfig {
     pub reference_trend_s: [f64; 6],
     /// Time constant of the first-order filter on the reference's rate of change, s.
     pub reference_slope_filter_s: f64,
+    /// The fitted linear predictor (TOML table `[mpc.predictor]`, [`super::linear`]); when
+    /// given it replaces the decay and trend closed form above.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub predictor: Option<super::linear::LinearPredictorConfig>,
     /// The vestibular model inside the prediction (default Telban & Cardullo).
     pub vestibular: washout_perception::VestibularConfig,
     /// Cost weights.
@@ -153,6 +157,7 @@ impl Default for MpcConfig {
             reference_decay_s: [f64::INFINITY; 6],
             reference_trend_s: [0.0; 6],
             reference_slope_filter_s: 0.05,
+            predictor: None,
             vestibular: washout_perception::VestibularConfig::default(),
             weights: MpcWeights::default(),
             solver: SolverConfig::default(),
@@ -234,6 +239,9 @@ impl MpcConfig {
                 self.reference_trend_s,
                 "time constants must be finite and >= 0 (0: no trend)",
             ));
+        }
+        if let Some(p) = &self.predictor {
+            p.validate()?;
         }
         pos("reference_slope_filter_s", self.reference_slope_filter_s)
     }

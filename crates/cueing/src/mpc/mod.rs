@@ -47,6 +47,7 @@ use crate::{
 
 pub mod config;
 pub mod fallback;
+pub mod linear;
 pub mod model;
 pub mod plan;
 pub mod qp;

@@ -10,7 +10,8 @@
 //!
 //! (`reference_decay_s`, `inf` holds; `reference_trend_s`, 0 switches the trend off), with `ẏ`
 //! the reference's rate of change per tick through the first-order filter
-//! `ẏ ← ẏ + g (Δy / dt - ẏ)`, `g = dt / (τ_filter + dt)` (`reference_slope_filter_s`). With
+//! `ẏ ← ẏ + g (Δy / dt - ẏ)`, `g = dt / (τ_filter + dt)` (`reference_slope_filter_s`); or, with
+//! `[mpc.predictor]`, the fitted linear predictor of [`super::linear`] at each step's time. With
 //! `preview` (an oracle, or the host's preview channel) step k is instead the mean of the
 //! vehicle's motion over the step's span (the sample nearest to `t_k` held the preview's value
 //! at one instant for a whole long step: with 5 steps a 0.5 s late preview then cost 5.3 % on
@@ -26,6 +27,7 @@
 //! the band reachable (the QP feasible) when the vehicle's own rate changes.
 use nalgebra::{DVector, Vector3};
 
+use super::linear::LinearPrediction;
 use super::model::reference_vector;
 use super::MpcConfig;
 use crate::{CueInput, VehicleMotion};
@@ -57,6 +59,8 @@ pub struct ReferencePredictor {
     alpha: Vec<Vector3<f64>>,
     /// One preview sample as a reference vector (scratch of the step average).
     sample: DVector<f64>,
+    /// The fitted linear predictor, when configured (replaces the closed form).
+    linear: Option<LinearPrediction>,
 }
 
 impl ReferencePredictor {
@@ -80,7 +84,12 @@ impl ReferencePredictor {
             w_prev: Vector3::zeros(),
             alpha: vec![Vector3::zeros(); n],
             sample: DVector::zeros(6),
+            linear: None,
         };
+        if let Some(lin) = &cfg.predictor {
+            let times: Vec<f64> = (0..n).map(|k| me.step_time(k)).collect();
+            me.linear = Some(LinearPrediction::new(lin, dt, &times));
+        }
         me.reset(&VehicleMotion::at_rest());
         me
     }
@@ -98,6 +107,15 @@ impl ReferencePredictor {
             self.last[c] = self.now[c];
         }
         self.slope = [0.0; 6];
+        let now = self.now_array();
+        if let Some(l) = self.linear.as_mut() {
+            l.reset(&now);
+        }
+    }
+
+    /// The reference now as an array.
+    fn now_array(&self) -> [f64; 6] {
+        std::array::from_fn(|c| self.now[c])
     }
 
     /// One tick: take the vehicle's motion now (and the preview, when configured and given),
@@ -166,10 +184,24 @@ impl ReferencePredictor {
             self.slope[c] += gain * (rate - self.slope[c]);
             self.last[c] = self.now[c];
         }
+        let now = self.now_array();
+        if let Some(l) = self.linear.as_mut() {
+            l.observe(&now);
+        }
     }
 
-    /// `y(t) = y(now) exp(-t / τ_decay) + ẏ τ_trend (1 - exp(-t / τ_trend))` at each step's time.
+    /// `y(t) = y(now) exp(-t / τ_decay) + ẏ τ_trend (1 - exp(-t / τ_trend))` at each step's time,
+    /// or the linear predictor's value there.
     fn predict_closed_form(&mut self) {
+        if let Some(l) = &self.linear {
+            let now = self.now_array();
+            for (k, y) in self.y.iter_mut().enumerate() {
+                for c in 0..6 {
+                    y[c] = l.predict(&now, k, c);
+                }
+            }
+            return;
+        }
         let mut t0 = 0.0;
         for k in 0..self.h.len() {
             let h = self.h[k];

@@ -1,0 +1,168 @@
+//! `washout tune --predictor linear`: fit the MPC's linear reference predictor
+//! (`washout_cueing::mpc::linear`, method `washout_sim::predictor::fit_linear`) on the training
+//! scenarios, each weighted by its `prediction_weight`, report its prediction error per grid step
+//! beside the configured predictor's on the training and the validation scenarios, and write it
+//! as a layered config (`[mpc.predictor]`).
+//!
+//! ```text
+//! cargo run --release -- tune --predictor linear --out problems/configs/mpc-linear.toml
+//! ```
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use washout_cueing::mpc::linear::LinearPredictorConfig;
+use washout_cueing::mpc::MpcConfig;
+use washout_scenario::VehicleTrace;
+use washout_sim::predictor::{fit_linear, prediction_error_per_step};
+use washout_sim::Loaded;
+
+use crate::run::AppError;
+
+/// Ridge of the fit, relative to the mean diagonal of the normal equations.
+pub const RIDGE: f64 = 1e-3;
+/// Every this many ticks one sample of the fit (100 Hz drives: 50 Hz).
+pub const STRIDE: usize = 2;
+
+/// Which reference predictor `washout tune --predictor` fits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PredictorKind {
+    /// Decay and trend time constants per channel.
+    Decay,
+    /// The linear predictor of the channels' values and low-passes.
+    Linear,
+}
+
+/// `washout tune --predictor linear`.
+pub fn linear_main(
+    training: &[Loaded],
+    files: &[PathBuf],
+    validation: &[Loaded],
+    out: Option<&Path>,
+) -> Result<(), AppError> {
+    let first = &training[0];
+    let base = &first.config.mpc;
+    let grid = washout_cueing::mpc::MpcWashout::new(base, &first.platform, first.trace.dt)?.grid();
+    let weighted: Vec<(&VehicleTrace, f64)> = training
+        .iter()
+        .map(|l| (&l.trace, l.prediction_weight))
+        .collect();
+    eprintln!(
+        "fitting the linear predictor on {} training scenarios ({} with weight 0: {})",
+        training.len(),
+        training
+            .iter()
+            .filter(|l| l.prediction_weight == 0.0)
+            .count(),
+        training
+            .iter()
+            .zip(files)
+            .filter(|(l, _)| l.prediction_weight == 0.0)
+            .map(|(_, f)| washout_sim::compare::stem(f))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let fitted = fit_linear(
+        &weighted,
+        base,
+        &grid,
+        &LinearPredictorConfig::zeros(),
+        RIDGE,
+        STRIDE,
+    )
+    .map_err(|e| AppError::from(format!("tune --predictor linear: {e}")))?;
+    let linear = MpcConfig {
+        predictor: Some(fitted.clone()),
+        ..base.clone()
+    };
+    let report = error_report(&grid, base, &linear, training, validation);
+    print!("{report}");
+    let text = layered_config(&fitted, &report)?;
+    match out {
+        Some(path) => {
+            washout_cueing::CueingConfig::from_toml_str(&text, &path.display().to_string())?;
+            std::fs::write(path, &text)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            println!("wrote {}", path.display());
+        }
+        None => print!("{text}"),
+    }
+    Ok(())
+}
+
+/// Per set (training scenarios with a positive weight; validation) and grid step: the RMS
+/// prediction error of f_x and f_y, configured predictor against the linear one.
+fn error_report(
+    grid: &[f64],
+    base: &MpcConfig,
+    linear: &MpcConfig,
+    training: &[Loaded],
+    validation: &[Loaded],
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "prediction error per step, RMS m/s² (configured -> linear predictor)"
+    );
+    let sets: [(&str, Vec<VehicleTrace>); 2] = [
+        (
+            "training",
+            training
+                .iter()
+                .filter(|l| l.prediction_weight > 0.0)
+                .map(|l| l.trace.clone())
+                .collect(),
+        ),
+        (
+            "validation",
+            validation.iter().map(|l| l.trace.clone()).collect(),
+        ),
+    ];
+    for (name, traces) in sets.iter().filter(|(_, t)| !t.is_empty()) {
+        let before = prediction_error_per_step(traces, base, grid);
+        let after = prediction_error_per_step(traces, linear, grid);
+        let _ = writeln!(s, "{name} ({} scenarios):", traces.len());
+        let _ = writeln!(s, "  step  t_s     f_x               f_y");
+        let p = washout_cueing::mpc::reference::ReferencePredictor::new(base, traces[0].dt, grid);
+        for (j, (b, a)) in before.iter().zip(&after).enumerate() {
+            let _ = writeln!(
+                s,
+                "  {j:>4}  {:<6.3}  {:.3} -> {:.3}    {:.3} -> {:.3}",
+                p.step_time(j),
+                b[0],
+                a[0],
+                b[1],
+                a[1]
+            );
+        }
+    }
+    s
+}
+
+/// The fitted predictor as a config layered over the baseline, with the command and the report
+/// as comments.
+fn layered_config(fitted: &LinearPredictorConfig, report: &str) -> Result<String, AppError> {
+    #[derive(serde::Serialize)]
+    struct Mpc<'a> {
+        predictor: &'a LinearPredictorConfig,
+    }
+    #[derive(serde::Serialize)]
+    struct Doc<'a> {
+        mpc: Mpc<'a>,
+    }
+    let table = toml::to_string(&Doc {
+        mpc: Mpc { predictor: fitted },
+    })
+    .map_err(|e| format!("cannot write the predictor as TOML: {e}"))?;
+    let mut text = String::from(
+        "# The MPC's linear reference predictor (crates/cueing/src/mpc/linear.rs), layered over\n\
+         # default.toml. Generated by\n\
+         #     cargo run --release -- tune --predictor linear --out <this file>\n\
+         # (ridge fit on the training scenarios, each weighted by its `prediction_weight`).\n",
+    );
+    for line in report.lines() {
+        let _ = writeln!(text, "# {line}");
+    }
+    text.push('\n');
+    text.push_str(&table);
+    Ok(text)
+}
