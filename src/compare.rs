@@ -241,10 +241,10 @@ pub fn change_percent(new: f64, base: f64) -> Option<f64> {
 /// Smallest base RMSE for a percent change, m/s² (1 mm/s², far below perception thresholds).
 pub const CHANGE_FLOOR: f64 = 1e-3;
 
-const HEADER: [&str; 21] = [
+const HEADER: [&str; 25] = [
     "scenario", "mode", "rmse_fx", "rmse_fy", "rmse_fz", "corr_x", "corr_y", "lag_x", "lag_y",
-    "exc_x%", "exc_y%", "rmse_wr", "rmse_wp", "rmse_wy", "stroke%", "viol", "false_w", "fallbk",
-    "p99_us", "dfx%", "dfy%",
+    "exc_x%", "exc_y%", "wrong_x", "wrong_y", "wpeak_x", "wpeak_y", "rmse_wr", "rmse_wp",
+    "rmse_wy", "stroke%", "viol", "false_w", "fallbk", "p99_us", "dfx%", "dfy%",
 ];
 
 /// One table line's figures (strings), from a summary or a mean.
@@ -258,6 +258,8 @@ struct Figures {
     corr: [Option<f64>; 2],
     lag: [Option<f64>; 2],
     exceed: [f64; 2],
+    wrong_s: [f64; 2],
+    wrong_peak: [f64; 2],
     w: [f64; 3],
     stroke: f64,
     viol: usize,
@@ -273,6 +275,8 @@ impl Figures {
             corr: [s.corr_perceived_f[0], s.corr_perceived_f[1]],
             lag: [s.lag_perceived_f_s[0], s.lag_perceived_f_s[1]],
             exceed: [s.exceed_perceived_f[0], s.exceed_perceived_f[1]],
+            wrong_s: [s.wrong_perceived_f_s[0], s.wrong_perceived_f_s[1]],
+            wrong_peak: [s.wrong_peak_perceived_f[0], s.wrong_peak_perceived_f[1]],
             w: s.rmse_perceived_w,
             stroke: s.max_stroke_fraction,
             viol: s.stroke_violations,
@@ -291,6 +295,8 @@ impl Figures {
             corr: [0, 1].map(|a| mo(&|s| s.corr_perceived_f[a])),
             lag: [0, 1].map(|a| mo(&|s| s.lag_perceived_f_s[a])),
             exceed: [0, 1].map(|a| m(&|s| s.exceed_perceived_f[a])),
+            wrong_s: [0, 1].map(|a| m(&|s| s.wrong_perceived_f_s[a])),
+            wrong_peak: [0, 1].map(|a| m(&|s| s.wrong_peak_perceived_f[a])),
             w: [0, 1, 2].map(|a| m(&|s| s.rmse_perceived_w[a])),
             stroke: m(&|s| s.max_stroke_fraction),
             viol: sel.iter().map(|s| s.stroke_violations).sum(),
@@ -324,6 +330,10 @@ fn line(name: &str, mode: &str, g: &Figures, change: Option<[Option<f64>; 2]>) -
             l(g.lag[1]),
             format!("{:.1}", 100.0 * g.exceed[0]),
             format!("{:.1}", 100.0 * g.exceed[1]),
+            format!("{:.2}", g.wrong_s[0]),
+            format!("{:.2}", g.wrong_s[1]),
+            format!("{:.2}", g.wrong_peak[0]),
+            format!("{:.2}", g.wrong_peak[1]),
             format!("{:.2}", g.w[0].to_degrees()),
             format!("{:.2}", g.w[1].to_degrees()),
             format!("{:.2}", g.w[2].to_degrees()),
@@ -421,6 +431,8 @@ const LEGEND: &str =
          false rotation rate, deg/s; fallbk: MPC fallback ticks; p99_us: 99th percentile tick time;\n\
          lag: cross-correlation lag of the simulator's perceived f behind the vehicle's, s; exc%: share of ticks \
          with a perceived f error above [perception] error_threshold;\n\
+         wrong: time with the simulator's perceived f opposite to the vehicle's, both beyond \
+         error_threshold, s; wpeak: the simulator's largest perceived |f| then, m/s²;\n\
          dfx%/dfy%: MPC rmse_f change vs classical (negative = better; - = no classical cue). mean rows: means per set \
          (training, validation), counts (viol, fallbk) summed.\n";
 
@@ -595,6 +607,7 @@ mod tests {
             r#"{"scenario":"s","mode":"mpc","duration_s":1,"rate_hz":100,
             "rmse_perceived_f":[0,0,0],"corr_perceived_f":[null,null,null],
             "lag_perceived_f_s":[null,null,null],"exceed_perceived_f":[0,0,0],
+            "wrong_perceived_f_s":[0,0,0],"wrong_peak_perceived_f":[0,0,0],
             "rmse_perceived_w":[0,0,0],"max_stroke_fraction":0,"stroke_violations":0,
             "pose_limit_violations":0,"max_false_rotation_rate_deg_s":0,"max_piston_speed":0,
             "non_finite_outputs":0,"fallbacks":0,"tick_us":{"p50":0,"p99":0,"max":0}}"#,

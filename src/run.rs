@@ -175,6 +175,18 @@ fn print_summary(res: &SimResult) {
         corr(s.corr_perceived_f[1]),
         corr(s.corr_perceived_f[2])
     );
+    let wrong = |a: usize| {
+        format!(
+            "{:.2} s peak {:.2}",
+            s.wrong_perceived_f_s[a], s.wrong_peak_perceived_f[a]
+        )
+    };
+    println!(
+        "perceived f wrong direction x {} · y {} · z {} m/s²",
+        wrong(0),
+        wrong(1),
+        wrong(2)
+    );
     println!(
         "perceived w RMSE {:.2} {:.2} {:.2} deg/s · stroke used {:.0} % · stroke violations {} · false rotation {:.2} deg/s",
         s.rmse_perceived_w[0].to_degrees(),

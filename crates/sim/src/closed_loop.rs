@@ -12,7 +12,9 @@ use washout_kinematics::{Platform, Pose};
 use washout_perception::{PerceptionTracker, TrackedPerception};
 use washout_scenario::VehicleTrace;
 
-use crate::metrics::{cross_correlation_lag, false_rotation_rate, PairStats, Summary, TickTimes};
+use crate::metrics::{
+    cross_correlation_lag, false_rotation_rate, PairStats, Summary, TickTimes, WrongDirection,
+};
 use crate::preview::{
     PreviewChannel, PreviewConfig, PreviewConfigError, PreviewCounters, PreviewMaker,
 };
@@ -125,6 +127,10 @@ struct Tally {
     threshold: f64,
     /// Ticks whose perceived error exceeds the threshold, per axis.
     exceed: [usize; 3],
+    /// The perceived specific force at rest (gravity in z), the zero of a cue's direction.
+    rest_f: [f64; 3],
+    /// Wrong-direction cues per axis (threshold `threshold`).
+    wrong: [WrongDirection; 3],
     pf: [PairStats; 3],
     pw: [PairStats; 3],
     max_frac: f64,
@@ -180,6 +186,10 @@ impl Tally {
                 self.exceed[a] += 1;
             }
             self.pf[a].push(p.vehicle.f[a], p.simulator.f[a]);
+            self.wrong[a].push(
+                p.vehicle.f[a] - self.rest_f[a],
+                p.simulator.f[a] - self.rest_f[a],
+            );
             self.pw[a].push(p.vehicle.w[a], p.simulator.w[a]);
         }
         let fr =
@@ -205,6 +215,8 @@ impl Tally {
             ],
             lag_perceived_f_s: [lag(0), lag(1), lag(2)],
             exceed_perceived_f: self.exceed.map(|e| e as f64 / counted),
+            wrong_perceived_f_s: self.wrong.map(|w| w.ticks() as f64 * dt),
+            wrong_peak_perceived_f: self.wrong.map(|w| w.peak()),
             rmse_perceived_w: [self.pw[0].rmse(), self.pw[1].rmse(), self.pw[2].rmse()],
             max_stroke_fraction: self.max_frac,
             stroke_violations: self.stroke_viol,
@@ -347,8 +359,15 @@ pub fn simulate(
     let mut rows = Vec::with_capacity(if opts.keep_rows { n } else { 0 });
     let mut ticks = Vec::with_capacity(n);
     let mut exported = Vec::new();
+    let threshold = config.perception.error_threshold();
+    let rest_f = tracker
+        .vehicle_model()
+        .output(rest.specific_force, rest.angular_velocity)
+        .f;
     let mut tally = Tally {
-        threshold: config.perception.error_threshold(),
+        threshold,
+        rest_f: rest_f.into(),
+        wrong: [WrongDirection::new(threshold); 3],
         series_f: Default::default(),
         ..Tally::default()
     };
@@ -537,6 +556,82 @@ mod tests {
             assert!((-crate::metrics::MAX_LEAD_S..=crate::metrics::MAX_LAG_S).contains(&lag));
         }
     }
+    /// The wrong-direction figures are those of the written rows: ticks whose perceived
+    /// specific force of simulator and vehicle (in z: their deviations from the vehicle's
+    /// perceived value at rest, the first row) have opposite signs, both beyond the threshold.
+    /// On the hard braking the MPC cues the wrong way at the onset (a surge forward while the
+    /// vehicle brakes) and at the stop (a strong braking cue while the vehicle's perceived force
+    /// turns forward); the classical washout cues the wrong way after the stop, washing back.
+    #[test]
+    fn hard_braking_has_wrong_direction_cues_where_the_rows_have_them() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios");
+        let l = crate::load(
+            &crate::MotionSource::scenario(&dir.join("braking-60.toml")),
+            None,
+            None,
+        )
+        .unwrap();
+        let threshold = l.config.perception.error_threshold();
+        let dt = l.trace.dt;
+        let opts = SimOptions {
+            keep_rows: true,
+            ..SimOptions::default()
+        };
+        // The braking starts at 2 s; the vehicle stops at the first standstill tick after it.
+        let stop = (0..l.trace.t.len())
+            .find(|&k| l.trace.t[k] > 2.5 && l.trace.accel[k][0] == 0.0)
+            .map(|k| l.trace.t[k])
+            .unwrap();
+        for mode in [Mode::Mpc, Mode::Classical] {
+            let r = simulate("braking", &l.trace, &l.platform, &l.config, mode, &opts).unwrap();
+            let rest_z = r.rows[0].pref_fz;
+            let axes = |x: &TickRecord| {
+                [
+                    (x.pref_fx, x.psim_fx),
+                    (x.pref_fy, x.psim_fy),
+                    (x.pref_fz - rest_z, x.psim_fz - rest_z),
+                ]
+            };
+            let wrong = |v: f64, s: f64| v * s < 0.0 && v.abs() > threshold && s.abs() > threshold;
+            for a in 0..3 {
+                let ticks: Vec<&TickRecord> = r
+                    .rows
+                    .iter()
+                    .filter(|x| wrong(axes(x)[a].0, axes(x)[a].1))
+                    .collect();
+                let peak = ticks.iter().map(|x| axes(x)[a].1.abs()).fold(0.0, f64::max);
+                let s = &r.summary;
+                assert!((s.wrong_perceived_f_s[a] - ticks.len() as f64 * dt).abs() < 1e-9);
+                assert_eq!(s.wrong_peak_perceived_f[a], peak, "{mode} axis {a}");
+            }
+            // In x: the wrong ticks within 0.5 s after an instant, with the sign of the
+            // simulator's cue.
+            let within = |from: f64, sign: f64| {
+                r.rows
+                    .iter()
+                    .filter(|x| (from..from + 0.5).contains(&x.t))
+                    .filter(|x| wrong(x.pref_fx, x.psim_fx) && x.psim_fx * sign > 0.0)
+                    .map(|x| x.psim_fx.abs())
+                    .fold((0usize, 0.0f64), |(n, p), v| (n + 1, p.max(v)))
+            };
+            let (at_stop, stop_peak) = within(stop, -1.0);
+            match mode {
+                Mode::Mpc => {
+                    let (at_onset, _) = within(2.0, 1.0);
+                    assert!(at_onset > 0, "the MPC surges forward as the braking starts");
+                    assert!(at_stop > 0, "the MPC brakes on as the vehicle stops");
+                    assert!(
+                        stop_peak > 1.0,
+                        "a strong wrong cue at the stop: {stop_peak}"
+                    );
+                }
+                Mode::Classical => {
+                    assert!(at_stop > 0, "the classical washes back against the vehicle");
+                }
+            }
+        }
+    }
+
     /// Issue 12: a wrong host preview (shifted by ±0.5 s, or scaled by 1.5) never makes the MPC
     /// more than 5 % worse than without a preview (the consistency check drops it), while an
     /// honest one makes it better; the whole ISO double lane change (9 s: a preview 0.5 s ahead

@@ -1,5 +1,5 @@
-//! Figures of merit of a run: perceived-motion errors and shape correlation, stroke usage, false
-//! cues and compute time.
+//! Figures of merit of a run: perceived-motion errors and shape correlation, wrong-direction
+//! cues, stroke usage, false cues and compute time.
 use serde::{Deserialize, Serialize};
 
 /// Running sums for the root-mean-square error and Pearson correlation of two signals.
@@ -45,6 +45,51 @@ impl PairStats {
             return None;
         }
         Some((cov / (vx * vy).sqrt()).clamp(-1.0, 1.0))
+    }
+}
+
+/// Running time and peak of the cues in the wrong direction on one axis.
+///
+/// A tick counts when the simulator's perceived value and the vehicle's have opposite signs and
+/// both exceed the threshold in magnitude: a cue the driver feels against the vehicle's motion,
+/// where either alone would be felt. Values are deviations from the perceived value at rest (0 in
+/// x and y; in z the perceived gravity is taken off first, see `closed_loop`). The peak is the
+/// largest magnitude of the *simulator's* value on such ticks, not of the difference: it is how
+/// strong the false cue is felt, independent of how strong the vehicle's own cue was (the error
+/// against the vehicle is the RMSE's business). Allocation-free.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WrongDirection {
+    threshold: f64,
+    ticks: usize,
+    peak: f64,
+}
+
+impl WrongDirection {
+    /// Count ticks whose two values both exceed `threshold` (≥ 0) in magnitude.
+    pub fn new(threshold: f64) -> WrongDirection {
+        WrongDirection {
+            threshold,
+            ..WrongDirection::default()
+        }
+    }
+
+    /// Add one tick: `reference` (vehicle) and `sim` (simulator).
+    pub fn push(&mut self, reference: f64, sim: f64) {
+        let t = self.threshold;
+        if reference * sim < 0.0 && reference.abs() > t && sim.abs() > t {
+            self.ticks += 1;
+            self.peak = self.peak.max(sim.abs());
+        }
+    }
+
+    /// Ticks in the wrong direction.
+    pub fn ticks(&self) -> usize {
+        self.ticks
+    }
+
+    /// Largest magnitude of the simulator's value on those ticks (0 when there is none).
+    pub fn peak(&self) -> f64 {
+        self.peak
     }
 }
 
@@ -116,7 +161,7 @@ pub fn cross_correlation_lag(reference: &[f64], sim: &[f64], dt: f64) -> Option<
 }
 
 /// `summary.json` of a run.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,
@@ -136,6 +181,13 @@ pub struct Summary {
     /// Fraction of ticks whose perceived specific-force error exceeds `[perception]
     /// error_threshold` in magnitude, per axis.
     pub exceed_perceived_f: [f64; 3],
+    /// Time during which the simulator's perceived specific force has the opposite sign of the
+    /// vehicle's, both beyond `[perception] error_threshold` in magnitude (z: their deviations
+    /// from the perceived gravity at rest), per axis, s ([`WrongDirection`]).
+    pub wrong_perceived_f_s: [f64; 3],
+    /// Largest magnitude of the simulator's perceived specific force (z: of its deviation from
+    /// the perceived gravity at rest) during those ticks, per axis, m/s² (0 when there is none).
+    pub wrong_peak_perceived_f: [f64; 3],
     /// RMSE of perceived angular velocity, roll pitch yaw, rad/s.
     pub rmse_perceived_w: [f64; 3],
     /// Largest fraction of a piston's stroke used (1 = at a limit).
@@ -180,6 +232,34 @@ mod tests {
             a.push(r, y);
         }
         assert!((a.correlation().unwrap() + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn wrong_direction_hand_worked() {
+        // Threshold 0.2: (vehicle, simulator) per tick.
+        let ticks = [
+            (-2.0, 1.15),  // wrong, |sim| 1.15
+            (-2.0, 0.1),   // opposite, but the simulator's cue is under the threshold
+            (-0.1, 3.0),   // opposite, but the vehicle's is under the threshold
+            (0.5, -0.4),   // wrong, |sim| 0.4
+            (0.54, -5.99), // wrong, |sim| 5.99: the peak
+            (1.0, 2.0),    // same sign
+            (-1.0, -7.0),  // same sign, large
+            (0.0, -3.0),   // the vehicle at rest
+            (0.2, -0.3),   // the vehicle exactly at the threshold: not beyond it
+        ];
+        let mut w = WrongDirection::new(0.2);
+        for (r, s) in ticks {
+            w.push(r, s);
+        }
+        assert_eq!(w.ticks(), 3);
+        assert_eq!(w.peak(), 5.99);
+        // Same signs throughout: nothing, whatever the magnitudes.
+        let mut same = WrongDirection::new(0.2);
+        for (r, s) in [(1.0, 5.0), (-3.0, -0.5), (0.3, 9.0), (-0.05, 0.05)] {
+            same.push(r, s);
+        }
+        assert_eq!((same.ticks(), same.peak()), (0, 0.0));
     }
 
     #[test]
