@@ -11,13 +11,38 @@
 //! * piston speed within the platform's `max_speed`,
 //! * every controller output finite.
 //!
-//! **Objective** among feasible candidates: the mean over the library of the perceived
-//! specific-force RMSE of x and y, `J_xy = mean_s (rmse_fx + rmse_fy) / 2` (m/s²); the heave
-//! channel (`translation_gain[2]`, `lambda[2]`) is chosen by its own `J_z = mean_s rmse_fz`, as
-//! it hardly changes `J_xy`. Candidates whose objective lies within [`TIE_TOLERANCE`] (relative)
-//! of the best are ties, and the tie is broken toward the larger gain / the faster washout (more
-//! negative `lambda`, higher split frequency): among equally good settings the one that moves
-//! the platform most (and washes out fastest).
+//! **Objective** among feasible candidates, one for every parameter, m/s² (means over the
+//! scenarios `s` of the library; perceived specific force, simulator against vehicle, through
+//! the vestibular model of `[perception]`):
+//!
+//! ```text
+//! J = J_xy + HEAVE_WEIGHT J_z + WRONG_WEIGHT J_wrong
+//! J_xy    = mean_s (rmse_fx + rmse_fy) / 2
+//! J_z     = mean_s rmse_fz
+//! J_wrong = mean_s (wrong_peak_fx + wrong_peak_fy) / 2
+//! ```
+//!
+//! * [`HEAVE_WEIGHT`] `= 0.5`: the heave error counts as much as each horizontal axis does in
+//!   `J_xy`. The split frequency is shared by the three translational channels, so heave and the
+//!   horizontal cues are traded against each other in one objective, not chosen one after the
+//!   other.
+//! * [`WRONG_WEIGHT`] `= 0.1`: a cue in the wrong direction (the simulator's perceived force
+//!   opposite to the vehicle's, both beyond `[perception] error_threshold`,
+//!   `Summary::wrong_peak_perceived_f`) is penalised by its peak, the strength of the false cue
+//!   as felt: a wrong peak of 1 m/s² on both axes of every scenario costs as much as 0.1 m/s² of
+//!   RMSE on both. The peak is one tick's value where the RMSE averages the whole run, hence
+//!   the small weight; with it the penalty is 5 % of `J` for the committed classical baseline
+//!   (`J_wrong` 0.40 m/s² on the training set) and 15 % for the committed MPC (0.92 m/s²; 6 m/s²
+//!   against the vehicle at the stop of the hard braking), so that a setting that halves the
+//!   worst false cues may cost a few per cent of RMSE. The peak rather than the time: the time
+//!   grows with the length of a drive, and a short strong false cue is what is noticed. Heave
+//!   is not in `J_wrong`: the sign of a heave cue is that of its deviation from the perceived
+//!   gravity, and penalising it would again favour a still platform in z.
+//!
+//! Candidates whose objective lies within [`TIE_TOLERANCE`] (relative) of the best are ties,
+//! and the tie is broken toward the larger gain / the faster washout (more negative `lambda`,
+//! higher split frequency): among equally good settings the one that moves the platform most
+//! (and washes out fastest).
 //!
 //! **Search**: start from [`start_point`] (the published defaults with the rotational gains at 0,
 //! independent of the current config file, so the result is reproducible) with the tilt-rate
@@ -51,6 +76,11 @@ pub const FALSE_RATE_TOLERANCE_DEG_S: f64 = 0.01;
 pub const TILT_RATE_LIMIT_DEG_S: f64 = 3.0;
 /// Relative tolerance within which two objective values are a tie.
 pub const TIE_TOLERANCE: f64 = 2e-3;
+/// Weight of `J_z`, the heave RMSE, in the objective ([`Evaluation::j`]; module documentation).
+pub const HEAVE_WEIGHT: f64 = 0.5;
+/// Weight of `J_wrong`, the wrong-direction peak, in the objective ([`Evaluation::j`]; module
+/// documentation).
+pub const WRONG_WEIGHT: f64 = 0.1;
 
 /// Arguments of `washout tune`.
 #[derive(Debug, Clone, clap::Args)]
@@ -85,15 +115,6 @@ pub struct TuneArgs {
     pub sweeps: usize,
 }
 
-/// Which objective a parameter is chosen by.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Objective {
-    /// `J_xy`: mean perceived specific-force RMSE of x and y.
-    Xy,
-    /// `J_z`: mean perceived specific-force RMSE of z.
-    Z,
-}
-
 /// One searched parameter.
 pub struct Param {
     /// TOML key, e.g. `lambda[0]`.
@@ -102,8 +123,6 @@ pub struct Param {
     pub grid: Vec<f64>,
     /// `+1`: ties go to the larger value; `-1`: to the smaller (more negative `lambda`).
     pub prefer: f64,
-    /// The objective it is chosen by.
-    pub objective: Objective,
     get: fn(&ClassicalConfig) -> f64,
     set: fn(&mut ClassicalConfig, f64),
 }
@@ -148,75 +167,43 @@ pub fn params() -> Vec<Param> {
         .map(|k| *k as f64 / 100.0)
         .collect();
     macro_rules! p {
-        ($name:expr, $grid:expr, $prefer:expr, $obj:expr, $($field:tt)+) => {
+        ($name:expr, $grid:expr, $prefer:expr, $($field:tt)+) => {
             Param {
                 name: $name,
                 grid: $grid.clone(),
                 prefer: $prefer,
-                objective: $obj,
                 get: |c| c.$($field)+,
                 set: |c, v| c.$($field)+ = v,
             }
         };
     }
     vec![
-        p!(
-            "rotation_gain[0]",
-            gains,
-            1.0,
-            Objective::Xy,
-            rotation_gain[0]
-        ),
-        p!(
-            "rotation_gain[1]",
-            gains,
-            1.0,
-            Objective::Xy,
-            rotation_gain[1]
-        ),
-        p!(
-            "rotation_gain[2]",
-            gains,
-            1.0,
-            Objective::Xy,
-            rotation_gain[2]
-        ),
-        p!("split_hz", split, 1.0, Objective::Xy, split_hz),
-        p!("tilt_gain", gains, 1.0, Objective::Xy, tilt_gain),
-        p!(
-            "translation_gain[0]",
-            gains,
-            1.0,
-            Objective::Xy,
-            translation_gain[0]
-        ),
-        p!("lambda[0]", lambdas, -1.0, Objective::Xy, lambda[0]),
-        p!(
-            "translation_gain[1]",
-            gains,
-            1.0,
-            Objective::Xy,
-            translation_gain[1]
-        ),
-        p!("lambda[1]", lambdas, -1.0, Objective::Xy, lambda[1]),
-        p!(
-            "translation_gain[2]",
-            gains,
-            1.0,
-            Objective::Z,
-            translation_gain[2]
-        ),
-        p!("lambda[2]", lambdas, -1.0, Objective::Z, lambda[2]),
+        p!("rotation_gain[0]", gains, 1.0, rotation_gain[0]),
+        p!("rotation_gain[1]", gains, 1.0, rotation_gain[1]),
+        p!("rotation_gain[2]", gains, 1.0, rotation_gain[2]),
+        p!("split_hz", split, 1.0, split_hz),
+        p!("tilt_gain", gains, 1.0, tilt_gain),
+        p!("translation_gain[0]", gains, 1.0, translation_gain[0]),
+        p!("lambda[0]", lambdas, -1.0, lambda[0]),
+        p!("translation_gain[1]", gains, 1.0, translation_gain[1]),
+        p!("lambda[1]", lambdas, -1.0, lambda[1]),
+        p!("translation_gain[2]", gains, 1.0, translation_gain[2]),
+        p!("lambda[2]", lambdas, -1.0, lambda[2]),
     ]
 }
 
 /// The figures of one candidate over the library.
 #[derive(Debug, Clone)]
 pub struct Evaluation {
-    /// `J_xy`, m/s².
+    /// The objective `J = J_xy + HEAVE_WEIGHT J_z + WRONG_WEIGHT J_wrong`, m/s² (module
+    /// documentation); infinite when a term is not finite.
+    pub j: f64,
+    /// `J_xy`, mean of `(rmse_fx + rmse_fy) / 2`, m/s².
     pub j_xy: f64,
-    /// `J_z`, m/s².
+    /// `J_z`, mean of `rmse_fz`, m/s².
     pub j_z: f64,
+    /// `J_wrong`, mean of `(wrong_peak_fx + wrong_peak_fy) / 2`, m/s².
+    pub j_wrong: f64,
     /// Constraint violation measure, 0 when feasible: the sum over scenarios of
     /// `max(0, stroke_fraction - 0.95) + 0.01 (stroke + pose + non-finite ticks)
     /// + max(0, false_rate - 3.01)/3 + max(0, piston_speed/max_speed - 1)`.
@@ -226,15 +213,42 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
+    /// The objective's terms over `summaries` (one per scenario) with the violation measure
+    /// `violation` (their sum of [`violation`]).
+    pub fn new(summaries: Vec<Summary>, violation: f64) -> Evaluation {
+        let n = summaries.len().max(1) as f64;
+        let mean = |g: &dyn Fn(&Summary) -> f64| {
+            let m = summaries.iter().map(g).sum::<f64>() / n;
+            if m.is_finite() {
+                m
+            } else {
+                f64::INFINITY
+            }
+        };
+        let j_xy = mean(&|s| 0.5 * (s.rmse_perceived_f[0] + s.rmse_perceived_f[1]));
+        let j_z = mean(&|s| s.rmse_perceived_f[2]);
+        let j_wrong = mean(&|s| 0.5 * (s.wrong_peak_perceived_f[0] + s.wrong_peak_perceived_f[1]));
+        Evaluation {
+            j: j_xy + HEAVE_WEIGHT * j_z + WRONG_WEIGHT * j_wrong,
+            j_xy,
+            j_z,
+            j_wrong,
+            violation,
+            summaries,
+        }
+    }
+
     /// Whether every constraint holds on every scenario.
     pub fn feasible(&self) -> bool {
         self.violation == 0.0
     }
-    fn objective(&self, o: Objective) -> f64 {
-        match o {
-            Objective::Xy => self.j_xy,
-            Objective::Z => self.j_z,
-        }
+
+    /// The objective's value and its terms, for a log line.
+    pub fn terms(&self) -> String {
+        format!(
+            "J {:.4} (J_xy {:.4} J_z {:.4} J_wrong {:.4})",
+            self.j, self.j_xy, self.j_z, self.j_wrong
+        )
     }
 }
 
@@ -295,25 +309,12 @@ pub fn evaluate_mode(
         .into_iter()
         .collect::<Result<Vec<_>, _>>()
         .map_err(AppError::from)?;
-    let n = summaries.len().max(1) as f64;
-    let j_xy = summaries
-        .iter()
-        .map(|s| 0.5 * (s.rmse_perceived_f[0] + s.rmse_perceived_f[1]))
-        .sum::<f64>()
-        / n;
-    let j_z = summaries.iter().map(|s| s.rmse_perceived_f[2]).sum::<f64>() / n;
     let viol = summaries
         .iter()
         .zip(scenarios)
         .map(|(s, l)| violation(s, l.platform.max_speed, tilt_rate_limit_deg_s))
         .sum::<f64>();
-    let finite = |v: f64| if v.is_finite() { v } else { f64::INFINITY };
-    Ok(Evaluation {
-        j_xy: finite(j_xy),
-        j_z: finite(j_z),
-        violation: viol,
-        summaries,
-    })
+    Ok(Evaluation::new(summaries, viol))
 }
 
 /// The outcome of [`search`].
@@ -331,7 +332,7 @@ pub struct TuneResult {
 }
 
 /// Pick the index of the best candidate among `(value, evaluation)` for a parameter.
-/// `best_seen` is the best objective of any feasible candidate so far (for `p.objective`): ties
+/// `best_seen` is the best objective `J` of any feasible candidate so far: ties
 /// are measured against it, so that accepting ties cannot make the objective creep upwards from
 /// sweep to sweep.
 fn pick(cands: &[(f64, &Evaluation)], p: &Param, best_seen: f64) -> usize {
@@ -352,12 +353,12 @@ fn pick(cands: &[(f64, &Evaluation)], p: &Param, best_seen: f64) -> usize {
     }
     let best = feasible
         .iter()
-        .map(|&i| cands[i].1.objective(p.objective))
+        .map(|&i| cands[i].1.j)
         .fold(f64::INFINITY, f64::min)
         .min(best_seen);
     feasible
         .into_iter()
-        .filter(|&i| cands[i].1.objective(p.objective) <= best * (1.0 + TIE_TOLERANCE))
+        .filter(|&i| cands[i].1.j <= best * (1.0 + TIE_TOLERANCE))
         .max_by(|&a, &b| (p.prefer * cands[a].0).total_cmp(&(p.prefer * cands[b].0)))
         .unwrap_or(0)
 }
@@ -404,17 +405,16 @@ pub fn search(
             let best_seen = cache
                 .values()
                 .filter(|e| e.feasible())
-                .map(|e| e.objective(p.objective))
+                .map(|e| e.j)
                 .fold(f64::INFINITY, f64::min);
             let i = pick(&evals, p, best_seen);
             let (v, e) = evals[i];
             let line = format!(
-                "sweep {sweep} {:<20} {:>7} -> {:>7}  J_xy {:.4}  J_z {:.4}  {}",
+                "sweep {sweep} {:<20} {:>7} -> {:>7}  {}  {}",
                 p.name,
                 format!("{now}"),
                 format!("{v}"),
-                e.j_xy,
-                e.j_z,
+                e.terms(),
                 if e.feasible() {
                     "feasible".to_string()
                 } else {
@@ -453,9 +453,12 @@ pub fn classical_table(cfg: &ClassicalConfig, e: &Evaluation) -> Result<String, 
     );
     let _ = writeln!(
         s,
-        "# Training-set mean perceived-f RMSE (x+y)/2 = {:.4} m/s^2, z = {:.4} m/s^2; {}.",
+        "# Training-set objective J = {:.4} m/s^2: mean perceived-f RMSE (x+y)/2 = {:.4}, z = {:.4},\n\
+         # wrong-direction peak (x+y)/2 = {:.4} m/s^2; {}.",
+        e.j,
         e.j_xy,
         e.j_z,
+        e.j_wrong,
         if e.feasible() {
             "inside every limit on every scenario"
         } else {
@@ -685,8 +688,8 @@ fn mpc_main(scenarios: &[Loaded], args: &TuneArgs) -> Result<(), AppError> {
     let c = &res.config;
     let w = &c.weights;
     println!(
-        "J_xy {:.4} m/s² ({})",
-        res.evaluation.j_xy,
+        "{} m/s² ({})",
+        res.evaluation.terms(),
         if res.evaluation.feasible() {
             "feasible"
         } else {
@@ -736,7 +739,7 @@ mod tests {
     /// The committed baseline (`problems/configs/default.toml` `[classical]`, what `washout tune`
     /// wrote) is where the search converged: on the training set it is feasible and no grid
     /// neighbour of any parameter is feasible and better by more than the search's tie
-    /// tolerance, on that parameter's objective (a material improvement next to it would have
+    /// tolerance, on the objective `J` (a material improvement next to it would have
     /// been taken by the last sweep). The full search (215 evaluations a sweep) is the command
     /// `washout tune`, too slow for CI; this checks the neighbourhood of its result (22
     /// evaluations).
@@ -764,7 +767,7 @@ mod tests {
                 let mut c = committed.clone();
                 p.set(&mut c, v);
                 let e = evaluate(&training, &c, 2).unwrap();
-                let (jn, jc) = (e.objective(p.objective), base.objective(p.objective));
+                let (jn, jc) = (e.j, base.j);
                 assert!(
                     !e.feasible() || jn >= jc * (1.0 - TIE_TOLERANCE),
                     "{} = {v}: objective {jn:.5} against {jc:.5} at {now}",
@@ -772,6 +775,74 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `J` of two scenarios worked by hand: the means of the horizontal RMSE, of the heave RMSE
+    /// and of the horizontal wrong-direction peaks (heave's peak is not a term).
+    #[test]
+    fn objective_hand_worked() {
+        let s1 = Summary {
+            rmse_perceived_f: [0.4, 0.2, 0.1],
+            wrong_peak_perceived_f: [1.0, 0.0, 3.0],
+            ..Summary::default()
+        };
+        let s2 = Summary {
+            rmse_perceived_f: [0.6, 0.4, 0.5],
+            wrong_peak_perceived_f: [0.0, 2.0, 0.0],
+            ..Summary::default()
+        };
+        let e = Evaluation::new(vec![s1.clone(), s2], 0.0);
+        // J_xy = (0.3 + 0.5) / 2, J_z = (0.1 + 0.5) / 2, J_wrong = (0.5 + 1.0) / 2.
+        assert!((e.j_xy - 0.4).abs() < 1e-12);
+        assert!((e.j_z - 0.3).abs() < 1e-12);
+        assert!((e.j_wrong - 0.75).abs() < 1e-12);
+        assert!((e.j - (0.4 + HEAVE_WEIGHT * 0.3 + WRONG_WEIGHT * 0.75)).abs() < 1e-12);
+        assert!(
+            (e.j - 0.625).abs() < 1e-12,
+            "the documented weights 0.5 and 0.1"
+        );
+        assert!(e.feasible());
+        let bad = Summary {
+            rmse_perceived_f: [f64::NAN, 0.0, 0.0],
+            ..Summary::default()
+        };
+        let e = Evaluation::new(vec![s1, bad], 0.3);
+        assert_eq!(e.j, f64::INFINITY);
+        assert!(!e.feasible());
+    }
+
+    /// Heave is in the objective: on the off-road heave scenario alone, where the horizontal
+    /// terms are the same for every heave setting, a heave cue with a slow washout lowers `J`
+    /// below the still platform's (the baseline's heave gain 0), through `J_z`.
+    #[test]
+    fn a_heave_cue_lowers_the_objective_on_the_heave_scenario() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let l = load(
+            &MotionSource::scenario(&root.join("problems/scenarios/offroad-heave.toml")),
+            None,
+            None,
+        )
+        .unwrap();
+        let still = ClassicalConfig {
+            translation_gain: [0.3, 0.05, 0.0],
+            ..washout_cueing::CueingConfig::baseline().classical
+        };
+        let mut heave = still.clone();
+        heave.translation_gain[2] = 0.3;
+        heave.lambda[2] = -1.0;
+        let scenarios = [l];
+        let (a, b) = (
+            evaluate(&scenarios, &still, 1).unwrap(),
+            evaluate(&scenarios, &heave, 1).unwrap(),
+        );
+        assert!(a.feasible() && b.feasible());
+        assert!(b.j_z < a.j_z, "z RMSE {} against {} still", b.j_z, a.j_z);
+        assert!(
+            b.j < a.j * (1.0 - TIE_TOLERANCE),
+            "J {} against {}",
+            b.j,
+            a.j
+        );
     }
 
     #[test]

@@ -1,8 +1,11 @@
 //! `washout tune --mode mpc`: a coordinate search of the MPC's main parameters on the training
-//! set, with the objective and the hard limits of the classical search ([`crate::tune`]): `J_xy`,
-//! the mean over the scenarios of `(rmse_fx + rmse_fy) / 2`, among candidates that keep every
-//! scenario inside the stroke (5 % margin), the pose limits, the 3 deg/s false rotation (+0.01)
-//! and the piston speed. The parameters, in sweep order, with their grids:
+//! set, with the objective and the hard limits of the classical search ([`crate::tune`]):
+//! `J = J_xy + 0.5 J_z + 0.1 J_wrong`, the mean over the scenarios of the perceived
+//! specific-force RMSE of x and y (`(rmse_fx + rmse_fy) / 2`), plus half the heave RMSE, plus a
+//! tenth of the wrong-direction peak of x and y (`(wrong_peak_fx + wrong_peak_fy) / 2`), among
+//! candidates that keep every scenario inside the stroke (5 % margin), the pose limits, the
+//! 3 deg/s false rotation (+0.01) and the piston speed. The parameters, in sweep order, with
+//! their grids:
 //!
 //! | parameter | grid |
 //! | --- | --- |
@@ -14,17 +17,21 @@
 //! | `steps` | 4, 5 (6 and more miss the per-tick time target on the reference machine: README, "Speed"; a faster rig computer may set more in its config) |
 //! | `reference_decay_s` f_x | 0.8, 1.2, 2, 3, 5 s |
 //! | `reference_decay_s` f_y | 0.2, 0.3, 0.5, 0.8, 1.2 s |
+//! | `weights.perceived_f` z (heave) | 0.5, 1, 2, 4, 8 |
+//! | `weights.position` z (heave washout) | 1, 2, 4 |
 //!
 //! The last two are the reference prediction's decay of the longitudinal and lateral specific
 //! force: `washout tune --predictor` fits them to the open-loop prediction error
 //! ([`washout_sim::predictor`]), which weighs every error alike; what the closed loop needs of
-//! the prediction is judged here by `J_xy` itself.
+//! the prediction is judged here by `J` itself (its wrong-direction term included: a decay that
+//! predicts a braking as lasting past the stop keeps cueing it after the vehicle stopped). The
+//! heave weights are the z part of `J`.
 //!
 //! (small grids: one candidate is a full MPC run over the training set, minutes on 2 cores).
 //!
 //! starting from the configuration given (the baseline's `[mpc]`, or `--config`'s, e.g. a fitted
 //! reference prediction from `washout tune --predictor`). A candidate replaces the current value
-//! only when it lowers `J_xy` by more than [`crate::tune::TIE_TOLERANCE`] (relative), so ties
+//! only when it lowers `J` by more than [`crate::tune::TIE_TOLERANCE`] (relative), so ties
 //! keep the starting point; no MPC run depends on the wall clock (deterministic).
 use washout_cueing::mpc::MpcConfig;
 use washout_cueing::Mode;
@@ -104,6 +111,18 @@ pub fn mpc_params() -> Vec<MpcParam> {
             get: |c| c.reference_decay_s[1],
             set: |c, v| c.reference_decay_s[1] = v,
         },
+        MpcParam {
+            name: "weights.perceived_f[2]",
+            grid: &[0.5, 1.0, 2.0, 4.0, 8.0],
+            get: |c| c.weights.perceived_f[2],
+            set: |c, v| c.weights.perceived_f[2] = v,
+        },
+        MpcParam {
+            name: "weights.position[2]",
+            grid: &[1.0, 2.0, 4.0],
+            get: |c| c.weights.position[2],
+            set: |c, v| c.weights.position[2] = v,
+        },
     ]
 }
 
@@ -137,11 +156,7 @@ pub fn search_mpc(
     let mut current = start.clone();
     let mut best = eval(&current)?;
     let mut evaluations = 1;
-    progress(&format!(
-        "start J_xy {:.4} {}",
-        best.j_xy,
-        feasibility(&best)
-    ));
+    progress(&format!("start {} {}", best.terms(), feasibility(&best)));
     for sweep in 1..=max_sweeps.max(1) {
         let mut changed = false;
         for p in mpc_params() {
@@ -152,13 +167,13 @@ pub fn search_mpc(
                 c.validate()?;
                 let e = eval(&c)?;
                 evaluations += 1;
-                let better = e.feasible()
-                    && (!best.feasible() || e.j_xy < best.j_xy * (1.0 - TIE_TOLERANCE));
+                let better =
+                    e.feasible() && (!best.feasible() || e.j < best.j * (1.0 - TIE_TOLERANCE));
                 progress(&format!(
-                    "sweep {sweep} {:<30} {:>6} J_xy {:.4} {}{}",
+                    "sweep {sweep} {:<30} {:>6} {} {}{}",
                     p.name,
                     v,
-                    e.j_xy,
+                    e.terms(),
                     feasibility(&e),
                     if better { "  <- better" } else { "" }
                 ));
@@ -217,9 +232,9 @@ mod tests {
         let mut lines = Vec::new();
         let res = search_mpc(&scenarios, &start, 1, 1, |s| lines.push(s.to_string())).unwrap();
         assert!(res.evaluation.feasible());
-        assert!(res.evaluation.j_xy <= start_eval.j_xy);
+        assert!(res.evaluation.j <= start_eval.j);
         if res.config != start {
-            assert!(res.evaluation.j_xy < start_eval.j_xy * (1.0 - TIE_TOLERANCE));
+            assert!(res.evaluation.j < start_eval.j * (1.0 - TIE_TOLERANCE));
         }
         // One start line plus one per candidate value other than the current one.
         let candidates: usize = mpc_params().iter().map(|p| p.grid.len() - 1).sum();

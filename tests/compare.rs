@@ -76,13 +76,12 @@ fn compare_prints_one_table_with_both_modes() {
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let runs = v.as_array().unwrap();
     assert_eq!(runs.len(), 4);
-    let fx = |file: &str, mode: &str| {
+    let run = |file: &str, mode: &str| {
         runs.iter()
             .find(|r| r["file"] == file && r["mode"] == mode)
-            .unwrap()["rmse_perceived_f"][0]
-            .as_f64()
             .unwrap()
     };
+    let fx = |file: &str, mode: &str| run(file, mode)["rmse_perceived_f"][0].as_f64().unwrap();
     let expect = 100.0 * (fx("tiny-surge", "mpc") - fx("tiny-surge", "classical"))
         / fx("tiny-surge", "classical");
     let line = out
@@ -96,6 +95,24 @@ fn compare_prints_one_table_with_both_modes() {
         (printed - expect).abs() < 0.051,
         "dfx% {printed} vs {expect}"
     );
+    // The wrong-direction columns are the summaries' x and y figures.
+    for (name, mode) in [("tiny-surge", "mpc"), ("tiny-sway", "classical")] {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(name) && l.split_whitespace().nth(1) == Some(mode))
+            .unwrap();
+        let cells: Vec<&str> = line.split_whitespace().collect();
+        for (h, key, axis) in [
+            ("wrong_x", "wrong_perceived_f_s", 0),
+            ("wrong_y", "wrong_perceived_f_s", 1),
+            ("wpeak_x", "wrong_peak_perceived_f", 0),
+            ("wpeak_y", "wrong_peak_perceived_f", 1),
+        ] {
+            let col = header.split_whitespace().position(|c| c == h).unwrap();
+            let v = run(name, mode)[key][axis].as_f64().unwrap();
+            assert_eq!(cells[col], format!("{v:.2}"), "{name} {mode} {h}");
+        }
+    }
     // CSV: header plus one line per run.
     let c = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(c.lines().count(), 5);

@@ -277,6 +277,8 @@ fn run_writes_consistent_outputs_for_both_modes() {
             "rate_hz",
             "rmse_perceived_f",
             "corr_perceived_f",
+            "wrong_perceived_f_s",
+            "wrong_peak_perceived_f",
             "rmse_perceived_w",
             "max_stroke_fraction",
             "stroke_violations",
@@ -288,8 +290,28 @@ fn run_writes_consistent_outputs_for_both_modes() {
         assert_eq!(s["mode"], mode);
         assert_eq!(s["scenario"], "short step");
         assert_eq!(s["rate_hz"].as_f64().unwrap(), 100.0);
-        for k in ["rmse_perceived_f", "corr_perceived_f", "rmse_perceived_w"] {
+        for k in [
+            "rmse_perceived_f",
+            "corr_perceived_f",
+            "wrong_perceived_f_s",
+            "wrong_peak_perceived_f",
+            "rmse_perceived_w",
+        ] {
             assert_eq!(s[k].as_array().unwrap().len(), 3, "{mode}: {k}");
+        }
+        // The printed wrong-direction line carries the summary's figures.
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with("perceived f wrong direction"))
+            .unwrap_or_else(|| panic!("{mode}: no wrong-direction line in\n{stdout}"));
+        for (i, a) in ["x", "y", "z"].iter().enumerate() {
+            let expect = format!(
+                "{a} {:.2} s peak {:.2}",
+                s["wrong_perceived_f_s"][i].as_f64().unwrap(),
+                s["wrong_peak_perceived_f"][i].as_f64().unwrap()
+            );
+            assert!(line.contains(&expect), "{mode}: {expect} not in {line}");
         }
         for k in ["p50", "p99", "max"] {
             assert!(
