@@ -466,14 +466,14 @@ mod tests {
     use super::*;
     use std::sync::atomic::{AtomicBool, Ordering};
 
-    fn step_trace(ticks: usize) -> (VehicleTrace, Platform, CueingConfig) {
+    /// A scenario of the library, with its platform and configuration.
+    fn library_scenario(file: &str) -> crate::Loaded {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios");
-        let l = crate::load(
-            &crate::MotionSource::scenario(&dir.join("accel-step.toml")),
-            None,
-            None,
-        )
-        .unwrap();
+        crate::load(&crate::MotionSource::scenario(&dir.join(file)), None, None).unwrap()
+    }
+
+    fn step_trace(ticks: usize) -> (VehicleTrace, Platform, CueingConfig) {
+        let l = library_scenario("accel-step.toml");
         let mut trace = l.trace;
         trace.t.truncate(ticks);
         trace.accel.truncate(ticks);
@@ -564,13 +564,7 @@ mod tests {
     /// turns forward); the classical washout cues the wrong way after the stop, washing back.
     #[test]
     fn hard_braking_has_wrong_direction_cues_where_the_rows_have_them() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios");
-        let l = crate::load(
-            &crate::MotionSource::scenario(&dir.join("braking-60.toml")),
-            None,
-            None,
-        )
-        .unwrap();
+        let l = library_scenario("braking-60.toml");
         let threshold = l.config.perception.error_threshold();
         let dt = l.trace.dt;
         let opts = SimOptions {
@@ -639,13 +633,7 @@ mod tests {
     /// see; with the 0.2 s settling of before it cost 5.4 %, in the first 5 s alone less).
     #[test]
     fn a_wrong_preview_costs_the_mpc_at_most_five_percent() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios");
-        let l = crate::load(
-            &crate::MotionSource::scenario(&dir.join("double-lane-change-80.toml")),
-            None,
-            None,
-        )
-        .unwrap();
+        let l = library_scenario("double-lane-change-80.toml");
         let run = |h: Option<HostPreview>| {
             let opts = SimOptions {
                 host_preview: h,
