@@ -474,6 +474,37 @@ fn render(lines: &[Line], n_runs: usize) -> String {
     out
 }
 
+/// One line per set: the geometric mean of the MPC / classical perceived-f RMSE ratios per axis
+/// and the worst scenario of x and y.
+pub fn format_ratios(sets: &[washout_sim::compare::SetRatios]) -> String {
+    let mut out = String::new();
+    let num = |v: f64| {
+        if v.is_nan() {
+            "-".to_string()
+        } else {
+            format!("{v:.3}")
+        }
+    };
+    for s in sets {
+        let worst = |a: usize| match &s.worst[a] {
+            Some((f, r)) => format!("{r:.3} ({f})"),
+            None => "-".into(),
+        };
+        let _ = writeln!(
+            out,
+            "MPC / classical rmse_f, {} ({} scenarios): geometric mean x {} y {} z {} · worst x {} · worst y {}",
+            s.set,
+            s.scenarios,
+            num(s.geometric_mean[0]),
+            num(s.geometric_mean[1]),
+            num(s.geometric_mean[2]),
+            worst(0),
+            worst(1)
+        );
+    }
+    out
+}
+
 /// Write the summaries as CSV (one line per run).
 pub fn write_csv(path: &Path, rows: &[CompareRow]) -> Result<(), AppError> {
     let mut s = String::from(
@@ -571,6 +602,10 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
     let kept = run_all_kept(&files, &args.modes, &setup, true, args.html.is_some())?;
     let (rows, series): (Vec<CompareRow>, Vec<Vec<TickRecord>>) = kept.into_iter().unzip();
     print!("{}", format_table(&rows));
+    print!(
+        "{}",
+        format_ratios(&washout_sim::compare::set_ratios(&rows))
+    );
     if let Some(p) = &args.html {
         write_html(p, &rows, &series)?;
         println!("wrote {}", p.display());

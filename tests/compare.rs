@@ -113,6 +113,23 @@ fn compare_prints_one_table_with_both_modes() {
             assert_eq!(cells[col], format!("{v:.2}"), "{name} {mode} {h}");
         }
     }
+    // The ratio line: x over the two scenarios is the geometric mean of the JSON's ratios
+    // (the sway scenario has a classical surge cue only if its RMSE is nonzero; both count
+    // when it is at least 1e-3 m/s²).
+    let ratios: Vec<f64> = ["tiny-surge", "tiny-sway"]
+        .iter()
+        .filter(|f| fx(f, "classical") >= 1e-3)
+        .map(|f| fx(f, "mpc") / fx(f, "classical"))
+        .collect();
+    let geo = (ratios.iter().map(|r| r.ln()).sum::<f64>() / ratios.len() as f64).exp();
+    let ratio_line = out
+        .lines()
+        .find(|l| l.starts_with("MPC / classical rmse_f, training (2 scenarios)"))
+        .unwrap_or_else(|| panic!("no ratio line in\n{out}"));
+    assert!(
+        ratio_line.contains(&format!("geometric mean x {geo:.3} ")),
+        "{ratio_line} vs {geo}"
+    );
     // CSV: header plus one line per run.
     let c = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(c.lines().count(), 5);

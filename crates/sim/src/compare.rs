@@ -140,3 +140,107 @@ fn runs(
         .into_iter()
         .collect()
 }
+
+/// The MPC against the classical washout over one set of a comparison, per axis x, y, z.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SetRatios {
+    /// Training or validation.
+    pub set: ScenarioSet,
+    /// Scenarios with both modes; per axis only those where the classical run's perceived-f
+    /// RMSE is at least [`RATIO_FLOOR`] count.
+    pub scenarios: usize,
+    /// Geometric mean over the set's scenarios of MPC RMSE / classical RMSE (`NaN` when none
+    /// counts).
+    pub geometric_mean: [f64; 3],
+    /// The scenario with the largest ratio and that ratio.
+    pub worst: [Option<(String, f64)>; 3],
+}
+
+/// Classical perceived-f RMSE below this (m/s²) is no cue to compare with.
+pub const RATIO_FLOOR: f64 = 1e-3;
+
+/// Per set (training first) the MPC / classical perceived-f RMSE ratios of `rows`: the
+/// geometric mean and the worst scenario per axis. Sets without both modes are left out.
+pub fn set_ratios(rows: &[CompareRow]) -> Vec<SetRatios> {
+    let (classical, mpc) = (Mode::Classical.to_string(), Mode::Mpc.to_string());
+    let mut out = Vec::new();
+    for set in [ScenarioSet::Training, ScenarioSet::Validation] {
+        let pairs: Vec<(&str, &Summary, &Summary)> = rows
+            .iter()
+            .filter(|r| r.set == set && r.summary.mode == mpc)
+            .filter_map(|m| {
+                rows.iter()
+                    .find(|c| c.file == m.file && c.summary.mode == classical)
+                    .map(|c| (m.file.as_str(), &c.summary, &m.summary))
+            })
+            .collect();
+        if pairs.is_empty() {
+            continue;
+        }
+        let mut geometric_mean = [f64::NAN; 3];
+        let mut worst: [Option<(String, f64)>; 3] = [None, None, None];
+        for axis in 0..3 {
+            let ratios: Vec<(&str, f64)> = pairs
+                .iter()
+                .filter(|(_, c, _)| c.rmse_perceived_f[axis] >= RATIO_FLOOR)
+                .map(|(f, c, m)| (*f, m.rmse_perceived_f[axis] / c.rmse_perceived_f[axis]))
+                .collect();
+            if ratios.is_empty() {
+                continue;
+            }
+            let log_mean = ratios.iter().map(|(_, r)| r.ln()).sum::<f64>() / ratios.len() as f64;
+            geometric_mean[axis] = log_mean.exp();
+            worst[axis] = ratios
+                .iter()
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(f, r)| (f.to_string(), *r));
+        }
+        out.push(SetRatios {
+            set,
+            scenarios: pairs.len(),
+            geometric_mean,
+            worst,
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod ratio_tests {
+    use super::*;
+
+    fn row(file: &str, set: ScenarioSet, mode: Mode, f: [f64; 3]) -> CompareRow {
+        CompareRow {
+            file: file.into(),
+            set,
+            summary: Summary {
+                mode: mode.to_string(),
+                rmse_perceived_f: f,
+                ..Summary::default()
+            },
+        }
+    }
+
+    /// Hand-worked: ratios 0.5 and 2 in x have the geometric mean 1; the worst is the second.
+    /// A classical run without a cue in z (RMSE 0) leaves z out.
+    #[test]
+    fn geometric_mean_and_worst_by_hand() {
+        use ScenarioSet::*;
+        let rows = vec![
+            row("a", Training, Mode::Classical, [1.0, 1.0, 0.0]),
+            row("a", Training, Mode::Mpc, [0.5, 0.8, 0.3]),
+            row("b", Training, Mode::Classical, [0.5, 2.0, 0.0]),
+            row("b", Training, Mode::Mpc, [1.0, 0.4, 0.1]),
+            row("c", Validation, Mode::Classical, [1.0, 1.0, 1.0]),
+        ];
+        let r = set_ratios(&rows);
+        assert_eq!(r.len(), 1, "validation has no MPC run");
+        assert_eq!(r[0].scenarios, 2);
+        assert!((r[0].geometric_mean[0] - 1.0).abs() < 1e-12);
+        assert!((r[0].geometric_mean[1] - (0.8f64 * 0.2).sqrt()).abs() < 1e-12);
+        assert!(r[0].geometric_mean[2].is_nan());
+        assert_eq!(r[0].worst[0], Some(("b".to_string(), 2.0)));
+        assert_eq!(r[0].worst[1], Some(("a".to_string(), 0.8)));
+        assert_eq!(r[0].worst[2], None);
+    }
+}
