@@ -20,7 +20,8 @@
 //! | `weights.perceived_f` z (heave) | 0.5, 1, 2, 4, 8 |
 //! | `weights.position` z (heave washout) | 1, 2, 4 |
 //!
-//! The last two are the reference prediction's decay of the longitudinal and lateral specific
+//! With a linear predictor (`[mpc.predictor]`) the two decays are not used and not searched.
+//! They are the reference prediction's decay of the longitudinal and lateral specific
 //! force: `washout tune --predictor` fits them to the open-loop prediction error
 //! ([`washout_sim::predictor`]), which weighs every error alike; what the closed loop needs of
 //! the prediction is judged here by `J` itself (its wrong-direction term included: a decay that
@@ -160,6 +161,10 @@ pub fn search_mpc(
     for sweep in 1..=max_sweeps.max(1) {
         let mut changed = false;
         for p in mpc_params() {
+            // With the linear predictor the decay constants are not used.
+            if current.predictor.is_some() && p.name.starts_with("reference_decay_s") {
+                continue;
+            }
             let now = (p.get)(&current);
             for &v in p.grid.iter().filter(|v| **v != now) {
                 let mut c = current.clone();
