@@ -29,6 +29,9 @@ pub enum AppError {
     /// Converting a Driver Behavior Dataset trip.
     #[error(transparent)]
     Dbd(#[from] washout_scenario::dbd::DbdError),
+    /// Converting a KITTI OXTS drive.
+    #[error(transparent)]
+    Kitti(#[from] washout_scenario::kitti::KittiError),
     /// A platform file.
     #[error(transparent)]
     Platform(#[from] washout_kinematics::PlatformError),

@@ -38,6 +38,8 @@ enum Command {
     Soak(washout::soak::SoakArgs),
     /// Convert a trip of the Driver Behavior Dataset to a vehicle-frame drive (CSV).
     ConvertDbd(washout::convert_cmd::ConvertArgs),
+    /// Convert a KITTI raw OXTS drive (GNSS/INS, gravity removed) to a vehicle-frame drive (CSV).
+    ConvertKitti(washout::convert_cmd::KittiArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -57,6 +59,7 @@ fn main() -> std::process::ExitCode {
         Command::RigEmulator(args) => washout::emulator_cmd::main(args),
         Command::Soak(args) => washout::soak::main(args),
         Command::ConvertDbd(args) => washout::convert_cmd::main(args),
+        Command::ConvertKitti(args) => washout::convert_cmd::main_kitti(args),
     };
     let code = match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -80,6 +80,8 @@
 
 pub mod dbd;
 mod error;
+pub mod filter;
+pub mod kitti;
 pub mod profile;
 pub mod recording;
 mod scenario;

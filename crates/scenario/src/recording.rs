@@ -383,15 +383,45 @@ pub fn write_csv_with(
     decimals: Option<usize>,
     comments: &[&str],
 ) -> Result<(), ScenarioError> {
-    let mut text = String::new();
-    for c in comments {
-        text.push_str("# ");
-        text.push_str(c);
-        text.push('\n');
-    }
-    text.push_str(&to_csv_string(trace, decimals));
+    let text = to_csv_with_comments(trace, decimals, comments);
     std::fs::write(path, text).map_err(|source| ScenarioError::Io {
         path: path.to_path_buf(),
         source,
     })
+}
+
+/// [`to_csv_string`] preceded by `comments`, each written as one `# ` line before the header.
+pub fn to_csv_with_comments<S: AsRef<str>>(
+    trace: &VehicleTrace,
+    decimals: Option<usize>,
+    comments: &[S],
+) -> String {
+    let mut text = String::new();
+    for c in comments {
+        text.push_str("# ");
+        text.push_str(c.as_ref());
+        text.push('\n');
+    }
+    text.push_str(&to_csv_string(trace, decimals));
+    text
+}
+
+/// Decimals of the drives the real-drive converters write (error at most 0.5e-4 in every
+/// channel).
+pub const DRIVE_DECIMALS: usize = 4;
+
+/// Writes a drive converted from the data-set folder `dir` to `out`: the lines `provenance`
+/// makes from the folder's name as `# ` comments, then the trace with [`DRIVE_DECIMALS`].
+pub(crate) fn write_converted(
+    dir: &Path,
+    out: &Path,
+    trace: &VehicleTrace,
+    provenance: impl FnOnce(&str) -> Vec<String>,
+) -> std::io::Result<()> {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| dir.display().to_string());
+    let text = to_csv_with_comments(trace, Some(DRIVE_DECIMALS), &provenance(&name));
+    std::fs::write(out, text)
 }

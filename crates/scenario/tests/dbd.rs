@@ -10,7 +10,7 @@ mod common;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use common::{drives_dir, scenarios_dir};
+use common::{convert_once, drives_dir, scenarios_dir};
 use washout_scenario::dbd::{self, Conversion, Event, EventKind, Options, Trip};
 use washout_scenario::{read_csv, Scenario};
 
@@ -31,29 +31,16 @@ struct Converted {
 
 fn trips() -> Option<&'static [Converted]> {
     static TRIPS_ONCE: OnceLock<Option<Vec<Converted>>> = OnceLock::new();
-    TRIPS_ONCE
-        .get_or_init(|| {
-            let dir = data_dir();
-            if !dir.is_dir() {
-                assert!(
-                    std::env::var_os("CI").is_none(),
-                    "CI is set and the data set is missing at {}",
-                    dir.display()
-                );
-                return None;
-            }
-            Some(
-                TRIPS
-                    .iter()
-                    .map(|&name| {
-                        let (trip, conv) = dbd::convert_dir(&dir.join(name), &Options::default())
-                            .unwrap_or_else(|e| panic!("{e}"));
-                        Converted { name, trip, conv }
-                    })
-                    .collect(),
-            )
-        })
-        .as_deref()
+    convert_once(&TRIPS_ONCE, &data_dir(), |dir| {
+        TRIPS
+            .iter()
+            .map(|&name| {
+                let (trip, conv) = dbd::convert_dir(&dir.join(name), &Options::default())
+                    .unwrap_or_else(|e| panic!("{e}"));
+                Converted { name, trip, conv }
+            })
+            .collect()
+    })
 }
 
 macro_rules! trips_or_skip {

@@ -97,7 +97,6 @@
 //! local correction (independent windows, limited to +-45 deg) failed trip 21's acceleration
 //! signs where the heading drift exceeded 45 deg, and became the tracked correction above.
 
-mod filter;
 mod heading;
 mod read;
 #[cfg(test)]
@@ -106,7 +105,7 @@ mod tests;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-pub use filter::{resample_uniform, Butterworth2};
+pub use crate::filter::{resample_uniform, Butterworth2};
 pub use heading::{
     global_offset, integrate, local_correction, to_vehicle, yaw_rate_bias, LocalSettings,
 };
@@ -646,22 +645,10 @@ pub fn window_mean(trace: &VehicleTrace, from_s: f64, to_s: f64) -> Option<[f64;
 /// As [`convert_dir`]; [`DbdError::Io`] when `out` cannot be written.
 pub fn write_drive(dir: &Path, out: &Path, options: &Options) -> Result<Conversion, DbdError> {
     let (_, conversion) = convert_dir(dir, options)?;
-    let name = dir
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| dir.display().to_string());
-    let lines = provenance(&name, options, &conversion.diagnostics);
-    let mut text = String::new();
-    for l in &lines {
-        text.push_str("# ");
-        text.push_str(l);
-        text.push('\n');
-    }
-    text.push_str(&crate::recording::to_csv_string(
-        &conversion.trace,
-        Some(DECIMALS),
-    ));
-    std::fs::write(out, text).map_err(|source| DbdError::Io {
+    crate::recording::write_converted(dir, out, &conversion.trace, |name| {
+        provenance(name, options, &conversion.diagnostics)
+    })
+    .map_err(|source| DbdError::Io {
         path: out.to_path_buf(),
         source,
     })?;
@@ -669,7 +656,7 @@ pub fn write_drive(dir: &Path, out: &Path, options: &Options) -> Result<Conversi
 }
 
 /// Decimals of the written drives (error at most 0.5e-4 in every channel).
-pub const DECIMALS: usize = 4;
+pub use crate::recording::DRIVE_DECIMALS as DECIMALS;
 
 /// The provenance lines written before the CSV header of a converted trip.
 pub fn provenance(trip_name: &str, options: &Options, d: &Diagnostics) -> Vec<String> {

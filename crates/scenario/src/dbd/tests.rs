@@ -9,64 +9,6 @@ fn wrap(a: f64) -> f64 {
     (a + PI).rem_euclid(2.0 * PI) - PI
 }
 
-#[test]
-fn resampling_reproduces_a_linear_signal_from_jittered_samples() {
-    // Jittered times (steps 12-28 ms), a linear function: linear interpolation is exact.
-    let mut t = vec![0.013];
-    for k in 1..400 {
-        let step = 0.02 + 0.008 * ((k * 7919) % 13) as f64 / 6.0 - 0.008;
-        t.push(t[k - 1] + step);
-    }
-    let f = |t: f64| [1.5 * t - 0.2, -0.7 * t, 3.0];
-    let v: Vec<[f64; 3]> = t.iter().map(|&t| f(t)).collect();
-    let dt = 0.02;
-    let n = (t[t.len() - 1] / dt).floor() as usize + 1;
-    let out = resample_uniform(&t, &v, dt, n);
-    assert_eq!(out.len(), n);
-    for (k, o) in out.iter().enumerate() {
-        let tk = k as f64 * dt;
-        // Before the first sample the first value is held.
-        let want = f(tk.max(t[0]));
-        for c in 0..3 {
-            assert!(
-                (o[c] - want[c]).abs() < 1e-12,
-                "k {k} c {c}: {} vs {}",
-                o[c],
-                want[c]
-            );
-        }
-    }
-}
-
-#[test]
-fn zero_phase_low_pass_has_the_closed_form_gain_and_no_delay() {
-    let (fs, fc) = (50.0, 3.0);
-    let lp = Butterworth2::low_pass(fc, fs);
-    // A constant passes exactly (steady-state start, DC gain 1).
-    let mut x = vec![2.5; 500];
-    lp.filtfilt(&mut x);
-    assert!(x.iter().all(|v| (v - 2.5).abs() < 1e-12));
-    for f in [0.5, 1.0, 3.0, 6.0] {
-        let n = 5000;
-        let mut x: Vec<f64> = (0..n)
-            .map(|k| (2.0 * PI * f * k as f64 / fs + 0.3).sin())
-            .collect();
-        let orig = x.clone();
-        lp.filtfilt(&mut x);
-        let g = Butterworth2::power_gain(fc, fs, f);
-        // Away from the ends (transients) the output is g times the input, in phase.
-        let mid = n / 4..3 * n / 4;
-        let err = mid
-            .clone()
-            .map(|k| (x[k] - g * orig[k]).abs())
-            .fold(0.0, f64::max);
-        assert!(err < 1e-6, "f {f}: gain {g}, max error {err}");
-    }
-    // -6 dB at the cut-off, the Butterworth shape around it.
-    assert!((Butterworth2::power_gain(fc, fs, fc) - 0.5).abs() < 1e-12);
-    assert!(Butterworth2::power_gain(fc, fs, 2.0 * fc) < 1.0 / 16.0);
-}
-
 fn sensor_text(rows: &[(i64, [f64; 3])]) -> String {
     let mut s = String::from("timestamp,uptimeNanos,x,y,z\n");
     for (u, v) in rows {

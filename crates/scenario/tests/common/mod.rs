@@ -1,7 +1,8 @@
 //! Helpers shared by the integration tests: independent integration of a trace.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use washout_scenario::VehicleTrace;
 
@@ -51,4 +52,26 @@ pub fn planar(v: &[f64], wz: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) 
 /// A unique temporary file path for this test process.
 pub fn temp_path(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("washout-scenario-{}-{name}", std::process::id()))
+}
+
+/// The raw data set at `dir` (outside the repository) converted by `convert`, once per test
+/// binary through `cell`; `None` when the folder is missing, which fails if the environment
+/// variable `CI` is set.
+pub fn convert_once<T: Sync + Send>(
+    cell: &'static OnceLock<Option<Vec<T>>>,
+    dir: &Path,
+    convert: impl FnOnce(&Path) -> Vec<T>,
+) -> Option<&'static [T]> {
+    cell.get_or_init(|| {
+        if !dir.is_dir() {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI is set and the data set is missing at {}",
+                dir.display()
+            );
+            return None;
+        }
+        Some(convert(dir))
+    })
+    .as_deref()
 }
