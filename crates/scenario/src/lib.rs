@@ -43,7 +43,7 @@
 //!   `to_speed[_kmh]`, `accel`, `jerk`, `release_jerk`, `taper = "hold" | "linear"`; optional
 //!   pitch `pitch_gain_deg_per_ms2`, `pitch_natural_hz`, `pitch_damping`: [`profile::speed`].
 //! * `path` — `speed[_kmh]` or `follow_speed_profile = true`, `start_s`, `[[profile.sections]]`
-//!   of `type = "straight" | "offset" | "slalom" | "turn"`; optional roll
+//!   of `type = "straight" | "offset" | "slalom" | "turn" | "corner"`; optional roll
 //!   `roll_gain_deg_per_ms2`, `roll_natural_hz`, `roll_damping`: [`profile::path`].
 //! * `rough_ground` — `rms`, `band_hz`, `tones`, `seed`, `start_s`, `end_s`, `fade_s`,
 //!   `wheelbase` + `speed[_kmh]`, `track_width`, `roll_ratio`: [`profile::ground`].
@@ -56,7 +56,9 @@
 //!
 //! # CSV recordings
 //! `t,ax,ay,az,wx,wy,wz`, SI units, non-uniform sampling allowed, linearly resampled to the tick
-//! rate; strict validation with line and column in every error: see [`recording`].
+//! rate; strict validation with line and column in every error: see [`recording`]. The real
+//! drives of the library are converted from public data sets by [`dbd`] (a phone's sensors)
+//! and [`kitti`] (a GNSS/INS), both through [`filter`] (resampling, zero-phase low-pass).
 //!
 //! # Limits on the work a file can ask for
 //! A motion lasts at most [`MAX_DURATION_S`] (2 h) and has at most [`MAX_TICKS`] (10^7) samples

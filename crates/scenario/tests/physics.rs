@@ -232,6 +232,149 @@ sections = [ { type = "straight", length = 10.0 },
     );
 }
 
+/// A constant-speed `corner` as its file states it: `a_y = v^2 / R` and `w_z = v / R` held for
+/// `hold_s`, reached along clothoids of `transition` m (a linear ramp of `transition / v` s),
+/// the heading turned by `(v hold_s + transition) / R`, and `a_y = v w_z` at every sample.
+fn check_corner(file: &str, speed_kmh: f64, radius: f64, hold_s: f64, transition: f64) {
+    let tr = load(file);
+    let v = speed_kmh / 3.6;
+    let (ay, wz) = (channel(&tr, 1), channel(&tr, 5));
+    for k in 0..tr.len() {
+        assert!((ay[k] - v * wz[k]).abs() < 1e-9, "{file} sample {k}");
+    }
+    let held: Vec<usize> = (0..tr.len())
+        .filter(|&k| (ay[k] - v * v / radius).abs() < 1e-9)
+        .collect();
+    let span = (held[held.len() - 1] - held[0]) as f64 * tr.dt;
+    assert_eq!(
+        held.len(),
+        held[held.len() - 1] - held[0] + 1,
+        "{file}: one hold"
+    );
+    assert!(
+        (span - hold_s).abs() <= 1.5 * tr.dt,
+        "{file}: held {span} s"
+    );
+    assert!(held.iter().all(|&k| (wz[k] - v / radius).abs() < 1e-12));
+    // The entry ramp: from the first sample off zero to the hold in transition / v, linear.
+    let start = ay.iter().position(|a| a.abs() > 0.0).unwrap();
+    let ramp = (held[0] - start) as f64 * tr.dt;
+    assert!(
+        (ramp - transition / v).abs() <= 1.5 * tr.dt,
+        "{file}: ramp {ramp} s"
+    );
+    let mid = start + (held[0] - start) / 2;
+    let want = v * v / radius * ((mid - start) as f64 + 0.5) * tr.dt / (transition / v);
+    assert!(
+        (ay[mid] - want).abs() < 0.02 * (v * v / radius).abs(),
+        "{file}: {} vs {want}",
+        ay[mid]
+    );
+    let psi = cumtrapz(&wz, tr.dt, 0.0);
+    let turned = psi[tr.len() - 1];
+    let want = (v * hold_s + transition) / radius;
+    assert!(
+        (turned - want).abs() < 2e-3,
+        "{file}: heading {turned} vs {want}"
+    );
+    // Straight before and after.
+    assert!(ay[0] == 0.0 && ay[tr.len() - 1] == 0.0, "{file}");
+}
+
+#[test]
+fn corners_hold_their_centripetal_acceleration_for_the_stated_time() {
+    // 50 m right at 50 km/h for 10 s: a_y = -3.86 m/s^2; 500 m left at 110 km/h for 20 s:
+    // a_y = 1.87 m/s^2.
+    check_corner("corner-r50-50.toml", 50.0, -50.0, 10.0, 25.0);
+    check_corner("highway-curve-r500-110.toml", 110.0, 500.0, 20.0, 150.0);
+    // Body roll out of the corner: 0.5 deg per m/s^2, right side up in a right-hand corner.
+    let tr = load("corner-r50-50.toml");
+    let roll = cumtrapz(&channel(&tr, 3), tr.dt, 0.0);
+    let k = (8.0 / tr.dt) as usize;
+    let want = -0.5 * (50.0f64 / 3.6).powi(2) / 50.0;
+    assert!(
+        (roll[k].to_degrees() - want).abs() < 0.01,
+        "{}",
+        roll[k].to_degrees()
+    );
+}
+
+#[test]
+fn roundabout_circles_at_its_speed_and_turns_back() {
+    let tr = load("roundabout-r20-28.toml");
+    let (ax, ay, wz) = (channel(&tr, 0), channel(&tr, 1), channel(&tr, 5));
+    let v = cumtrapz(&ax, tr.dt, 50.0 / 3.6);
+    // a_y = v w_z with the speed integrated from a_x.
+    for k in 0..tr.len() {
+        assert!(
+            (ay[k] - v[k] * wz[k]).abs() < 1e-3,
+            "sample {k}: {} vs {}",
+            ay[k],
+            v[k] * wz[k]
+        );
+    }
+    // 28 km/h round the 20 m circle: v^2 / R = 3.02 m/s^2 on 270 deg * 20 m - 8 m = 86.2 m
+    // of arc (11.1 s), no surge meanwhile.
+    let vc = 28.0 / 3.6;
+    let circle: Vec<usize> = (0..tr.len())
+        .filter(|&k| (ay[k] - vc * vc / 20.0).abs() < 1e-6)
+        .collect();
+    let span = circle.len() as f64 * tr.dt;
+    let want = (1.5 * std::f64::consts::PI * 20.0 - 8.0) / vc;
+    assert!(
+        (span - want).abs() < 2.0 * tr.dt,
+        "circle {span} s vs {want}"
+    );
+    assert!(circle
+        .iter()
+        .all(|&k| ax[k] == 0.0 && (v[k] - vc).abs() < 1e-3));
+    // The deflections to the right on 25 m.
+    let right = ay.iter().cloned().fold(0.0, f64::min);
+    assert!((right + vc * vc / 25.0).abs() < 1e-6, "{right}");
+    // Net heading change: -45 + 270 - 45 deg; 50 km/h again at the end.
+    let psi = cumtrapz(&wz, tr.dt, 0.0);
+    assert!(
+        (psi[tr.len() - 1] - std::f64::consts::PI).abs() < 2e-3,
+        "{}",
+        psi[tr.len() - 1]
+    );
+    assert!((v[tr.len() - 1] - 50.0 / 3.6).abs() < 1e-6);
+    // Braking and acceleration stay off the curves: no sample has both a_x and a_y.
+    assert!((0..tr.len()).all(|k| ax[k] == 0.0 || ay[k] == 0.0));
+}
+
+#[test]
+fn long_gentle_braking_goes_from_100_to_40_kmh_at_its_rate() {
+    let tr = load("braking-100-40.toml");
+    let ax = channel(&tr, 0);
+    let v = cumtrapz(&ax, tr.dt, 100.0 / 3.6);
+    assert!(
+        (v[tr.len() - 1] - 40.0 / 3.6).abs() < 1e-6,
+        "{}",
+        v[tr.len() - 1] * 3.6
+    );
+    let peak = ax.iter().cloned().fold(0.0, f64::min);
+    assert!((peak + 1.5).abs() < 1e-12, "{peak}");
+    // Jerk at most 1 m/s^3; held at 1.5 m/s^2 for (dv - a^2 / jerk) / a = 9.61 s.
+    let jerk = ax
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs() / tr.dt)
+        .fold(0.0, f64::max);
+    assert!(jerk <= 1.0 + 1e-9, "jerk {jerk}");
+    let held = ax.iter().filter(|a| (**a + 1.5).abs() < 1e-9).count() as f64 * tr.dt;
+    let want = (60.0 / 3.6 - 1.5 * 1.5 / 1.0) / 1.5;
+    assert!((held - want).abs() <= 1.5 * tr.dt, "held {held} vs {want}");
+    // Dive of 0.3 deg per m/s^2 during the hold, level again at the end.
+    let pitch = cumtrapz(&channel(&tr, 4), tr.dt, 0.0);
+    let k = (8.0 / tr.dt) as usize;
+    assert!(
+        (pitch[k].to_degrees() - 0.45).abs() < 0.01,
+        "{}",
+        pitch[k].to_degrees()
+    );
+    assert!(pitch[tr.len() - 1].to_degrees().abs() < 0.01);
+}
+
 #[test]
 fn rough_ground_energy_is_in_its_band() {
     let tr = from_str(

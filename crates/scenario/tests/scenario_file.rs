@@ -168,6 +168,26 @@ fn bad_profile_parameters_name_the_key_value_and_limit() {
         "{m}"
     );
 
+    let corner = |path: &str, radius: f64| {
+        sample_err(&format!(
+            "{HEAD}duration_s = 5.0\n[[profile]]\nkind = \"path\"\n{path}\nsections = [{{ type = \"corner\", radius = {radius:?}, hold_s = 2.0 }}]\n"
+        ))
+    };
+    let m = corner("speed = 10.0", -0.5);
+    assert!(
+        m.contains("`profile[0].sections[0].radius` = -0.5: magnitude must be in [1, 100000] m"),
+        "{m}"
+    );
+    let m = sample_err(&format!(
+        "{HEAD}duration_s = 5.0\n[[profile]]\nkind = \"speed_profile\"\nsegments = []\n\
+         [[profile]]\nkind = \"path\"\nfollow_speed_profile = true\n\
+         sections = [{{ type = \"corner\", radius = 20.0, hold_s = 2.0 }}]\n"
+    ));
+    assert!(
+        m.contains("`profile[1].sections[0].hold_s` = 2: a corner held for a time needs the path's constant `speed`"),
+        "{m}"
+    );
+
     let m = sample_err(&format!(
         "{HEAD}duration_s = 5.0\n[[profile]]\nkind = \"path\"\nfollow_speed_profile = true\nsections = []\n"
     ));

@@ -20,6 +20,12 @@
 //!   - `turn`: a turn by `angle_deg` (positive left) on an arc of `radius` m with clothoid
 //!     (linear-curvature) entry and exit of `transition` m each (default 0); the arc length is
 //!     `|angle| radius - transition`.
+//!   - `corner`: a constant-radius arc held for `hold_s` seconds at the path's constant
+//!     `speed` (arc length `speed * hold_s`; not with `follow_speed_profile`), `radius` m
+//!     (positive left, negative right), with clothoid entry and exit of `transition` m each
+//!     (default 0). At constant speed `v` the clothoid ramps `a_y` linearly in time (constant
+//!     lateral jerk `v^3 / (|radius| transition)`) to `v^2 / radius`, held for `hold_s`; the
+//!     heading changes by `(v hold_s + transition) / radius`.
 //!
 //!   For `offset` and `slalom` the curvature is exact: `kappa = y'' / (1 + y'^2)^(3/2)` with the
 //!   arc length `ds = sqrt(1 + y'^2) dx`, tabulated every 2 cm and interpolated linearly.
@@ -61,6 +67,16 @@ pub enum Section {
         spacing: f64,
         /// Lateral distance of the path from the cone line at each cone, m.
         amplitude: f64,
+    },
+    /// Constant-radius arc held for a time at the path's constant speed, clothoid transitions.
+    Corner {
+        /// Arc radius, m: positive turns left, negative right.
+        radius: f64,
+        /// Time on the constant-radius arc at the path's speed, s.
+        hold_s: f64,
+        /// Length of each clothoid transition, m (default 0).
+        #[serde(default)]
+        transition: f64,
     },
     /// Arc with clothoid transitions.
     Turn {
@@ -135,6 +151,17 @@ impl CurvatureTable {
         self.kappa.push(kappa);
     }
 
+    /// Tabulates, from `s0`, a clothoid of `transition` m from 0 to `kappa`, `arc` m at
+    /// `kappa` and the clothoid back to 0; returns the arc length at its end.
+    fn push_arc(&mut self, s0: f64, kappa: f64, transition: f64, arc: f64) -> f64 {
+        self.push(s0, 0.0);
+        self.push(s0 + transition, kappa);
+        self.push(s0 + transition + arc, kappa);
+        let end = s0 + 2.0 * transition + arc;
+        self.push(end, 0.0);
+        end
+    }
+
     /// Tabulates a lateral-offset curve `y(x)` given by `(y', y'')` on `[0, length]`.
     fn push_lateral(&mut self, s0: f64, length: f64, dy: impl Fn(f64) -> (f64, f64)) -> f64 {
         let n = (length / LATERAL_STEP_M).ceil().max(1.0) as usize;
@@ -154,8 +181,13 @@ impl CurvatureTable {
         s
     }
 
-    /// Builds the table of a list of sections; `field` names them in errors.
-    pub(crate) fn build(sections: &[Section], field: &str) -> Result<Self, ParamError> {
+    /// Builds the table of a list of sections driven at the constant `speed` (m/s; `None`
+    /// when the speed follows a speed profile); `field` names them in errors.
+    pub(crate) fn build(
+        sections: &[Section],
+        field: &str,
+        speed: Option<f64>,
+    ) -> Result<Self, ParamError> {
         let mut table = CurvatureTable::default();
         let mut s = 0.0;
         let mut y = 0.0;
@@ -236,12 +268,30 @@ impl CurvatureTable {
                             ),
                         ));
                     }
-                    let kappa = angle.signum() / radius;
-                    table.push(s, 0.0);
-                    table.push(s + transition, kappa);
-                    table.push(s + transition + arc, kappa);
-                    s += 2.0 * transition + arc;
-                    table.push(s, 0.0);
+                    s = table.push_arc(s, angle.signum() / radius, transition, arc);
+                }
+                Section::Corner {
+                    radius,
+                    hold_s,
+                    transition,
+                } => {
+                    if !(radius.is_finite() && (1.0..=1e5).contains(&radius.abs())) {
+                        return Err(ParamError::new(
+                            format!("{f}.radius"),
+                            radius,
+                            "magnitude must be in [1, 100000] m (the sign is the side)",
+                        ));
+                    }
+                    positive_up_to(&format!("{f}.hold_s"), hold_s, 1e4)?;
+                    in_range(&format!("{f}.transition"), transition, 0.0, 1e5)?;
+                    let Some(v) = speed else {
+                        return Err(ParamError::new(
+                            format!("{f}.hold_s"),
+                            hold_s,
+                            "a corner held for a time needs the path's constant `speed` or `speed_kmh`, not `follow_speed_profile`",
+                        ));
+                    };
+                    s = table.push_arc(s, 1.0 / radius, transition, v * hold_s);
                 }
             }
         }
@@ -268,7 +318,7 @@ impl PathDrive {
             _ => {}
         }
         in_range(&format!("{field}.start_s"), self.start_s, 0.0, 1e6)?;
-        let table = CurvatureTable::build(&self.sections, field)?;
+        let table = CurvatureTable::build(&self.sections, field, constant)?;
         let speed = |t: f64| match (constant, follow) {
             (Some(v), _) => v,
             (None, Some(sched)) => sched.speed(t),
