@@ -144,16 +144,29 @@ fn fitted_predictor_config_reproduces_from_the_training_set() {
     use washout_sim::{load, MotionSource};
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let files = washout_scenario::library(&root.join("problems/scenarios")).unwrap();
-    let training: Vec<_> = files
+    let (training, validation): (Vec<_>, Vec<_>) = files
         .iter()
-        .map(|f| load(&MotionSource::scenario(f), None, None).unwrap())
-        .filter(|l| l.set == ScenarioSet::Training)
-        .collect();
+        .map(|f| (f, load(&MotionSource::scenario(f), None, None).unwrap()))
+        .partition(|(_, l)| l.set == ScenarioSet::Training);
+    let training: Vec<_> = training.into_iter().map(|(_, l)| l).collect();
     assert!(training.iter().any(|l| l.name.contains("trip 17")));
+    // The protocol's validation set: phone trips 20 and 21 and five KITTI drives.
+    let mut names: Vec<String> = validation
+        .iter()
+        .map(|(f, _)| f.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
     assert_eq!(
-        training.len(),
-        files.len() - 2,
-        "trips 20 and 21 are validation"
+        names,
+        [
+            "kitti-2011_09_26_drive_0117",
+            "kitti-2011_09_29_drive_0071",
+            "kitti-2011_09_30_drive_0027",
+            "kitti-2011_09_30_drive_0034",
+            "kitti-2011_10_03_drive_0042",
+            "real-dbd-20",
+            "real-dbd-21",
+        ]
     );
     let first = &training[0];
     let grid = washout_cueing::mpc::MpcWashout::new(&first.config.mpc, &first.platform, 0.01)
