@@ -20,18 +20,14 @@ fn convert(data: &Path, drive: &str, out: &Path) -> Output {
         .expect("the washout binary runs")
 }
 
-/// One `oxts.txt` line: attitude, speed, specific force and rates in their columns, the rest
-/// plausible (measured, not filled in).
+/// One `oxts.txt` line in the order of the data set's `dataformat.txt` (lat lon alt roll pitch
+/// yaw vn ve vf vl vu ax ay az af al au wx wy wz wf wl wu pos_accuracy vel_accuracy navstat
+/// numsats posmode velmode orimode), measured (modes not -1).
 fn oxts_line(roll: f64, pitch: f64, vf: f64, f: [f64; 3], w: [f64; 3]) -> String {
-    let mut v = vec![0.0f64; 30];
-    v[..3].copy_from_slice(&[49.0, 8.4, 112.0]);
-    v[3] = roll;
-    v[4] = pitch;
-    v[8] = vf;
-    v[11..14].copy_from_slice(&f);
-    v[17..20].copy_from_slice(&w);
-    v[25..30].copy_from_slice(&[4.0, 9.0, 5.0, 5.0, 0.0]);
-    v.iter().map(f64::to_string).collect::<Vec<_>>().join(" ")
+    format!(
+        "49.0 8.4 112.0 {roll} {pitch} 0 0 0 {vf} 0 0 {} {} {} 0 0 0 {} {} {} 0 0 0 0.1 0.05 4 9 5 5 0",
+        f[0], f[1], f[2], w[0], w[1], w[2]
+    )
 }
 
 /// A drive folder `root/drive`: 8 s at about 10 Hz (steps 0.09-0.11 s), at rest for 4 s on a
