@@ -475,12 +475,20 @@ pub fn classical_table(cfg: &ClassicalConfig, e: &Evaluation) -> Result<String, 
 /// `[classical]` header), keeping everything else, including the comments just above the next
 /// table's header; append the table when `doc` has none.
 pub fn splice_classical(doc: &str, table: &str) -> String {
+    splice_table(doc, "classical", table)
+}
+
+/// `doc` with its table `[name]` (and its sub-tables `[name.…]`) replaced by `table`, the rest
+/// (comments included) kept; `table` appended when `doc` has no such table.
+pub fn splice_table(doc: &str, name: &str, table: &str) -> String {
+    let header = format!("[{name}]");
+    let sub = format!("[{name}.");
     let lines: Vec<&str> = doc.lines().collect();
     let is_header = |l: &str| {
         let t = l.trim_start();
         t.starts_with('[') && !t.starts_with("[[") && t.contains(']') && !t.contains('=')
     };
-    let Some(start) = lines.iter().position(|l| l.trim() == "[classical]") else {
+    let Some(start) = lines.iter().position(|l| l.trim() == header) else {
         let mut out = doc.trim_end().to_string();
         out.push_str("\n\n");
         out.push_str(table.trim_end());
@@ -489,7 +497,7 @@ pub fn splice_classical(doc: &str, table: &str) -> String {
     };
     let mut end = lines[start + 1..]
         .iter()
-        .position(|l| is_header(l) && !l.trim().starts_with("[classical."))
+        .position(|l| is_header(l) && !l.trim().starts_with(&sub))
         .map(|i| start + 1 + i)
         .unwrap_or(lines.len());
     // Keep the comment block (and blank lines) directly above the next header.
