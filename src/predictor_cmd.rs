@@ -11,6 +11,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use washout_cueing::mpc::config::ReferenceModel;
 use washout_cueing::mpc::linear::LinearPredictorConfig;
 use washout_cueing::mpc::MpcConfig;
 use washout_scenario::VehicleTrace;
@@ -43,10 +44,6 @@ pub fn linear_main(
     let first = &training[0];
     let base = &first.config.mpc;
     let grid = washout_cueing::mpc::MpcWashout::new(base, &first.platform, first.trace.dt)?.grid();
-    let weighted: Vec<(&VehicleTrace, f64)> = training
-        .iter()
-        .map(|l| (&l.trace, l.prediction_weight))
-        .collect();
     eprintln!(
         "fitting the linear predictor on {} training scenarios ({} with weight 0: {})",
         training.len(),
@@ -62,21 +59,14 @@ pub fn linear_main(
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let fitted = fit_linear(
-        &weighted,
-        base,
-        &grid,
-        &LinearPredictorConfig::zeros(),
-        RIDGE,
-        STRIDE,
-    )
-    .map_err(|e| AppError::from(format!("tune --predictor linear: {e}")))?;
+    let fitted = fit_training(training)?;
     let linear = MpcConfig {
+        reference_model: ReferenceModel::Linear,
         predictor: Some(fitted.clone()),
         ..base.clone()
     };
     let decay = MpcConfig {
-        predictor: None,
+        reference_model: ReferenceModel::Decay,
         ..base.clone()
     };
     let report = error_report(&grid, &decay, &linear, training, validation);
@@ -90,7 +80,8 @@ pub fn linear_main(
                 crate::tune::splice_table(&doc, "mpc.predictor", &table)
             } else {
                 format!(
-                    "# The MPC's linear reference predictor, layered over default.toml.\n\n{table}"
+                    "# The MPC's linear reference predictor, layered over default.toml.\n\n\
+                     [mpc]\nreference_model = \"linear\"\n\n{table}"
                 )
             };
             washout_cueing::CueingConfig::from_toml_str(&text, &path.display().to_string())?;
@@ -101,6 +92,30 @@ pub fn linear_main(
         None => print!("{table}"),
     }
     Ok(())
+}
+
+/// The linear predictor fitted on `training` (each scenario weighted by its
+/// `prediction_weight`) for the grid of the first scenario's `[mpc]`, with [`RIDGE`] and
+/// [`STRIDE`].
+pub fn fit_training(training: &[Loaded]) -> Result<LinearPredictorConfig, AppError> {
+    let first = training
+        .first()
+        .ok_or("tune --predictor linear: no training scenario")?;
+    let base = &first.config.mpc;
+    let grid = washout_cueing::mpc::MpcWashout::new(base, &first.platform, first.trace.dt)?.grid();
+    let weighted: Vec<(&VehicleTrace, f64)> = training
+        .iter()
+        .map(|l| (&l.trace, l.prediction_weight))
+        .collect();
+    fit_linear(
+        &weighted,
+        base,
+        &grid,
+        &LinearPredictorConfig::zeros(),
+        RIDGE,
+        STRIDE,
+    )
+    .map_err(|e| AppError::from(format!("tune --predictor linear: {e}")))
 }
 
 /// Per set (training and validation scenarios with a positive `prediction_weight`; validation
@@ -182,4 +197,46 @@ fn predictor_table(fitted: &LinearPredictorConfig, report: &str) -> Result<Strin
     }
     text.push_str(body);
     Ok(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use washout_scenario::ScenarioSet;
+    use washout_sim::{load, MotionSource};
+
+    /// The committed `[mpc.predictor]` of `problems/configs/default.toml` is what its command
+    /// (`washout tune --predictor linear --out problems/configs/default.toml`) fits on today's
+    /// training set; and the fit is worth having: on the training drives with true
+    /// accelerations its prediction of f_y over the horizon beats the decay predictor's.
+    #[test]
+    fn the_committed_linear_predictor_reproduces_from_its_command() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let files = washout_scenario::library(&root.join("problems/scenarios")).unwrap();
+        let training: Vec<Loaded> = files
+            .iter()
+            .map(|f| load(&MotionSource::scenario(f), None, None).unwrap())
+            .filter(|l| l.set == ScenarioSet::Training)
+            .collect();
+        let committed = washout_cueing::CueingConfig::baseline()
+            .mpc
+            .predictor
+            .expect("default.toml has [mpc.predictor]");
+        let fitted = fit_training(&training).unwrap();
+        for c in 0..6 {
+            for (a, b) in fitted
+                .channel(c)
+                .iter()
+                .flatten()
+                .zip(committed.channel(c).iter().flatten())
+            {
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "channel {c}: fitted {a} committed {b}: rerun the command"
+                );
+            }
+        }
+        assert_eq!(fitted.lowpass_s, committed.lowpass_s);
+        assert_eq!(fitted.basis_s, committed.basis_s);
+    }
 }

@@ -20,7 +20,7 @@
 //! | `weights.perceived_f` z (heave) | 0.5, 1, 2, 4, 8 |
 //! | `weights.position` z (heave washout) | 1, 2, 4 |
 //!
-//! With a linear predictor (`[mpc.predictor]`) the two decays are not used and not searched.
+//! With the linear predictor (`reference_model = "linear"`) the two decays are not used and not searched.
 //! They are the reference prediction's decay of the longitudinal and lateral specific
 //! force: `washout tune --predictor` fits them to the open-loop prediction error
 //! ([`washout_sim::predictor`]), which weighs every error alike; what the closed loop needs of
@@ -162,7 +162,7 @@ pub fn search_mpc(
         let mut changed = false;
         for p in mpc_params() {
             // With the linear predictor the decay constants are not used.
-            if current.predictor.is_some() && p.name.starts_with("reference_decay_s") {
+            if current.linear_predictor().is_some() && p.name.starts_with("reference_decay_s") {
                 continue;
             }
             let now = (p.get)(&current);

@@ -38,33 +38,16 @@ fn shipped_configs_parse_and_build() {
         [0.2, 0.4, 0.0, 0.0, 0.0, 0.0]
     );
     assert_eq!(predict.classical, default.classical);
-    let fitted = CueingConfig::from_file(&dir.join("mpc-fitted.toml")).unwrap();
-    assert_eq!(
-        (
-            &default.mpc.reference_decay_s[2..],
-            default.mpc.reference_trend_s
-        ),
-        (
-            &fitted.mpc.reference_decay_s[2..],
-            fitted.mpc.reference_trend_s
-        ),
-        "the default predicts the reference with the fitted predictor, but for the decays of \
-         f_x and f_y, which `washout tune --mode mpc` searches"
-    );
-    assert_eq!(
-        (
-            fitted.mpc.reference_decay_s[0],
-            fitted.mpc.reference_decay_s[1]
-        ),
-        (1.2, 0.5)
-    );
-    assert_eq!(
-        (
-            default.mpc.reference_decay_s[0],
-            default.mpc.reference_decay_s[1]
-        ),
-        (2.0, 0.3)
-    );
+    // The decay-form configs switch the default's linear predictor off.
+    for name in [
+        "mpc-fitted.toml",
+        "mpc-lateral-decay.toml",
+        "mpc-predict.toml",
+    ] {
+        let c = CueingConfig::from_file(&dir.join(name)).unwrap();
+        assert!(c.mpc.linear_predictor().is_none(), "{name}");
+    }
+    assert!(default.mpc.linear_predictor().is_some());
 }
 
 /// Clarabel's own time limit must stay off: its solve time includes the data-update timers

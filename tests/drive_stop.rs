@@ -9,7 +9,6 @@
 //! Real time: each drive takes about 9 s; the drives run side by side.
 mod common;
 
-use common::free_tcp_port;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
@@ -43,25 +42,58 @@ struct Drive {
     child: Child,
     csv: PathBuf,
     ctl: SocketAddr,
+    /// The drive's whole stderr, once it has closed it.
+    err: Option<thread::JoinHandle<String>>,
 }
 
+/// Start a drive with its control port on a port the system picks (no race with another test
+/// for a port found free a moment earlier), read from its `control port listening` log line.
 fn start(mode: &str, stop: Stop, name: &str) -> Drive {
     let csv = tmp(&format!("{name}.csv"));
-    let ctl = free_tcp_port();
     let duration = if stop == Stop::Duration { "4" } else { "60" };
-    let child = Command::new(EXE)
+    let mut child = Command::new(EXE)
         .args(["drive", "--mode", mode, "--duration-s", duration])
         .arg("--scenario")
         .arg(scenario())
         .arg("--rig")
         .arg(format!("record:{}", csv.display()))
-        .args(["--control", &ctl.to_string(), "--status-every-s", "10"])
-        .env("RUST_LOG", "warn")
+        .args(["--control", "127.0.0.1:0", "--status-every-s", "10"])
+        .env("RUST_LOG", "info")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    Drive { child, csv, ctl }
+    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+    let mut seen = String::new();
+    let ctl = loop {
+        let line = match lines.next() {
+            Some(Ok(l)) => l,
+            _ => panic!("{name}: no control port in the drive's log:\n{seen}"),
+        };
+        seen.push_str(&line);
+        seen.push('\n');
+        if line.contains("control port listening") {
+            let addr = line
+                .split("addr=")
+                .nth(1)
+                .and_then(|a| a.split_whitespace().next())
+                .unwrap_or_else(|| panic!("no addr= in {line}"));
+            break addr.parse().unwrap();
+        }
+    };
+    let err = Some(thread::spawn(move || {
+        for l in lines.map_while(Result::ok) {
+            seen.push_str(&l);
+            seen.push('\n');
+        }
+        seen
+    }));
+    Drive {
+        child,
+        csv,
+        ctl,
+        err,
+    }
 }
 
 fn connect(addr: SocketAddr) -> (TcpStream, BufReader<TcpStream>) {
@@ -158,13 +190,7 @@ fn finish(mut d: Drive, name: &str) -> (PathBuf, bool, String) {
         assert!(Instant::now() < end, "{name}: the drive did not end");
         thread::sleep(Duration::from_millis(20));
     };
-    let mut err = String::new();
-    d.child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let err = d.err.take().unwrap().join().unwrap();
     (d.csv.clone(), status.success(), err)
 }
 

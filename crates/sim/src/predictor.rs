@@ -16,6 +16,7 @@
 //! equations of all (tick, step) pairs, each weighted by its trace's weight and `h_j`, with the
 //! ridge `λ = ridge · trace(A) / n` (scale-free) on every coefficient.
 use nalgebra::{DMatrix, DVector};
+use washout_cueing::mpc::config::ReferenceModel;
 use washout_cueing::mpc::linear::{
     LinearPrediction, LinearPredictorConfig, BASES, FEATURES, GROUPS, PER_CHANNEL,
 };
@@ -225,8 +226,9 @@ pub struct ChannelFit {
 }
 
 /// The decay and trend constants of every channel minimising [`prediction_error`] over
-/// [`DECAY_GRID_S`] × [`TREND_GRID_S`], starting from `base` (its other keys kept). Ties (within
-/// 0.1 %) go to the simpler model: longer decay, no or shorter trend.
+/// [`DECAY_GRID_S`] × [`TREND_GRID_S`], starting from `base` (its other keys kept, a linear
+/// predictor left out). Ties (within 0.1 %) go to the simpler model: longer decay, no or shorter
+/// trend.
 pub fn fit(traces: &[VehicleTrace], base: &MpcConfig, h: &[f64]) -> [ChannelFit; 6] {
     let mut best: [Option<(f64, f64, f64)>; 6] = [None; 6];
     let mut hold = [0.0; 6];
@@ -237,6 +239,7 @@ pub fn fit(traces: &[VehicleTrace], base: &MpcConfig, h: &[f64]) -> [ChannelFit;
             cfg.reference_decay_s = [decay; 6];
             cfg.reference_trend_s = [trend; 6];
             cfg.preview = false;
+            cfg.reference_model = ReferenceModel::Decay;
             let e = prediction_error(traces, &cfg, h);
             for c in 0..6 {
                 if decay.is_infinite() && trend == 0.0 {
@@ -310,6 +313,11 @@ mod tests {
         let fitted = fit_linear(&[(&trace, 1.0)], &base, &h, &shape, 1e-9, 1).unwrap();
         let with = |p: Option<LinearPredictorConfig>, decay: f64| {
             let cfg = MpcConfig {
+                reference_model: if p.is_some() {
+                    ReferenceModel::Linear
+                } else {
+                    ReferenceModel::Decay
+                },
                 predictor: p,
                 reference_decay_s: [decay; 6],
                 ..base.clone()

@@ -74,6 +74,27 @@ impl Default for SolverConfig {
     }
 }
 
+/// The MPC's prediction of the reference over the horizon (`[mpc] reference_model`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReferenceModel {
+    /// Decay and trend per channel (`reference_decay_s`, `reference_trend_s`).
+    #[default]
+    Decay,
+    /// The fitted linear predictor (`[mpc.predictor]`).
+    Linear,
+}
+
+impl MpcConfig {
+    /// The linear predictor when it is the configured reference model.
+    pub fn linear_predictor(&self) -> Option<&super::linear::LinearPredictorConfig> {
+        match self.reference_model {
+            ReferenceModel::Linear => self.predictor.as_ref(),
+            ReferenceModel::Decay => None,
+        }
+    }
+}
+
 /// MPC parameters (TOML table `[mpc]`); every key optional.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -127,8 +148,12 @@ pub struct MpcConfig {
     pub reference_trend_s: [f64; 6],
     /// Time constant of the first-order filter on the reference's rate of change, s.
     pub reference_slope_filter_s: f64,
-    /// The fitted linear predictor (TOML table `[mpc.predictor]`, [`super::linear`]); when
-    /// given it replaces the decay and trend closed form above.
+    /// Which prediction of the reference the MPC uses: `decay` (the closed form of
+    /// `reference_decay_s` and `reference_trend_s`) or `linear` (the fitted linear predictor of
+    /// `[mpc.predictor]`, [`super::linear`], which must then be given).
+    pub reference_model: ReferenceModel,
+    /// The fitted linear predictor (TOML table `[mpc.predictor]`), used with
+    /// `reference_model = "linear"`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub predictor: Option<super::linear::LinearPredictorConfig>,
     /// The vestibular model inside the prediction (default Telban & Cardullo).
@@ -157,6 +182,7 @@ impl Default for MpcConfig {
             reference_decay_s: [f64::INFINITY; 6],
             reference_trend_s: [0.0; 6],
             reference_slope_filter_s: 0.05,
+            reference_model: ReferenceModel::Decay,
             predictor: None,
             vestibular: washout_perception::VestibularConfig::default(),
             weights: MpcWeights::default(),
@@ -242,6 +268,13 @@ impl MpcConfig {
         }
         if let Some(p) = &self.predictor {
             p.validate()?;
+        }
+        if self.reference_model == ReferenceModel::Linear && self.predictor.is_none() {
+            return Err(cfg_err(
+                "reference_model",
+                "linear",
+                "needs the fitted predictor's table [mpc.predictor] (washout tune --predictor linear)",
+            ));
         }
         pos("reference_slope_filter_s", self.reference_slope_filter_s)
     }

@@ -54,7 +54,7 @@ pub mod qp;
 pub mod reference;
 
 use config::{cfg_err, solver_settings};
-pub use config::{MpcConfig, MpcWeights, SolverConfig};
+pub use config::{MpcConfig, MpcWeights, ReferenceModel, SolverConfig};
 use fallback::{
     advance, body_rates_in_band, brake_input, brake_trajectory_inside, emergency_input,
     keep_body_rates_in_band, MotionLimits,

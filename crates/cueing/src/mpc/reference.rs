@@ -11,7 +11,7 @@
 //! (`reference_decay_s`, `inf` holds; `reference_trend_s`, 0 switches the trend off), with `ẏ`
 //! the reference's rate of change per tick through the first-order filter
 //! `ẏ ← ẏ + g (Δy / dt - ẏ)`, `g = dt / (τ_filter + dt)` (`reference_slope_filter_s`); or, with
-//! `[mpc.predictor]`, the fitted linear predictor of [`super::linear`] at each step's time. With
+//! `reference_model = "linear"`, the fitted linear predictor of [`super::linear`] at each step's time. With
 //! `preview` (an oracle, or the host's preview channel) step k is instead the mean of the
 //! vehicle's motion over the step's span (the sample nearest to `t_k` held the preview's value
 //! at one instant for a whole long step: with 5 steps a 0.5 s late preview then cost 5.3 % on
@@ -86,7 +86,7 @@ impl ReferencePredictor {
             sample: DVector::zeros(6),
             linear: None,
         };
-        if let Some(lin) = &cfg.predictor {
+        if let Some(lin) = cfg.linear_predictor() {
             let times: Vec<f64> = (0..n).map(|k| me.step_time(k)).collect();
             me.linear = Some(LinearPrediction::new(lin, dt, &times));
         }
