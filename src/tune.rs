@@ -450,7 +450,7 @@ pub fn classical_table(cfg: &ClassicalConfig, e: &Evaluation) -> Result<String, 
     let mut s = String::from("[classical]\n");
     s.push_str(
         "# Tuned baseline: `cargo run --release -- tune --out problems/configs/default.toml`\n\
-         # (coordinate search over the training set: the scenarios with `set = "training"`;\n\
+         # (coordinate search over the training set: the scenarios with `set = \"training\"`;\n\
          # problems/configs/README.md).\n",
     );
     let _ = writeln!(
