@@ -51,6 +51,14 @@ pub struct MpcParam {
     set: fn(&mut MpcConfig, f64),
 }
 
+impl MpcParam {
+    /// Whether the search tries this parameter from `c`: the decay constants are not used (so
+    /// not searched) with the linear predictor.
+    pub fn is_searched(&self, c: &MpcConfig) -> bool {
+        !(c.linear_predictor().is_some() && self.name.starts_with("reference_decay_s"))
+    }
+}
+
 /// The searched parameters in sweep order (module documentation).
 pub fn mpc_params() -> Vec<MpcParam> {
     vec![
@@ -161,8 +169,7 @@ pub fn search_mpc(
     for sweep in 1..=max_sweeps.max(1) {
         let mut changed = false;
         for p in mpc_params() {
-            // With the linear predictor the decay constants are not used.
-            if current.linear_predictor().is_some() && p.name.starts_with("reference_decay_s") {
+            if !p.is_searched(&current) {
                 continue;
             }
             let now = (p.get)(&current);
@@ -242,7 +249,11 @@ mod tests {
             assert!(res.evaluation.j < start_eval.j * (1.0 - TIE_TOLERANCE));
         }
         // One start line plus one per candidate value other than the current one.
-        let candidates: usize = mpc_params().iter().map(|p| p.grid.len() - 1).sum();
+        let candidates: usize = mpc_params()
+            .iter()
+            .filter(|p| p.is_searched(&start))
+            .map(|p| p.grid.len() - 1)
+            .sum();
         assert_eq!(res.evaluations, 1 + candidates);
         assert_eq!(lines.len(), 1 + candidates);
     }

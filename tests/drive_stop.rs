@@ -29,6 +29,14 @@ fn scenario() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/scenarios/accel-step.toml")
 }
 
+/// A config layered over the baseline whose classical tilt gain (0.8) makes the held 1 m/s²
+/// cue tilt the platform by about 4.7 deg, whatever the tuned baseline's gain.
+fn config(name: &str) -> PathBuf {
+    let path = tmp(&format!("{name}-config.toml"));
+    std::fs::write(&path, "[classical]\ntilt_gain = 0.8\n").unwrap();
+    path
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Stop {
     Quit,
@@ -57,6 +65,8 @@ fn start(mode: &str, stop: Stop, name: &str) -> Drive {
         .arg(scenario())
         .arg("--rig")
         .arg(format!("record:{}", csv.display()))
+        .arg("--config")
+        .arg(config(name))
         .args(["--control", "127.0.0.1:0", "--status-every-s", "10"])
         .env("RUST_LOG", "info")
         .stdout(Stdio::piped())

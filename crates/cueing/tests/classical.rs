@@ -968,7 +968,8 @@ fn the_rotational_return_stays_inside_the_false_rotation_band() {
 /// the false rotation the canals feel, at the limit, and both tilts still reach their targets.
 #[test]
 fn a_diagonal_cue_tilts_within_the_combined_rate() {
-    let cfg = CueingConfig::baseline().classical;
+    let mut cfg = CueingConfig::baseline().classical;
+    cfg.tilt_gain = 1.0;
     let limit = cfg.tilt_rate_limit_deg_s * DEG;
     let mut cw = washout(&cfg);
     let (mut worst, mut per_axis) = (0.0f64, 0.0f64);
@@ -991,8 +992,8 @@ fn a_diagonal_cue_tilts_within_the_combined_rate() {
     // Each axis alone then stays well below the per-axis limit.
     assert!(per_axis < 0.8 * limit, "per axis {} deg/s", per_axis / DEG);
     let c = last.unwrap();
-    // The low-frequency share of 2 m/s² tilts towards asin(a/g) ≈ 11.8 deg on both axes (sway
-    // to roll with the opposite sign).
+    // With tilt gain 1 the low-frequency share of 2 m/s² tilts towards asin(a/g) ≈ 11.8 deg on
+    // both axes (sway to roll with the opposite sign).
     assert!(
         c.pose.pitch.abs() > 5.0 * DEG && c.pose.roll.abs() > 5.0 * DEG,
         "{c:?}"

@@ -439,8 +439,8 @@ mod tests {
     }
 
     /// A sustained 4 m/s² braking on a base with a short stroke (±8 cm): tilt coordination
-    /// asks for about 20 deg of pitch (the tilt gain of the tuned baseline), legs more than
-    /// 0.1 m beyond the stroke (where the supervisor rejects a command). The pipeline must not answer that
+    /// (the baseline with tilt gain 1) asks for 24 deg of pitch, legs more than 0.1 m beyond
+    /// the stroke (where the supervisor rejects a command). The pipeline must not answer that
     /// by swinging back to neutral (the supervisor's old rejection moved 19 deg to 0 in 0.6 s).
     /// Through an independent forward kinematics of the setpoints: every leg inside the stroke
     /// and the combined roll/pitch rate at most 3 deg/s on every tick, and the platform stays
@@ -456,7 +456,8 @@ mod tests {
             env!("CARGO_MANIFEST_DIR"),
             "/../../problems/configs/default.toml"
         );
-        let config = CueingConfig::load(std::path::Path::new(path)).unwrap();
+        let mut config = CueingConfig::load(std::path::Path::new(path)).unwrap();
+        config.classical.tilt_gain = 1.0;
         let dt = 0.01;
         let mut p = started_classical(&platform, &config, dt);
         let rest = VehicleMotion::at_rest();
