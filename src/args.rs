@@ -26,7 +26,7 @@ impl FileArgs {
 }
 
 /// `--preview-s` and its companions: a host's preview through the preview channel, offline
-/// (README, "Preview channel").
+/// (../docs/protocols.md, "Preview channel").
 #[derive(Debug, Clone, clap::Args)]
 pub struct PreviewArgs {
     /// Give the MPC an honest S-second preview built from the drive itself and replayed through

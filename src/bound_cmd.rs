@@ -42,8 +42,8 @@ pub struct BoundArgs {
     /// Also write the rows as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Write each scenario's optimal trajectory as `<DIR>/<scenario>-bound.csv` (README,
-    /// "washout bound").
+    /// Write each scenario's optimal trajectory as `<DIR>/<scenario>-bound.csv` (docs/commands.md,
+    /// "`washout bound`").
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -168,7 +168,7 @@ fn render(header: &[String], lines: &[Vec<String>]) -> String {
     }
     out.push_str(
         "still: perceived f RMSE with the platform held still; bound: lower bound on the perceived f \
-         RMSE of any washout within the limits\n(clairvoyant optimum of a relaxed problem, README \
+         RMSE of any washout within the limits\n(clairvoyant optimum of a relaxed problem, docs/commands.md \
          \"washout bound\"); stroke%: largest stroke fraction of the optimal trajectories combined \
          (true IK; mean row: the largest);\n<mode>_f: the mode's RMSE; bound_df%: bound vs \
          classical, percent. RMSE in m/s².\n",

@@ -1,4 +1,4 @@
-//! `washout`: the command-line application. See README.md for every command.
+//! `washout`: the command-line application. Every command: docs/commands.md and docs/live-operation.md.
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]

@@ -1,5 +1,5 @@
 //! `washout send`: play a drive in real time over UDP as a vehicle simulator would, in our
-//! `WVM1` format, as BeamNG's MotionSim or as Live for Speed's OutSim (README, "`washout
+//! `WVM1` format, as BeamNG's MotionSim or as Live for Speed's OutSim (docs/live-operation.md, "`washout
 //! send`"), optionally with a `WVP1` preview of the next seconds, so a rig can be tried end to
 //! end without a simulator. The encoders here are the inverse of the default mappings of
 //! [`crate::drive::formats`].

@@ -20,7 +20,7 @@
 //! solve times, with the machine's load average), the datagram counters, setpoint violations
 //! (the recording against the stroke, the commands' false rotation against 3 deg/s) and the
 //! drive's memory growth after the first minute (or first quarter of a shorter soak), and exits
-//! non-zero when a check fails (README, "washout soak").
+//! non-zero when a check fails (docs/live-operation.md, "Soak").
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
 use std::path::{Path, PathBuf};

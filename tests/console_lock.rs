@@ -33,9 +33,9 @@ fn fast_platform_file(test: &str) -> PathBuf {
     common::fast_platform_file(tmp(&format!("{test}-platform.toml")))
 }
 const TOKEN: &str = "operator-token-0123456789";
-/// The console's whole-request deadline (`REQUEST_DEADLINE`, README).
+/// The console's whole-request deadline (`REQUEST_DEADLINE`, docs/live-operation.md).
 const DEADLINE: Duration = Duration::from_secs(2);
-/// The console's cap on event streams (`MAX_STREAMS`, README).
+/// The console's cap on event streams (`MAX_STREAMS`, docs/live-operation.md).
 const MAX_STREAMS: usize = 8;
 /// The operator's answer must come within this.
 const ANSWER_LIMIT: Duration = Duration::from_secs(1);

@@ -1590,7 +1590,7 @@ const UNDISTURBED_SKIPS: f64 = 20.0;
 
 /// Issue 12 acceptance: `washout send` in one format into `washout drive --udp-input
 /// FORMAT://ADDR --rig record:FILE`; the recorded setpoints follow an offline `washout run` of
-/// the same drive (the ISO double lane change, first 5 s) within `tol` relative RMS (README,
+/// the same drive (the ISO double lane change, first 5 s) within `tol` relative RMS (docs/live-operation.md,
 /// "`washout send`"), and the preview channel carried the preview when sent. A real-time test:
 /// when the machine is so loaded that the drive skipped more than 20 deadlines it is tried again
 /// (up to 3 times); if every attempt was disturbed, the bound is 2.5 · `tol`.

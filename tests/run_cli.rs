@@ -54,7 +54,7 @@ fn run(args: &[&str], cwd: Option<&Path>) -> Output {
     c.output().expect("the washout binary runs")
 }
 
-/// The column names of `timeseries.csv` as documented in README.md ("Commands").
+/// The column names of `timeseries.csv` as documented in docs/commands.md ("`washout run`").
 const DOCUMENTED: [&str; 45] = [
     "t",
     "in_ax",

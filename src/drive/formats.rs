@@ -1,5 +1,5 @@
 //! Vehicle-simulator telemetry formats of `washout drive --udp-input URL`, chosen by the URL's
-//! scheme (README, "Simulator inputs"):
+//! scheme (../../docs/protocols.md, "Simulator inputs"):
 //!
 //! * `wvm1://ADDR` or a bare `ADDR`: our own `WVM1`/`WVM2` packet ([`super::input`]);
 //! * `beamng://ADDR`: BeamNG's MotionSim packet (`BNG1`, 88 bytes);
@@ -59,7 +59,7 @@ impl InputFormat {
         }
     }
 
-    /// The default mapping onto our vehicle frame (README, "Simulator inputs").
+    /// The default mapping onto our vehicle frame (../../docs/protocols.md, "Simulator inputs").
     pub fn default_map(self) -> AxisMap {
         match self {
             InputFormat::Wvm1 => AxisMap::identity(),

@@ -66,7 +66,7 @@ pub struct DriveArgs {
     pub repeat: bool,
     /// Live vehicle motion: listen for UDP telemetry on this address: `ADDR` or `wvm1://ADDR`
     /// (our WVM1/WVM2), `beamng://ADDR` (BeamNG MotionSim), `outsim://ADDR` (Live for Speed
-    /// OutSim), with an optional axis mapping query (README, "Simulator inputs").
+    /// OutSim), with an optional axis mapping query (../../docs/protocols.md, "Simulator inputs").
     #[arg(long)]
     pub udp_input: Option<InputUrl>,
     /// Input older than this is stale: the vehicle at rest is cued instead, ms.
@@ -92,7 +92,7 @@ pub struct DriveArgs {
     pub track_ticks: u32,
     /// Accept these safety options beyond their plausible range, deliberately (each logs a
     /// warning): a comma-separated list of `input-timeout-ms`, `track-error-m`, `track-lag-ms`,
-    /// `track-ticks` (ranges: README, "Live driving").
+    /// `track-ticks` (ranges: ../../docs/live-operation.md, "Live driving").
     #[arg(long, value_delimiter = ',', value_name = "OPTION,...")]
     pub allow_implausible: Vec<String>,
     /// Control rate, Hz.
@@ -106,7 +106,7 @@ pub struct DriveArgs {
     pub files: FileArgs,
     /// Motion base: `sim`, `moog://HOST:PORT`, `record:FILE` or `record:FILE,<sim|moog://...>`
     /// (`record:` writes the CSV `t,wall_t,state,sp_v1..6,sp_dv1..6,fb_v1..6,faults`, whole rows,
-    /// at least every 50 ms; README, "Recording").
+    /// at least every 50 ms; docs/live-operation.md, "Recording").
     #[arg(long, default_value = "sim")]
     pub rig: RigUrl,
     /// Control interface: a line protocol on this TCP address (e.g. 127.0.0.1:7000); off by
@@ -122,8 +122,7 @@ pub struct DriveArgs {
     /// Interval of the status line, s.
     #[arg(long, default_value_t = 1.0)]
     pub status_every_s: f64,
-    /// Also write the end-of-drive summary as JSON to this file (fields: README, "Drive
-    /// summary").
+    /// Also write the end-of-drive summary as JSON to this file (fields: `src/drive/summary.rs`).
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
     /// Operator console: serve the web page on this address (`PORT` alone: 127.0.0.1:PORT);

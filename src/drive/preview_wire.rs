@@ -1,4 +1,4 @@
-//! The `WVP1` preview datagram (README, "Preview channel"): the host's predicted vehicle motion
+//! The `WVP1` preview datagram (../../docs/protocols.md, "Preview channel"): the host's predicted vehicle motion
 //! over the next seconds, on the same socket and from the same sender as the motion packets.
 //!
 //! | offset | type | field | unit / meaning |

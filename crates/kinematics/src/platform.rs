@@ -102,7 +102,7 @@ pub struct PlausibleLimit {
     pub why: &'static str,
 }
 
-/// The plausibility limits of a platform file (README, "Platform file"): what hydraulic and
+/// The plausibility limits of a platform file (../../../docs/configuration.md, "Platform file"): what hydraulic and
 /// electric 6-DOF motion bases reach. Pose limits are `[min, max]` pairs; both ends are checked.
 pub const PLAUSIBLE: [PlausibleLimit; 10] = [
     PlausibleLimit {

@@ -29,7 +29,7 @@ pub enum Motion {
     Profile(Vec<Component>),
 }
 
-/// Which side of the evaluation protocol a scenario is on (README, "Real drives"): every tuning
+/// Which side of the evaluation protocol a scenario is on (problems/scenarios/README.md, "Real drives and the protocol"): every tuning
 /// choice is made on the training set; the validation set is only reported on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]

@@ -106,7 +106,7 @@ const DISTRUST_DECAY_S: f64 = 10.0;
 /// Shortest and longest sample interval of a preview, s.
 pub const INTERVAL_RANGE: (f64, f64) = (1e-3, 1.0);
 
-/// Settings of the preview channel (README, "Preview channel").
+/// Settings of the preview channel (../../../docs/protocols.md, "Preview channel").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PreviewConfig {
     /// A preview older than this (local time since it arrived) is stale, s.

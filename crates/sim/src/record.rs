@@ -1,7 +1,7 @@
 //! The time-series record of an offline run: one [`TickRecord`] per control tick, written as
 //! `timeseries.csv` (header = the field names, in field order; values in `{:.6e}`). The struct is
-//! the one definition of the columns: their names, their order and their meaning (README,
-//! "washout run").
+//! the one definition of the columns: their names, their order and their meaning (docs/commands.md,
+//! "`washout run`").
 use std::path::Path;
 
 use serde::{Deserialize, Serialize, Serializer};
@@ -12,7 +12,7 @@ fn sci<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
 
 macro_rules! tick_record {
     ($(#[doc = $doc:literal] [$($name:ident),+]),* $(,)?) => {
-        /// One row of `timeseries.csv` (SI units; see README "washout run" for each column).
+        /// One row of `timeseries.csv` (SI units; see docs/commands.md, "`washout run`", for each column).
         #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
         pub struct TickRecord {
             $($(#[doc = $doc] #[serde(serialize_with = "sci")] pub $name: f64,)+)*

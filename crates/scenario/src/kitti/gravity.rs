@@ -4,7 +4,7 @@
 //! The INS's attitude is `R = Rz(yaw) Ry(pitch) Rx(roll)` (vehicle frame to a level frame,
 //! both x forward, y left, z up), with the data set's signs: roll positive = left side up (a
 //! right-handed turn about x forward), pitch positive = front down (a right-handed turn about
-//! y left), the same as the project's (README, "Frames, units and signs"). An accelerometer
+//! y left), the same as the project's (README.md, "Frames, units and signs"). An accelerometer
 //! measures the specific force `f = R^T (a - g)`, `g = (0, 0, -G)`; at rest (`a = 0`) that is
 //! `G R^T e_z`, the up direction in the vehicle frame:
 //!
