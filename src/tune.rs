@@ -9,7 +9,9 @@
 //! * false rotation at most the tilt-rate limit plus [`FALSE_RATE_TOLERANCE_DEG_S`]
 //!   (`max_false_rotation_rate_deg_s <= 3.01` with the fixed 3 deg/s limit),
 //! * piston speed within the platform's `max_speed`,
-//! * every controller output finite.
+//! * every controller output finite;
+//! * and, independent of the scenarios, a sustained 1 m/s² on each translational axis leaves
+//!   at most 0.1 m of displacement on it ([`sustained_displacement`]).
 //!
 //! **Objective** among feasible candidates, one for every parameter, m/s² (means over the
 //! scenarios `s` of the library; perceived specific force, simulator against vehicle, through
@@ -268,19 +270,67 @@ pub fn violation(s: &Summary, max_speed: f64, tilt_rate_limit_deg_s: f64) -> f64
     v
 }
 
-/// Evaluate the classical washout with `cfg` on every loaded scenario (`jobs` threads).
+/// A sustained acceleration the classical's translational channels must wash out, m/s².
+pub const SUSTAINED_ACCEL: f64 = 1.0;
+/// The largest displacement that sustained acceleration may leave on its axis, m (a third of
+/// the default platform's stroke).
+pub const SUSTAINED_MAX_DISPLACEMENT_M: f64 = 0.1;
+
+/// The largest displacement on `axis` (0 x, 1 y, 2 z) of the classical washout `cfg` over 60 s
+/// of a sustained [`SUSTAINED_ACCEL`] on that axis, from rest. A washout must return the
+/// platform from a sustained input: a first-order split passes a step's onset, and a slow washout
+/// pole (a double pole at λ) turns it into a long excursion, `g [A e^(−ωt) − A e^(−|λ|t) + C t
+/// e^(−|λ|t)]` with `A = 1/(|λ| − ω)²`, `C = 1/(ω − |λ|)` per m/s² (gain g, split ω): 0.42 m at
+/// its peak for gain 0.65, a 0.25 Hz split and λ = −0.35, which no training drive needs to
+/// show for a simulator (a flight's sustained g, a phone's drifting vertical axis) to meet it.
+pub fn sustained_displacement(
+    cfg: &ClassicalConfig,
+    platform: &washout_kinematics::Platform,
+    axis: usize,
+) -> Result<f64, AppError> {
+    use washout_cueing::{CueInput, CueingAlgorithm, VehicleMotion};
+    let dt = 0.01;
+    let mut w = washout_cueing::classical::ClassicalWashout::new(cfg, platform, dt)?;
+    let mut a = nalgebra::Vector3::zeros();
+    a[axis] = SUSTAINED_ACCEL;
+    let now = VehicleMotion::from_acceleration(a, nalgebra::Vector3::zeros());
+    let mut worst = 0.0f64;
+    for _ in 0..6000 {
+        let p = w
+            .step(&CueInput {
+                now,
+                dt,
+                preview: &[],
+            })?
+            .command
+            .pose;
+        worst = worst.max([p.x, p.y, p.z][axis].abs());
+    }
+    Ok(worst)
+}
+
+/// Evaluate the classical washout with `cfg` on every loaded scenario (`jobs` threads), plus the
+/// sustained-input check of [`sustained_displacement`] (its excess over
+/// [`SUSTAINED_MAX_DISPLACEMENT_M`] counts as violation, per axis, in m).
 pub fn evaluate(
     scenarios: &[Loaded],
     cfg: &ClassicalConfig,
     jobs: usize,
 ) -> Result<Evaluation, AppError> {
-    evaluate_mode(
+    let mut e = evaluate_mode(
         scenarios,
         Mode::Classical,
         cfg.tilt_rate_limit_deg_s,
         jobs,
         &|config| config.classical = cfg.clone(),
-    )
+    )?;
+    if let Some(first) = scenarios.first() {
+        for axis in 0..3 {
+            let d = sustained_displacement(cfg, &first.platform, axis)?;
+            e.violation += (d - SUSTAINED_MAX_DISPLACEMENT_M).max(0.0);
+        }
+    }
+    Ok(e)
 }
 
 /// Evaluate `mode` on every loaded scenario, each scenario's configuration changed by
@@ -794,6 +844,34 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The sustained-input check against the closed form of its doc: heave gain 0.65, split
+    /// 0.25 Hz (first order), λ = −0.35: the peak of `g [A e^(−ωt) − A e^(−pt) + C t e^(−pt)]`.
+    #[test]
+    fn sustained_displacement_matches_the_closed_form() {
+        let cfg = ClassicalConfig {
+            split_hz: 0.25,
+            split_order: 1,
+            translation_gain: [0.0, 0.0, 0.65],
+            lambda: [-16.0, -16.0, -0.35],
+            tilt_gain: 0.0,
+            rotation_gain: [0.0; 3],
+            ..ClassicalConfig::default()
+        };
+        let (g, w, p) = (0.65, 2.0 * std::f64::consts::PI * 0.25, 0.35);
+        let a = 1.0 / (p - w) / (p - w);
+        let c = 1.0 / (w - p);
+        let peak = (0..60000)
+            .map(|k| {
+                let t = k as f64 * 0.001;
+                g * (a * (-w * t).exp() - a * (-p * t).exp() + c * t * (-p * t).exp())
+            })
+            .fold(0.0f64, f64::max);
+        let d =
+            sustained_displacement(&cfg, &washout_kinematics::Platform::default_ifv(), 2).unwrap();
+        assert!((d - peak).abs() < 0.02 * peak, "{d} against {peak}");
+        assert!(d > SUSTAINED_MAX_DISPLACEMENT_M);
     }
 
     /// `J` of two scenarios worked by hand: the means of the horizontal RMSE, of the heave RMSE
