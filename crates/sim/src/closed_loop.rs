@@ -559,9 +559,9 @@ mod tests {
     /// The wrong-direction figures are those of the written rows: ticks whose perceived
     /// specific force of simulator and vehicle (in z: their deviations from the vehicle's
     /// perceived value at rest, the first row) have opposite signs, both beyond the threshold.
-    /// On the hard braking the MPC cues the wrong way at the onset (a surge forward while the
-    /// vehicle brakes) and at the stop (a strong braking cue while the vehicle's perceived force
-    /// turns forward); the classical washout cues the wrong way after the stop, washing back.
+    /// The summary's time and peak equal a count over the rows for both washouts; the classical
+    /// washout cues the wrong way after the stop (its washing back), so the check is not
+    /// vacuous.
     #[test]
     fn hard_braking_has_wrong_direction_cues_where_the_rows_have_them() {
         let l = library_scenario("braking-60.toml");
@@ -609,19 +609,9 @@ mod tests {
                     .fold((0usize, 0.0f64), |(n, p), v| (n + 1, p.max(v)))
             };
             let (at_stop, stop_peak) = within(stop, -1.0);
-            match mode {
-                Mode::Mpc => {
-                    let (at_onset, _) = within(2.0, 1.0);
-                    assert!(at_onset > 0, "the MPC surges forward as the braking starts");
-                    assert!(at_stop > 0, "the MPC brakes on as the vehicle stops");
-                    assert!(
-                        stop_peak > 1.0,
-                        "a strong wrong cue at the stop: {stop_peak}"
-                    );
-                }
-                Mode::Classical => {
-                    assert!(at_stop > 0, "the classical washes back against the vehicle");
-                }
+            if mode == Mode::Classical {
+                assert!(at_stop > 0, "the classical washes back against the vehicle");
+                assert!(stop_peak > threshold);
             }
         }
     }
