@@ -911,3 +911,141 @@ fn a_diagonal_cue_tilts_within_the_combined_rate() {
         "{roll} {pitch}"
     );
 }
+
+/// The screened relaxation is the full QP without the 24 leg-stroke and piston-speed rows of
+/// each node, and its check of the dropped rows agrees with the dense product `A z <= b`.
+#[test]
+fn the_screened_qp_drops_exactly_the_leg_rows() {
+    use washout_cueing::mpc::qp::Screened;
+    let unit: [TransferFunction; 6] = std::array::from_fn(|_| TransferFunction::gain(1.0));
+    let model = PredictionModel::new(&Vector3::new(0.1, -0.2, 0.9), &unit);
+    let steps = vec![
+        model.discretize(0.01).unwrap(),
+        model.discretize(0.1).unwrap(),
+        model.discretize(0.5).unwrap(),
+    ];
+    let platform = Platform::default_ifv();
+    let j0 = platform.jacobian_pose(&Pose::NEUTRAL);
+    let mut qp = Qp::new(&model, steps, &MpcConfig::default().weights, &j0);
+    for j in 1..=3 {
+        let jac = platform.jacobian_pose(&Pose::from_array([
+            0.02 * j as f64,
+            0.0,
+            0.0,
+            0.0,
+            0.01,
+            0.0,
+        ]));
+        qp.set_node_linearisation(j, &jac, &nalgebra::Matrix3::identity());
+        qp.set_stroke_bounds(j, &[-0.1; 6], &[0.1 + 0.01 * j as f64; 6]);
+        qp.set_piston_speed_limit(j, 0.5);
+        qp.set_pose_box(j, &[-0.3; 6], &[0.3; 6]);
+    }
+    let mut sq = Screened::new(&qp);
+    sq.load(&qp);
+    assert_eq!(sq.dropped(), 3 * 24);
+    let full = dense(qp.a());
+    let kept: Vec<usize> = (0..full.nrows())
+        .filter(|r| !(1..=3).any(|j| (qp.node_row(j)..qp.node_row(j) + 24).contains(r)))
+        .collect();
+    assert_eq!(kept.len(), full.nrows() - 72);
+    let red = dense(sq.a());
+    assert_eq!(red.nrows(), kept.len());
+    for (i, r) in kept.iter().enumerate() {
+        assert_eq!(red.row(i), full.row(*r), "row {r}");
+        assert_eq!(sq.b()[i], qp.b()[*r]);
+    }
+    // The check against the dense product, for points inside, on and beyond a dropped row.
+    let n = qp.n();
+    let mut z = vec![0.0; n];
+    assert!(
+        sq.dropped_rows_hold(&qp, &z),
+        "the origin is inside every row"
+    );
+    let row = qp.node_row(2) + 3; // node 2, stroke up, leg 3
+    let a_row = full.row(row);
+    let col = (0..n)
+        .max_by(|a, b| a_row[*a].abs().total_cmp(&a_row[*b].abs()))
+        .unwrap();
+    for (scale, inside) in [(0.99, true), (1.01, false)] {
+        z.fill(0.0);
+        z[col] = scale * qp.b()[row] / a_row[col];
+        let dense_ok = (0..full.nrows())
+            .filter(|r| !kept.contains(r))
+            .all(|r| (full.row(r) * nalgebra::DVector::from_column_slice(&z))[0] <= qp.b()[r]);
+        assert_eq!(dense_ok, inside);
+        assert_eq!(sq.dropped_rows_hold(&qp, &z), inside, "scale {scale}");
+    }
+}
+
+/// Closed-loop runs with and without screening, solver tolerance 1e-8: on a drive where the leg
+/// rows bind (the mixed drive times 4 on the default base with its per-axis pose box widened
+/// threefold, so that the stroke, not the box, limits the plan) the screened controller re-solves
+/// the full QP on the ticks it must, its commands stay within 1e-5 of the full controller's and
+/// inside the stroke by the true inverse kinematics; on a gentle drive no row binds and it never
+/// re-solves.
+#[test]
+fn screening_gives_the_full_qps_commands_and_resolves_when_a_leg_row_binds() {
+    let dt = 0.02;
+    let mut wide = Platform::default_ifv();
+    wide.pose_limits.min = Pose::from_vector(&(wide.pose_limits.min.to_vector() * 3.0));
+    wide.pose_limits.max = Pose::from_vector(&(wide.pose_limits.max.to_vector() * 3.0));
+    for (name, scale, must_bind) in [("mixed x4", 4.0, true), ("mixed x0.5", 0.5, false)] {
+        let platform = if must_bind {
+            wide.clone()
+        } else {
+            Platform::default_ifv()
+        };
+        let motions = mixed_drive(scale, 400);
+        let run = |screen: bool| {
+            // Tight tolerances, so that both controllers' solutions lie close to the one optimum.
+            let mut cfg = MpcConfig {
+                screen_leg_rows: screen,
+                budget_ms: 1e9,
+                ..MpcConfig::default()
+            };
+            cfg.solver.tolerance = 1e-8;
+            cfg.solver.max_iter = 200;
+            let mut m = MpcWashout::new(&cfg, &platform, dt).unwrap();
+            let poses: Vec<Vector6<f64>> = motions
+                .iter()
+                .map(|v| {
+                    let input = CueInput {
+                        now: *v,
+                        dt,
+                        preview: &[],
+                    };
+                    m.step(&input).unwrap().command.pose.to_vector()
+                })
+                .collect();
+            (poses, m.stats())
+        };
+        let (full, full_stats) = run(false);
+        let (screened, stats) = run(true);
+        assert_eq!(full_stats.full_resolves, 0);
+        assert_eq!(stats.fallbacks, full_stats.fallbacks, "{name}");
+        if must_bind {
+            assert!(stats.full_resolves > 0, "{name}: no leg row bound");
+            assert!(
+                stats.full_resolves < stats.solves,
+                "{name}: every tick re-solved"
+            );
+        } else {
+            assert_eq!(stats.full_resolves, 0, "{name}");
+        }
+        let worst = full
+            .iter()
+            .zip(&screened)
+            .map(|(a, b)| (a - b).amax())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-5, "{name}: commands differ by {worst}");
+        for q in &screened {
+            let rep = platform.check_workspace(&Pose::from_vector(q));
+            assert!(rep.is_ok(), "{name}: {rep}");
+        }
+        println!(
+            "{name}: {} of {} ticks re-solved, commands within {worst:.2e}",
+            stats.full_resolves, stats.solves
+        );
+    }
+}

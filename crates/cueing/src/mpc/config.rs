@@ -107,6 +107,11 @@ pub struct MpcConfig {
     /// BENCHMARKS.md) for 1 % of training-set `J_xy` (`washout tune --mode mpc` searches 4
     /// and 5).
     pub steps: usize,
+    /// Solve each tick first without the leg-stroke and piston-speed rows (the screened
+    /// relaxation, [`super::qp::Screened`]) and solve the full QP only when the relaxation's plan
+    /// breaks one of them: the same solution (to the solver's tolerance) for about half the
+    /// factorisation, since these rows cause most of its fill-in and are seldom active.
+    pub screen_leg_rows: bool,
     /// Use reduced-order vestibular models in the prediction (drop poles faster than 20 rad/s and
     /// adaptation pole–zero pairs slower than 0.05 rad/s, irrelevant over a 2 s horizon).
     pub reduced_vestibular: bool,
@@ -169,6 +174,7 @@ impl Default for MpcConfig {
         MpcConfig {
             horizon_s: 2.0,
             steps: 5,
+            screen_leg_rows: true,
             reduced_vestibular: true,
             reduced_fast_pole_rad_s: 20.0,
             stroke_margin_m: 0.005,

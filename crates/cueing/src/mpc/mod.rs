@@ -13,6 +13,10 @@
 //! and a terminal rest condition (the platform is at rest, inside its limits, at the end of the
 //! horizon, so it can always stop). The first planned move is the command.
 //!
+//! With `screen_leg_rows` (the default) each tick first solves the QP without its leg-stroke and
+//! piston-speed rows ([`qp::Screened`]); when that plan satisfies the dropped rows it is the full
+//! QP's solution, otherwise the full QP is solved as well ([`MpcStats::full_resolves`]).
+//!
 //! A solution is used when Clarabel returns `Solved` and its first move passes the check of
 //! [`fallback`]: the next state inside the stroke (true inverse kinematics) and the pose limits,
 //! and the emergency brake from there inside them all the way to rest. A solve that runs past
@@ -61,7 +65,7 @@ use fallback::{
 };
 use model::{geometric_grid, reduce_tf, PredictionModel, Step};
 use plan::Plan;
-use qp::Qp;
+use qp::{Qp, Screened};
 use reference::ReferencePredictor;
 
 /// Margin of the pose box inside the platform's per-axis limits, translations, m: keeps the
@@ -91,6 +95,24 @@ pub struct MpcStats {
     pub last_solve_s: f64,
     /// Solves that ran past `budget_ms` (used all the same unless in real-time mode).
     pub over_budget: u64,
+    /// Ticks whose screened solve (`screen_leg_rows`) broke a leg-stroke or piston-speed row or
+    /// did not solve, so that the full QP was solved after it.
+    pub full_resolves: u64,
+}
+
+/// Which QP's solution a tick uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Source {
+    /// The full QP.
+    Full,
+    /// The screened relaxation (its solution satisfied the dropped rows).
+    Screened,
+}
+
+/// The screened relaxation of the QP ([`qp::Screened`]) with its own solver.
+struct ScreenedSolver {
+    qp: Screened,
+    solver: DefaultSolver<f64>,
 }
 
 /// The MPC washout.
@@ -101,6 +123,8 @@ pub struct MpcWashout {
     limits: MotionLimits,
     qp: Qp,
     solver: DefaultSolver<f64>,
+    /// With `screen_leg_rows`: the relaxation solved first.
+    screened: Option<ScreenedSolver>,
     /// The model discretised over one control tick.
     tick: Step,
     /// Current model state X_0.
@@ -136,6 +160,21 @@ impl MpcWashout {
         let j0 = platform.jacobian_pose(&Pose::NEUTRAL);
         let qp = Qp::new(&model, steps, &cfg.weights, &j0);
         let settings = solver_settings(cfg)?;
+        let screened = if cfg.screen_leg_rows {
+            let sq = Screened::new(&qp);
+            let solver = DefaultSolver::new(
+                qp.p(),
+                qp.q(),
+                sq.a(),
+                sq.b(),
+                &sq.cones(),
+                settings.clone(),
+            )
+            .map_err(|e| CueingError::Setup(format!("Clarabel setup (screened QP): {e}")))?;
+            Some(ScreenedSolver { qp: sq, solver })
+        } else {
+            None
+        };
         let solver = DefaultSolver::new(qp.p(), qp.q(), qp.a(), qp.b(), &qp.cones(), settings)
             .map_err(|e| CueingError::Setup(format!("Clarabel setup: {e}")))?;
         let nx = qp.nx();
@@ -146,6 +185,7 @@ impl MpcWashout {
             limits: motion_limits(cfg, platform),
             qp,
             solver,
+            screened,
             tick,
             x0: DVector::zeros(nx),
             x_tmp: DVector::zeros(nx),
@@ -278,14 +318,49 @@ impl MpcWashout {
         self.solver
             .update_b(self.qp.b())
             .map_err(|e| what("b", &e))?;
-        self.solver.update_q(self.qp.q()).map_err(|e| what("q", &e))
+        self.solver
+            .update_q(self.qp.q())
+            .map_err(|e| what("q", &e))?;
+        if let Some(s) = self.screened.as_mut() {
+            s.qp.load(&self.qp);
+            let what = |part: &str, e: &dyn std::fmt::Debug| {
+                CueingError::SolverData(format!("update of the screened {part}: {e:?}"))
+            };
+            s.solver
+                .update_A(&s.qp.a().nzval)
+                .map_err(|e| what("A", &e))?;
+            s.solver.update_b(s.qp.b()).map_err(|e| what("b", &e))?;
+            s.solver.update_q(self.qp.q()).map_err(|e| what("q", &e))?;
+        }
+        Ok(())
+    }
+
+    /// Solve the screened relaxation when there is one, and the full QP when there is none or
+    /// the relaxation's solution breaks a dropped row (or did not solve).
+    fn solve_screened_first(&mut self) -> Source {
+        if let Some(s) = self.screened.as_mut() {
+            s.solver.solve();
+            let sol = &s.solver.solution;
+            let usable = sol.status == SolverStatus::Solved
+                && sol.x.iter().all(|v| v.is_finite())
+                && s.qp.dropped_rows_hold(&self.qp, &sol.x);
+            if usable {
+                return Source::Screened;
+            }
+            self.stats.full_resolves += 1;
+        }
+        self.solver.solve();
+        Source::Full
     }
 
     /// Solve the loaded QP; `started` is when this tick's solver work began.
-    fn solve(&mut self, started: Instant) -> Result<(), FallbackReason> {
-        self.solver.solve();
+    fn solve(&mut self, started: Instant) -> Result<Source, FallbackReason> {
+        let source = self.solve_screened_first();
         let elapsed = started.elapsed().as_secs_f64();
-        let sol = &self.solver.solution;
+        let sol = match (source, &self.screened) {
+            (Source::Screened, Some(s)) => &s.solver.solution,
+            _ => &self.solver.solution,
+        };
         self.stats.solves += 1;
         self.stats.last_status = Some(sol.status);
         self.stats.last_iterations = sol.iterations;
@@ -303,20 +378,28 @@ impl MpcWashout {
         if sol.x.iter().any(|v| !v.is_finite()) {
             return Err(FallbackReason::BadSolution);
         }
-        Ok(())
+        Ok(source)
     }
 
     /// The first input of the solution, if it leads to a safe state (see [`fallback`]); the
     /// plan is stored then.
-    fn accept_solution(&mut self) -> Result<[f64; 6], FallbackReason> {
+    fn accept_solution(&mut self, source: Source) -> Result<[f64; 6], FallbackReason> {
+        let x = match (source, &self.screened) {
+            (Source::Screened, Some(s)) => &s.solver.solution.x,
+            _ => &self.solver.solution.x,
+        };
         let uc = self.qp.u_col(0);
-        let u: [f64; 6] = std::array::from_fn(|c| self.solver.solution.x[uc + c]);
+        let u: [f64; 6] = std::array::from_fn(|c| x[uc + c]);
         let w_vehicle = self.reference.now().fixed_rows::<3>(3).into_owned();
         if !(self.keeps_band(&u, &w_vehicle) && self.leads_to_safe_state(&u)) {
             return Err(FallbackReason::BadSolution);
         }
         let q0: [f64; 6] = std::array::from_fn(|c| self.x0[c]);
-        self.plan.store(&q0, &self.solver.solution.x, &self.qp);
+        let x = match (source, &self.screened) {
+            (Source::Screened, Some(s)) => &s.solver.solution.x,
+            _ => &self.solver.solution.x,
+        };
+        self.plan.store(&q0, x, &self.qp);
         Ok(u)
     }
 
@@ -503,7 +586,9 @@ impl CueingAlgorithm for MpcWashout {
             .set_linear_cost(self.reference.steps(), &self.u_prev);
         let started = Instant::now();
         self.load_solver_data()?;
-        let verdict = self.solve(started).and_then(|()| self.accept_solution());
+        let verdict = self
+            .solve(started)
+            .and_then(|source| self.accept_solution(source));
         let (u, status) = match verdict {
             Ok(u) => (u, CueStatus::Nominal),
             Err(reason) => {

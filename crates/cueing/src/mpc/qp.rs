@@ -132,12 +132,7 @@ impl Qp {
     /// The cones of Clarabel's form: the equality rows, the inequality rows, then one
     /// second-order cone of dimension 3 per node.
     pub fn cones(&self) -> Vec<SupportedConeT<f64>> {
-        let mut c = vec![
-            SupportedConeT::ZeroConeT(self.n_eq),
-            SupportedConeT::NonnegativeConeT(self.n_ineq),
-        ];
-        c.extend((0..self.n_steps).map(|_| SupportedConeT::SecondOrderConeT(SOC_ROWS)));
-        c
+        cones(self.n_eq, self.n_ineq, self.n_steps)
     }
     /// Column of node j's roll/pitch false rotation `e_j[axis]` (j = 1..=N, axis 0 or 1).
     pub fn e_col(&self, j: usize, axis: usize) -> usize {
@@ -509,4 +504,139 @@ impl Qp {
             self.b[r + INPUT_DOWN + c] = -lo[c];
         }
     }
+}
+
+/// The screened relaxation of a [`Qp`]: the same variables, cost and rows without the leg-stroke
+/// and piston-speed rows of every node (24 per node, the rows that cause most of the fill-in of
+/// the KKT factor). [`Screened::load`] copies this tick's data from the full QP;
+/// [`Screened::dropped_rows_hold`] checks a solution of the relaxation against the rows it
+/// lacks. A solution of the relaxation that satisfies them satisfies the full QP's optimality
+/// conditions with zero multipliers on the dropped rows: it is the full QP's solution.
+pub struct Screened {
+    /// `A` without the dropped rows.
+    a: CscMatrix<f64>,
+    /// `b` without the dropped rows.
+    b: Vec<f64>,
+    /// Number of inequality rows kept.
+    n_ineq: usize,
+    /// Equality rows (unchanged).
+    n_eq: usize,
+    /// Nodes (one cone each).
+    n_steps: usize,
+    /// `a.nzval[i] = full.nzval[nz_kept[i]]`.
+    nz_kept: Vec<usize>,
+    /// `b[i] = full.b[rows_kept[i]]`.
+    rows_kept: Vec<usize>,
+    /// The dropped rows of the full QP.
+    dropped_rows: Vec<usize>,
+    /// Entries of the dropped rows: (index into the full `nzval`, column, slot in `dropped_rows`).
+    dropped_entries: Vec<(usize, usize, usize)>,
+    /// Scratch: `A_dropped z`.
+    residual: Vec<f64>,
+}
+
+impl Screened {
+    /// The relaxation of `qp` (its pattern; the values are loaded by [`Screened::load`]).
+    pub fn new(qp: &Qp) -> Screened {
+        let full = &qp.a;
+        let m = qp.rows();
+        let mut slot = vec![usize::MAX; m];
+        let mut dropped_rows = Vec::new();
+        for j in 1..=qp.n_steps {
+            for r in qp.node_row(j) + STROKE_UP..qp.node_row(j) + POSE_UP {
+                slot[r] = dropped_rows.len();
+                dropped_rows.push(r);
+            }
+        }
+        let mut new_row = vec![usize::MAX; m];
+        let mut rows_kept = Vec::with_capacity(m - dropped_rows.len());
+        for (r, s) in slot.iter().enumerate() {
+            if *s == usize::MAX {
+                new_row[r] = rows_kept.len();
+                rows_kept.push(r);
+            }
+        }
+        let mut colptr = vec![0usize; qp.n + 1];
+        let (mut rowval, mut nzval, mut nz_kept) = (Vec::new(), Vec::new(), Vec::new());
+        let mut dropped_entries = Vec::new();
+        for c in 0..qp.n {
+            for idx in full.colptr[c]..full.colptr[c + 1] {
+                let r = full.rowval[idx];
+                if slot[r] == usize::MAX {
+                    rowval.push(new_row[r]);
+                    nzval.push(full.nzval[idx]);
+                    nz_kept.push(idx);
+                } else {
+                    dropped_entries.push((idx, c, slot[r]));
+                }
+            }
+            colptr[c + 1] = rowval.len();
+        }
+        let n_drop = dropped_rows.len();
+        Screened {
+            a: CscMatrix::new(rows_kept.len(), qp.n, colptr, rowval, nzval),
+            b: rows_kept.iter().map(|r| qp.b[*r]).collect(),
+            n_ineq: qp.n_ineq - n_drop,
+            n_eq: qp.n_eq,
+            n_steps: qp.n_steps,
+            nz_kept,
+            rows_kept,
+            dropped_rows,
+            dropped_entries,
+            residual: vec![0.0; n_drop],
+        }
+    }
+
+    /// Constraint matrix of the relaxation.
+    pub fn a(&self) -> &CscMatrix<f64> {
+        &self.a
+    }
+
+    /// Right-hand side of the relaxation.
+    pub fn b(&self) -> &Vec<f64> {
+        &self.b
+    }
+
+    /// The cones of the relaxation (as [`Qp::cones`], fewer inequality rows).
+    pub fn cones(&self) -> Vec<SupportedConeT<f64>> {
+        cones(self.n_eq, self.n_ineq, self.n_steps)
+    }
+
+    /// Number of rows dropped from the full QP.
+    pub fn dropped(&self) -> usize {
+        self.dropped_rows.len()
+    }
+
+    /// Copy this tick's `A` and `b` of `qp` (the cost is shared: [`Qp::q`], [`Qp::p`]).
+    pub fn load(&mut self, qp: &Qp) {
+        for (v, k) in self.a.nzval.iter_mut().zip(&self.nz_kept) {
+            *v = qp.a.nzval[*k];
+        }
+        for (v, r) in self.b.iter_mut().zip(&self.rows_kept) {
+            *v = qp.b[*r];
+        }
+    }
+
+    /// True when `z` satisfies every dropped row of `qp` (`A_i z <= b_i`, no tolerance).
+    pub fn dropped_rows_hold(&mut self, qp: &Qp, z: &[f64]) -> bool {
+        self.residual.fill(0.0);
+        for (idx, col, s) in &self.dropped_entries {
+            self.residual[*s] += qp.a.nzval[*idx] * z[*col];
+        }
+        self.residual
+            .iter()
+            .zip(&self.dropped_rows)
+            .all(|(lhs, r)| *lhs <= qp.b[*r])
+    }
+}
+
+/// Clarabel's cones of a QP with `n_eq` equality rows, `n_ineq` inequality rows and one
+/// second-order cone per node of `n_steps`.
+fn cones(n_eq: usize, n_ineq: usize, n_steps: usize) -> Vec<SupportedConeT<f64>> {
+    let mut c = vec![
+        SupportedConeT::ZeroConeT(n_eq),
+        SupportedConeT::NonnegativeConeT(n_ineq),
+    ];
+    c.extend((0..n_steps).map(|_| SupportedConeT::SecondOrderConeT(SOC_ROWS)));
+    c
 }
