@@ -84,6 +84,7 @@ pub mod dbd;
 mod error;
 pub mod filter;
 pub mod kitti;
+mod limits;
 pub mod profile;
 pub mod recording;
 mod scenario;
@@ -92,7 +93,6 @@ mod trace;
 pub use error::ScenarioError;
 pub use profile::{Axis, Component};
 pub use recording::{parse_csv, read_csv, to_csv_string, write_csv, write_csv_with};
-pub use scenario::{
-    library, Motion, Scenario, ScenarioSet, DEFAULT_RATE_HZ, DEFAULT_SCENARIO_TOML, MAX_DURATION_S,
-};
+pub use limits::MAX_DURATION_S;
+pub use scenario::{library, Motion, Scenario, ScenarioSet, DEFAULT_RATE_HZ, DEFAULT_SCENARIO_TOML};
 pub use trace::{VehicleTrace, CHANNELS, MAX_ACCEL, MAX_OMEGA, MAX_TICKS};

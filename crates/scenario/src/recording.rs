@@ -38,8 +38,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::error::{ParamError, ScenarioError};
-use crate::scenario::MAX_DURATION_S;
+use crate::error::ScenarioError;
+use crate::limits::{check_ticks, rate_ok, MAX_DURATION_S};
+pub use crate::limits::RATE_RANGE_HZ;
 use crate::trace::{compact, VehicleTrace, MAX_ACCEL, MAX_OMEGA, MAX_TICKS};
 
 /// Largest CSV file read, bytes (512 MiB).
@@ -50,47 +51,6 @@ pub const MAX_GAP_S: f64 = 1.0;
 
 /// Column names of the CSV header, in order.
 pub const HEADER: [&str; 7] = ["t", "ax", "ay", "az", "wx", "wy", "wz"];
-
-/// Lowest and highest accepted tick rate, Hz.
-pub const RATE_RANGE_HZ: (f64, f64) = (1.0, 10_000.0);
-
-pub(crate) fn check_rate(rate_hz: f64) -> Result<(), ParamError> {
-    if !rate_ok(rate_hz) {
-        return Err(ParamError::new(
-            "rate_hz",
-            compact(rate_hz),
-            format!("must be in [{}, {}] Hz", RATE_RANGE_HZ.0, RATE_RANGE_HZ.1),
-        ));
-    }
-    Ok(())
-}
-
-fn rate_ok(rate_hz: f64) -> bool {
-    rate_hz.is_finite() && rate_hz >= RATE_RANGE_HZ.0 && rate_hz <= RATE_RANGE_HZ.1
-}
-
-/// Refuse a motion of `duration_s` at `rate_hz` that is longer than [`MAX_DURATION_S`] or has
-/// more than [`MAX_TICKS`] samples; `path` names the file in the error.
-pub(crate) fn check_ticks(duration_s: f64, rate_hz: f64, path: &Path) -> Result<(), ScenarioError> {
-    if duration_s.is_nan() || duration_s > MAX_DURATION_S {
-        return Err(ScenarioError::TooLong {
-            path: path.to_path_buf(),
-            duration_s: compact(duration_s),
-            limit_s: MAX_DURATION_S,
-        });
-    }
-    let ticks = (duration_s * rate_hz + 1e-9).floor() + 1.0;
-    if ticks > MAX_TICKS as f64 {
-        return Err(ScenarioError::TooManyTicks {
-            path: path.to_path_buf(),
-            ticks: compact(ticks),
-            duration_s: compact(duration_s),
-            rate_hz: compact(rate_hz),
-            limit: MAX_TICKS,
-        });
-    }
-    Ok(())
-}
 
 /// Reads a CSV recording (format in the module docs) and resamples it to `rate_hz`.
 ///

@@ -7,7 +7,8 @@ use serde::Deserialize;
 
 use crate::error::{ParamError, ScenarioError};
 use crate::profile::{synthesize, Component};
-use crate::recording::{check_rate, check_ticks, read_csv};
+use crate::limits::{check_rate, check_ticks, MAX_DURATION_S};
+use crate::recording::read_csv;
 use crate::trace::VehicleTrace;
 
 /// TOML text of the built-in default scenario (ISO 3888-1 double lane change at 80 km/h).
@@ -16,9 +17,6 @@ pub const DEFAULT_SCENARIO_TOML: &str =
 
 /// Default tick rate, Hz.
 pub const DEFAULT_RATE_HZ: f64 = 100.0;
-
-/// Longest accepted scenario or recording, s (2 h).
-pub const MAX_DURATION_S: f64 = 7_200.0;
 
 /// Where the motion of a scenario comes from.
 #[derive(Debug, Clone, PartialEq)]

@@ -4,7 +4,15 @@
 //!   motion felt in the cab → perceived motion of vehicle and simulator) and its
 //!   [`record::TickRecord`] time series;
 //! * [`metrics`]: the figures of merit of a run ([`metrics::Summary`]);
-//! * [`compare`]: cueing modes over a scenario library, on a few threads ([`parallel`]);
+//! * [`compare`]: cueing modes over a scenario library, on a few threads ([`parallel`]), and
+//!   the figures of its table;
+//! * [`training`]: the evaluation protocol's training and validation sets;
+//! * [`objective`], [`tune`], [`tune_mpc`]: the tuning searches' objective `J` and limits, the
+//!   coordinate search of the classical washout and the one of the MPC; [`splice`] writes a
+//!   tuned table into a configuration file's text;
+//! * [`predictor`], [`predictor_fit`]: the MPC's reference prediction fitted on the training
+//!   set, and its prediction error per step;
+//! * [`bench`]: the controller's compute time per tick and Clarabel's on exported QPs;
 //! * [`bound`]: the clairvoyant lower bound of a vehicle motion prepared for
 //!   [`washout_cueing::bound`];
 //! * [`preview`]: the preview channel (the host's prediction of the vehicle's motion, its
@@ -14,6 +22,7 @@
 //!   ([`stop`]) and the pose guard ([`guard`]).
 #![deny(missing_docs)]
 
+pub mod bench;
 pub mod bound;
 pub mod closed_loop;
 pub mod compare;
@@ -21,11 +30,17 @@ pub mod guard;
 pub mod live;
 pub mod load;
 pub mod metrics;
+pub mod objective;
 pub mod parallel;
 pub mod predictor;
+pub mod predictor_fit;
 pub mod preview;
 pub mod record;
+pub mod splice;
 pub mod stop;
+pub mod training;
+pub mod tune;
+pub mod tune_mpc;
 
 pub use closed_loop::{simulate, SimError, SimOptions, SimResult};
 pub use load::{load, LoadError, Loaded, MotionSource};

@@ -6,6 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::CueingError;
 
+use super::invalid::cfg_err;
+
 /// Cost weights of the MPC (TOML table `[mpc.weights]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -191,13 +193,6 @@ impl Default for MpcConfig {
     }
 }
 
-pub(crate) fn cfg_err(field: &str, value: impl std::fmt::Debug, reason: &str) -> CueingError {
-    CueingError::Config {
-        field: format!("mpc.{field}"),
-        value: format!("{value:?}"),
-        reason: reason.into(),
-    }
-}
 
 impl MpcConfig {
     /// Check every value; errors name the field, the value and the reason.

@@ -128,7 +128,7 @@ impl LinearPredictorConfig {
     /// Every time constant positive and finite, every weight finite.
     pub fn validate(&self) -> Result<(), CueingError> {
         let err = |field: &str, v: &dyn std::fmt::Debug, reason: &str| {
-            super::config::cfg_err(&format!("predictor.{field}"), v, reason)
+            super::invalid::cfg_err(&format!("predictor.{field}"), v, reason)
         };
         if self.lowpass_s.iter().any(|t| !(t.is_finite() && *t > 0.0)) {
             return Err(err(

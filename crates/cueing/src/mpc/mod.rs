@@ -47,13 +47,15 @@ use crate::{
 
 pub mod config;
 pub mod fallback;
+mod invalid;
 pub mod linear;
 pub mod model;
 pub mod plan;
 pub mod qp;
 pub mod reference;
 
-use config::{cfg_err, solver_settings};
+use config::solver_settings;
+use invalid::cfg_err;
 pub use config::{MpcConfig, MpcWeights, ReferenceModel, SolverConfig};
 use fallback::{
     advance, body_rates_in_band, brake_input, brake_trajectory_inside, emergency_input,
