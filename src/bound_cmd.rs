@@ -13,7 +13,8 @@ use washout_sim::compare::{stem, CompareSetup};
 use washout_sim::{in_file, load, MotionSource};
 
 use crate::args::FileArgs;
-use crate::compare::{change_percent, run_all, scenario_files};
+use crate::compare::{run_all, scenario_files};
+use washout_sim::compare::change_percent;
 use crate::run::AppError;
 
 /// Arguments of `washout bound`. The configuration's perception model and the MPC's

@@ -1,7 +1,7 @@
 //! `washout compare`: run the cueing modes over a scenario library and print one table.
 //!
 //! Every (scenario, mode) pair is loaded and simulated by [`washout_sim::compare::compare_runs`] (`keep_rows = false`, so nothing is written per run). The table has
-//! one row per scenario and mode with the figures of [`Summary`], a `mean` row per mode, and, when
+//! one row per scenario and mode with the figures of `washout_sim::Summary`, a `mean` row per mode, and, when
 //! both `classical` and `mpc` run, the MPC's change of the perceived specific-force RMSE (x, y)
 //! against the classical washout in percent: `100 (rmse_mpc - rmse_classical) / rmse_classical`
 //! (negative = the MPC is better).
@@ -17,7 +17,7 @@ use washout_scenario::ScenarioSet;
 pub use washout_sim::compare::{
     compare_runs, compare_runs_with_rows, stem, CompareRow, CompareSetup,
 };
-use washout_sim::Summary;
+use washout_sim::compare::{preview_share, select_set, table_lines, TableLine};
 use washout_sim::TickRecord;
 
 use crate::args::{FileArgs, PreviewArgs};
@@ -81,41 +81,14 @@ pub enum SetFilter {
 }
 
 impl SetFilter {
-    fn keeps(self, set: ScenarioSet) -> bool {
+    /// The set selected (`None`: every scenario).
+    pub fn set(self) -> Option<ScenarioSet> {
         match self {
-            SetFilter::All => true,
-            SetFilter::Training => set == ScenarioSet::Training,
-            SetFilter::Validation => set == ScenarioSet::Validation,
+            SetFilter::All => None,
+            SetFilter::Training => Some(ScenarioSet::Training),
+            SetFilter::Validation => Some(ScenarioSet::Validation),
         }
     }
-}
-
-/// The files of `files` in the `filter` set (each scenario file's `set` key).
-pub fn select_set(files: Vec<PathBuf>, filter: SetFilter) -> Result<Vec<PathBuf>, AppError> {
-    let mut kept = Vec::with_capacity(files.len());
-    for f in files {
-        if filter.keeps(washout_scenario::Scenario::from_file(&f)?.set) {
-            kept.push(f);
-        }
-    }
-    if kept.is_empty() {
-        return Err(format!("no scenario in the {filter:?} set among the files given").into());
-    }
-    Ok(kept)
-}
-
-/// Share of the oracle preview's gain reached by the causal MPC, per axis x, y:
-/// `(classical - mpc) / (classical - oracle)`; `None` where the oracle gains less than
-/// [`CHANGE_FLOOR`] over the classical washout.
-pub fn preview_share(classical: &Summary, mpc: &Summary, oracle: &Summary) -> [Option<f64>; 2] {
-    [0, 1].map(|a| {
-        let (c, m, o) = (
-            classical.rmse_perceived_f[a],
-            mpc.rmse_perceived_f[a],
-            oracle.rmse_perceived_f[a],
-        );
-        (c - o >= CHANGE_FLOOR).then(|| (c - m) / (c - o))
-    })
 }
 
 /// The preview-share table of `--preview-share`.
@@ -218,209 +191,63 @@ pub fn run_all_kept(
     Ok(rows?)
 }
 
-fn mean(v: impl Iterator<Item = f64>) -> f64 {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    if n == 0 {
-        f64::NAN
-    } else {
-        s / n as f64
-    }
-}
-
-fn mean_opt(v: impl Iterator<Item = Option<f64>>) -> Option<f64> {
-    let m = mean(v.flatten());
-    m.is_finite().then_some(m)
-}
-
-/// Percent change of `new` against `base`: `100 (new - base) / base`; `None` when `base` is
-/// below [`CHANGE_FLOOR`] (no cue to compare with: the percentage would be meaningless).
-pub fn change_percent(new: f64, base: f64) -> Option<f64> {
-    (base.abs() >= CHANGE_FLOOR).then(|| 100.0 * (new - base) / base)
-}
-
-/// Smallest base RMSE for a percent change, m/s² (1 mm/s², far below perception thresholds).
-pub const CHANGE_FLOOR: f64 = 1e-3;
-
 const HEADER: [&str; 25] = [
     "scenario", "mode", "rmse_fx", "rmse_fy", "rmse_fz", "corr_x", "corr_y", "lag_x", "lag_y",
     "exc_x%", "exc_y%", "wrong_x", "wrong_y", "wpeak_x", "wpeak_y", "rmse_wr", "rmse_wp",
     "rmse_wy", "stroke%", "viol", "false_w", "fallbk", "p99_us", "dfx%", "dfy%",
 ];
 
-/// One table line's figures (strings), from a summary or a mean.
-struct Line {
-    cells: Vec<String>,
-}
-
-/// The figures of one line: a run's, or the means of several.
-struct Figures {
-    f: [f64; 3],
-    corr: [Option<f64>; 2],
-    lag: [Option<f64>; 2],
-    exceed: [f64; 2],
-    wrong_s: [f64; 2],
-    wrong_peak: [f64; 2],
-    w: [f64; 3],
-    stroke: f64,
-    viol: usize,
-    false_w: f64,
-    fallbacks: usize,
-    p99: f64,
-}
-
-impl Figures {
-    fn of(s: &Summary) -> Figures {
-        Figures {
-            f: s.rmse_perceived_f,
-            corr: [s.corr_perceived_f[0], s.corr_perceived_f[1]],
-            lag: [s.lag_perceived_f_s[0], s.lag_perceived_f_s[1]],
-            exceed: [s.exceed_perceived_f[0], s.exceed_perceived_f[1]],
-            wrong_s: [s.wrong_perceived_f_s[0], s.wrong_perceived_f_s[1]],
-            wrong_peak: [s.wrong_peak_perceived_f[0], s.wrong_peak_perceived_f[1]],
-            w: s.rmse_perceived_w,
-            stroke: s.max_stroke_fraction,
-            viol: s.stroke_violations,
-            false_w: s.max_false_rotation_rate_deg_s,
-            fallbacks: s.fallbacks,
-            p99: s.tick_us.p99,
-        }
-    }
-
-    /// Means (sums for the counts) over `sel`.
-    fn mean(sel: &[&Summary]) -> Figures {
-        let m = |g: &dyn Fn(&Summary) -> f64| mean(sel.iter().map(|s| g(s)));
-        let mo = |g: &dyn Fn(&Summary) -> Option<f64>| mean_opt(sel.iter().map(|s| g(s)));
-        Figures {
-            f: [0, 1, 2].map(|a| m(&|s| s.rmse_perceived_f[a])),
-            corr: [0, 1].map(|a| mo(&|s| s.corr_perceived_f[a])),
-            lag: [0, 1].map(|a| mo(&|s| s.lag_perceived_f_s[a])),
-            exceed: [0, 1].map(|a| m(&|s| s.exceed_perceived_f[a])),
-            wrong_s: [0, 1].map(|a| m(&|s| s.wrong_perceived_f_s[a])),
-            wrong_peak: [0, 1].map(|a| m(&|s| s.wrong_peak_perceived_f[a])),
-            w: [0, 1, 2].map(|a| m(&|s| s.rmse_perceived_w[a])),
-            stroke: m(&|s| s.max_stroke_fraction),
-            viol: sel.iter().map(|s| s.stroke_violations).sum(),
-            false_w: m(&|s| s.max_false_rotation_rate_deg_s),
-            fallbacks: sel.iter().map(|s| s.fallbacks).sum(),
-            p99: m(&|s| s.tick_us.p99),
-        }
-    }
-}
-
-fn line(name: &str, mode: &str, g: &Figures, change: Option<[Option<f64>; 2]>) -> Line {
+/// The cells of one table line.
+fn cells(t: &TableLine) -> Vec<String> {
+    let g = &t.figures;
     let c = |x: Option<f64>| x.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
     let l = |x: Option<f64>| x.map(|v| format!("{v:.2}")).unwrap_or_else(|| "-".into());
-    // Empty on rows without a comparison; `-` where the classical RMSE is below CHANGE_FLOOR.
-    let pc = |i: usize| match change {
+    // Empty on rows without a comparison; `-` where the classical RMSE is below the floor.
+    let pc = |i: usize| match t.change {
         None => String::new(),
         Some(c) => c[i]
             .map(|v| format!("{v:+.1}"))
             .unwrap_or_else(|| "-".into()),
     };
-    Line {
-        cells: vec![
-            name.to_string(),
-            mode.to_string(),
-            format!("{:.3}", g.f[0]),
-            format!("{:.3}", g.f[1]),
-            format!("{:.3}", g.f[2]),
-            c(g.corr[0]),
-            c(g.corr[1]),
-            l(g.lag[0]),
-            l(g.lag[1]),
-            format!("{:.1}", 100.0 * g.exceed[0]),
-            format!("{:.1}", 100.0 * g.exceed[1]),
-            format!("{:.2}", g.wrong_s[0]),
-            format!("{:.2}", g.wrong_s[1]),
-            format!("{:.2}", g.wrong_peak[0]),
-            format!("{:.2}", g.wrong_peak[1]),
-            format!("{:.2}", g.w[0].to_degrees()),
-            format!("{:.2}", g.w[1].to_degrees()),
-            format!("{:.2}", g.w[2].to_degrees()),
-            format!("{:.1}", 100.0 * g.stroke),
-            g.viol.to_string(),
-            format!("{:.2}", g.false_w),
-            g.fallbacks.to_string(),
-            format!("{:.1}", g.p99),
-            pc(0),
-            pc(1),
-        ],
-    }
+    vec![
+        t.label.clone(),
+        t.mode.clone(),
+        format!("{:.3}", g.f[0]),
+        format!("{:.3}", g.f[1]),
+        format!("{:.3}", g.f[2]),
+        c(g.corr[0]),
+        c(g.corr[1]),
+        l(g.lag[0]),
+        l(g.lag[1]),
+        format!("{:.1}", 100.0 * g.exceed[0]),
+        format!("{:.1}", 100.0 * g.exceed[1]),
+        format!("{:.2}", g.wrong_s[0]),
+        format!("{:.2}", g.wrong_s[1]),
+        format!("{:.2}", g.wrong_peak[0]),
+        format!("{:.2}", g.wrong_peak[1]),
+        format!("{:.2}", g.w[0].to_degrees()),
+        format!("{:.2}", g.w[1].to_degrees()),
+        format!("{:.2}", g.w[2].to_degrees()),
+        format!("{:.1}", 100.0 * g.stroke),
+        g.viol.to_string(),
+        format!("{:.2}", g.false_w),
+        g.fallbacks.to_string(),
+        format!("{:.1}", g.p99),
+        pc(0),
+        pc(1),
+    ]
+}
+
+/// The table's cells, line by line, and the number of run lines (the mean lines follow).
+fn table_cells(rows: &[CompareRow]) -> (Vec<Vec<String>>, usize) {
+    let (lines, n_runs) = table_lines(rows);
+    (lines.iter().map(cells).collect(), n_runs)
 }
 
 /// The comparison table (plain text, aligned columns) with a legend of the units.
 pub fn format_table(rows: &[CompareRow]) -> String {
-    let (lines, n_runs) = table_lines(rows);
+    let (lines, n_runs) = table_cells(rows);
     render(&lines, n_runs)
-}
-
-/// The table's lines: one per run, then the mean lines (from `n_runs` on).
-fn table_lines(rows: &[CompareRow]) -> (Vec<Line>, usize) {
-    let classical = |file: &str| {
-        rows.iter()
-            .find(|r| r.file == file && r.summary.mode == Mode::Classical.to_string())
-    };
-    let mpc_name = Mode::Mpc.to_string();
-    let mut lines: Vec<Line> = Vec::new();
-    for r in rows {
-        let s = &r.summary;
-        let change = match (s.mode == mpc_name, classical(&r.file)) {
-            (true, Some(c)) => Some([
-                change_percent(s.rmse_perceived_f[0], c.summary.rmse_perceived_f[0]),
-                change_percent(s.rmse_perceived_f[1], c.summary.rmse_perceived_f[1]),
-            ]),
-            _ => None,
-        };
-        lines.push(line(&r.file, &s.mode, &Figures::of(s), change));
-    }
-    let n_runs = lines.len();
-    lines.extend(mean_lines(rows));
-    (lines, n_runs)
-}
-
-/// The mean rows: per set (`mean` alone when every run is in one set, else `mean-training` and
-/// `mean-validation`), one per mode in order of first appearance.
-fn mean_lines(rows: &[CompareRow]) -> Vec<Line> {
-    let mpc_name = Mode::Mpc.to_string();
-    let mut sets: Vec<ScenarioSet> = Vec::new();
-    let mut modes: Vec<&str> = Vec::new();
-    for r in rows {
-        if !sets.contains(&r.set) {
-            sets.push(r.set);
-        }
-        if !modes.contains(&r.summary.mode.as_str()) {
-            modes.push(&r.summary.mode);
-        }
-    }
-    sets.sort_by_key(|s| *s != ScenarioSet::Training);
-    let mut lines = Vec::new();
-    for set in &sets {
-        let label = if sets.len() == 1 {
-            "mean".to_string()
-        } else {
-            format!("mean-{set}")
-        };
-        let mut classical_f = None;
-        for m in &modes {
-            let sel: Vec<&Summary> = rows
-                .iter()
-                .filter(|r| r.set == *set && r.summary.mode == *m)
-                .map(|r| &r.summary)
-                .collect();
-            let g = Figures::mean(&sel);
-            if *m == Mode::Classical.to_string() {
-                classical_f = Some(g.f);
-            }
-            let change = match classical_f {
-                Some(cf) if *m == mpc_name => {
-                    Some([change_percent(g.f[0], cf[0]), change_percent(g.f[1], cf[1])])
-                }
-                _ => None,
-            };
-            lines.push(line(&label, m, &g, change));
-        }
-    }
-    lines
 }
 
 /// The legend of the table's columns.
@@ -437,10 +264,10 @@ const LEGEND: &str =
          (training, validation), counts (viol, fallbk) summed.\n";
 
 /// The table text: header, run lines, a rule, the mean lines, the legend.
-fn render(lines: &[Line], n_runs: usize) -> String {
+fn render(lines: &[Vec<String>], n_runs: usize) -> String {
     let mut width = HEADER.map(str::len);
     for l in lines {
-        for (i, c) in l.cells.iter().enumerate() {
+        for (i, c) in l.iter().enumerate() {
             width[i] = width[i].max(c.chars().count());
         }
     }
@@ -468,7 +295,7 @@ fn render(lines: &[Line], n_runs: usize) -> String {
             out.push_str(&"-".repeat(total));
             out.push('\n');
         }
-        fmt_row(&mut out, &l.cells);
+        fmt_row(&mut out, l);
     }
     out.push_str(LEGEND);
     out
@@ -555,8 +382,7 @@ pub fn write_html(
     rows: &[CompareRow],
     series: &[Vec<TickRecord>],
 ) -> Result<(), AppError> {
-    let (lines, n_runs) = table_lines(rows);
-    let table: Vec<Vec<String>> = lines.into_iter().map(|l| l.cells).collect();
+    let (table, n_runs) = table_cells(rows);
     let mut figures = Vec::new();
     let mut seen: Vec<&str> = Vec::new();
     for r in rows {
@@ -583,7 +409,7 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
     }
     let files = select_set(
         scenario_files(&args.scenarios, args.library.as_deref())?,
-        args.set,
+        args.set.set(),
     )?;
     if let Some(p) = &args.host_preview.preview_file {
         return Err(format!(
@@ -631,36 +457,4 @@ pub fn main(args: CompareArgs) -> Result<(), AppError> {
         println!("wrote {}", p.display());
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn summary(fx: f64, fy: f64) -> Summary {
-        let mut s: Summary = serde_json::from_str(
-            r#"{"scenario":"s","mode":"mpc","duration_s":1,"rate_hz":100,
-            "rmse_perceived_f":[0,0,0],"corr_perceived_f":[null,null,null],
-            "lag_perceived_f_s":[null,null,null],"exceed_perceived_f":[0,0,0],
-            "wrong_perceived_f_s":[0,0,0],"wrong_peak_perceived_f":[0,0,0],
-            "rmse_perceived_w":[0,0,0],"max_stroke_fraction":0,"stroke_violations":0,
-            "pose_limit_violations":0,"max_false_rotation_rate_deg_s":0,"max_piston_speed":0,
-            "non_finite_outputs":0,"fallbacks":0,"tick_us":{"p50":0,"p99":0,"max":0}}"#,
-        )
-        .unwrap();
-        s.rmse_perceived_f = [fx, fy, 0.0];
-        s
-    }
-
-    #[test]
-    fn preview_share_hand_worked() {
-        // x: classical 1.0, mpc 0.8, oracle 0.5 -> 0.2 / 0.5 = 0.4; y: the oracle gains nothing.
-        let share = preview_share(&summary(1.0, 0.3), &summary(0.8, 0.2), &summary(0.5, 0.3));
-        assert!((share[0].unwrap() - 0.4).abs() < 1e-12);
-        assert_eq!(share[1], None);
-        // An MPC worse than the classical has a negative share.
-        let share = preview_share(&summary(1.0, 1.0), &summary(1.2, 0.5), &summary(0.6, 0.0));
-        assert!((share[0].unwrap() + 0.5).abs() < 1e-12);
-        assert!((share[1].unwrap() - 0.5).abs() < 1e-12);
-    }
 }

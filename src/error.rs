@@ -17,6 +17,21 @@ pub enum AppError {
     /// The clairvoyant bound.
     #[error(transparent)]
     Bound(#[from] washout_sim::bound::TraceBoundError),
+    /// Loading the protocol's training and validation sets.
+    #[error(transparent)]
+    Training(#[from] washout_sim::training::TrainingError),
+    /// Selecting the scenarios of a set.
+    #[error(transparent)]
+    Select(#[from] washout_sim::compare::SelectError),
+    /// A tuning search.
+    #[error(transparent)]
+    Tune(#[from] washout_sim::objective::TuneError),
+    /// Fitting the MPC's reference prediction.
+    #[error(transparent)]
+    PredictorFit(#[from] washout_sim::predictor_fit::PredictorFitError),
+    /// A benchmark.
+    #[error(transparent)]
+    Bench(#[from] washout_sim::bench::BenchError),
     /// Building the live pipeline.
     #[error(transparent)]
     Pipeline(#[from] washout_sim::live::PipelineError),

@@ -17,4 +17,3 @@ pub mod run;
 pub mod send;
 pub mod soak;
 pub mod tune;
-pub mod tune_mpc;
