@@ -18,7 +18,7 @@
 //! and the 4 ms MPC budget) to `target/bench-ticks/ticks.json` and `ticks.md`, and prints it.
 //!
 //! Run: `cargo bench --bench mpc` (pinned like a 2-core rig computer: `taskset -c 1 cargo bench
-//! --bench mpc`; see BENCHMARKS.md).
+//! --bench mpc`; see docs/benchmarks.md).
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduce the QP solver comparison of BENCHMARKS.md on a fresh machine:
+# Reproduce the QP solver comparison of docs/benchmarks.md on a fresh machine:
 #   benches/qp_compare/run.sh            (from anywhere; pin like a rig computer with taskset -c 1)
 # 1. a local virtual environment benches/qp_compare/.venv with the pinned requirements (each
 #    package on its own: one that cannot be installed is reported by compare.py as such);

@@ -1,6 +1,7 @@
-//! Helpers shared by the end-to-end test files (`mod common;` in each): temporary files, the
+//! Helpers shared by the test tiers (`mod common;` in `tests/fast/main.rs` and
+//! `tests/realtime/main.rs`, `use crate::common;` in their modules): temporary files, the
 //! fast-engage platform file, waiting for a child process, a free loopback port, the emulated
-//! base ([`Emu`]) and a drive child ([`DriveProc`]). Each test file uses only some of them.
+//! base ([`Emu`]) and a drive child ([`DriveProc`]). Each test module uses only some of them.
 #![allow(dead_code)]
 
 use std::io::{BufRead, BufReader, Read};

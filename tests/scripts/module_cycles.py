@@ -2,9 +2,10 @@
 """Module cycles in the workspace's crates: a module may not import from one that imports from
 it, directly or through others.
 
-    tests/scripts/module_cycles.py [CRATE_SRC_DIR ...]
+    tests/scripts/module_cycles.py [--skip DIR:PREFIX ...] [CRATE_SRC_DIR ...]
 
-Default: `src/` and every `crates/*/src/`. A module is a source file (`a.rs`, `a/mod.rs`,
+Default: `src/` and every `crates/*/src/`. `--skip src:drive` leaves out a cycle all of whose
+modules lie under `drive` in the crate of `src`. A module is a source file (`a.rs`, `a/mod.rs`,
 `a/b.rs`); its imports are the `crate::`, `super::` and `self::` paths of its code outside
 comments and outside its `#[cfg(test)]` module. A path is resolved to the deepest module it
 names, and a name re-exported by a module (`pub use x::Name`) to the module it comes from.
@@ -198,10 +199,24 @@ def crate_cycles(src):
 
 def main():
     root = Path(__file__).resolve().parents[2]
-    dirs = [Path(a) for a in sys.argv[1:]] or [root / "src"] + sorted(root.glob("crates/*/src"))
+    args, skips = sys.argv[1:], []
+    while args and args[0] == "--skip":
+        crate, prefix = args[1].split(":", 1)
+        skips.append(((root / crate).resolve(), prefix))
+        args = args[2:]
+    dirs = [Path(a) for a in args] or [root / "src"] + sorted(root.glob("crates/*/src"))
     found = []
     for d in dirs:
-        found.extend(crate_cycles(d))
+        for src, members, lines in crate_cycles(d):
+            skipped = any(
+                Path(src).resolve() == crate
+                and all(m == prefix or m.startswith(prefix + "::") for m in members)
+                for crate, prefix in skips
+            )
+            if skipped:
+                print(f"skipped: cycle in {src}: {', '.join(members)} (--skip)")
+            else:
+                found.append((src, members, lines))
     for src, members, lines in found:
         print(f"cycle in {src}: {', '.join(members)}")
         print("\n".join(lines))

@@ -476,8 +476,8 @@ fn over_budget_solves_are_used_and_counted() {
     assert_eq!((sf.over_budget, sf.fallbacks), (0, 0));
 }
 
-/// A deterministic xorshift64 generator, uniform in [-1, 1) (the same numbers as the Python
-/// generator used to reproduce issue 11 item 4 with `washout run`).
+/// A deterministic xorshift64 generator, uniform in [-1, 1) (the same numbers as a Python
+/// generator of the same recurrence feeding `washout run`).
 struct Rng(u64);
 
 impl Rng {
@@ -600,10 +600,10 @@ fn assert_commands_inside(
     fallbacks
 }
 
-/// Issue 11 item 4: inputs that made the fallback leave the limits (checked with `washout run
+/// Inputs that made the fallback leave the limits (checked with `washout run
 /// --mode mpc --rate 50`, `budget_ms = 1e9`, before the fix): random steps of seed 3 (±20 m/s²,
 /// ±2 rad/s) put a leg at 1.0047 of its stroke on 6 ticks; seed 2 (±50 m/s², ±10 rad/s) gave
-/// 3.85 deg/s of false rotation; the mixed drive times 8 is the issue's own case.
+/// 3.85 deg/s of false rotation; the mixed drive times 8 is the case first reported.
 #[test]
 fn fallback_keeps_every_limit_on_the_reproductions() {
     let dt = 0.02;

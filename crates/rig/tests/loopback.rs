@@ -1,5 +1,6 @@
-//! MoogLink against the Emulator over loopback (127.0.0.1, ephemeral ports). Every loop is
-//! bounded by a deadline; each test takes well under 2 s.
+//! MoogLink against the Emulator over loopback (127.0.0.1, ephemeral ports), in real time: the
+//! real-time tier (`cargo test -p washout-rig --features realtime --test loopback`). Every loop
+//! is bounded by a deadline; each test takes well under 2 s.
 
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};

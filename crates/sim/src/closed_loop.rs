@@ -487,7 +487,7 @@ mod tests {
             .collect()
     }
 
-    /// Issue 10 item 6: the same MPC trajectory with and without two CPU hogs beside it (the
+    /// The same MPC trajectory with and without two CPU hogs beside it (the
     /// 4 ms budget does not reject a slow solve offline), while the real-time budget, when asked for, does make
     /// a slow solve a fallback.
     #[test]
@@ -616,7 +616,7 @@ mod tests {
         }
     }
 
-    /// Issue 12: a wrong host preview (shifted by ±0.5 s, or scaled by 1.5) never makes the MPC
+    /// A wrong host preview (shifted by ±0.5 s, or scaled by 1.5) never makes the MPC
     /// more than 5 % worse than without a preview (the consistency check drops it), while an
     /// honest one makes it better; the whole ISO double lane change (9 s: a preview 0.5 s ahead
     /// shows the manoeuvre's start early while the vehicle is still at rest, which no check can

@@ -14,7 +14,7 @@
 //! | `weights.position` x and y | 1, 2, 4 |
 //! | `weights.perceived_discount_s` | 0.5, 1, 2 s |
 //! | `horizon_s` | 2, 2.5, 3 s |
-//! | `steps` | 4, 5 (6 and more miss the per-tick time target on the reference machine: BENCHMARKS.md; a faster rig computer may set more in its config) |
+//! | `steps` | 4, 5 (6 and more miss the per-tick time target on the reference machine: docs/benchmarks.md; a faster rig computer may set more in its config) |
 //! | `reference_decay_s` f_x | 0.8, 1.2, 2, 3, 5 s |
 //! | `reference_decay_s` f_y | 0.2, 0.3, 0.5, 0.8, 1.2 s |
 //! | `weights.perceived_f` z (heave) | 0.5, 1, 2, 4, 8 |

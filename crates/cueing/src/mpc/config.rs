@@ -106,7 +106,7 @@ pub struct MpcConfig {
     /// Number of prediction steps (geometric grid, first step = control tick). Default 5: the
     /// size of the QP sets the tick time (about 70 % of it is the sparse LDL factorisation), and
     /// 6 steps missed the per-tick target (p99 1.2 ms on one core of the 2-core reference machine;
-    /// BENCHMARKS.md) for 1 % of training-set `J_xy` (`washout tune --mode mpc` searches 4
+    /// docs/benchmarks.md) for 1 % of training-set `J_xy` (`washout tune --mode mpc` searches 4
     /// and 5).
     pub steps: usize,
     /// Use reduced-order vestibular models in the prediction (drop poles faster than 20 rad/s and

@@ -96,6 +96,41 @@ pub struct MpcStats {
 }
 
 /// The MPC washout.
+///
+/// # Example
+///
+/// A sustained forward acceleration of 1 m/s² from rest: the MPC moves the platform forward
+/// for the onset and tilts it nose up (negative pitch, gravity standing in for the sustained
+/// part) at no more than the tilt-rate limit, every leg inside its stroke.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use washout_cueing::mpc::{MpcConfig, MpcWashout};
+/// use washout_cueing::{CueInput, CueingAlgorithm, VehicleMotion};
+/// use washout_kinematics::Platform;
+///
+/// let platform = Platform::default_ifv();
+/// let dt = 0.01;
+/// let mut mpc = MpcWashout::new(&MpcConfig::default(), &platform, dt).unwrap();
+/// let now = VehicleMotion::from_acceleration(Vector3::new(1.0, 0.0, 0.0), Vector3::zeros());
+/// let mut poses = Vec::new();
+/// for _ in 0..150 {
+///     let out = mpc.step(&CueInput { now, dt, preview: &[] }).unwrap();
+///     poses.push(out.command.pose);
+/// }
+/// let last = poses.last().unwrap();
+/// assert!(poses.iter().any(|p| p.x > 0.005), "a forward onset cue");
+/// assert!(last.pitch < 0.0, "nose up: pitch {}", last.pitch);
+/// for w in poses.windows(2) {
+///     let rate = (w[1].pitch - w[0].pitch).abs() / dt;
+///     assert!(rate <= 3.01f64.to_radians(), "tilt rate {} deg/s", rate.to_degrees());
+/// }
+/// for p in &poses {
+///     for v in platform.displacements(p).iter() {
+///         assert!(platform.stroke_fraction(*v) < 1.0);
+///     }
+/// }
+/// ```
 pub struct MpcWashout {
     cfg: MpcConfig,
     platform: Platform,

@@ -12,7 +12,7 @@
 //!   feedback-lost error after 200 ms.
 //! * Implausible platform values and safety options are refused with the value, the plausible
 //!   range and the override, and accepted with a warning when overridden.
-mod common;
+use crate::common;
 
 use common::{counter, DriveProc, Emu, EXE};
 use std::net::UdpSocket;

@@ -14,7 +14,7 @@
 //!
 //! The platform is the default IFV base with a fast engage (0.5 s) and a park position 5 cm
 //! below neutral, to keep the tests short.
-mod common;
+use crate::common;
 
 use common::{counter, free_tcp_port, summary_number, wait_timeout, DriveProc, Emu, EXE};
 use std::io::{BufRead, BufReader, Read, Write};
@@ -1444,11 +1444,26 @@ fn console_shows_a_fault_with_its_reason() {
 /// Recorded setpoints (engaged rows) against an offline run's piston displacements, both at
 /// 100 Hz: per 1 s window of the recording the RMS difference over the six legs at the window's
 /// best offset into the offline run (the drive engages before the sender starts, and a deadline
-/// the loaded machine made the drive skip shifts the rest of the recording by a tick), over all
-/// windows that end within the first `sent_ticks` engaged ticks (after the sender stops the drive
-/// holds and then drops its last input while the offline run plays the scenario on), relative to
-/// the offline amplitude. Returns (relative RMS, amplitude).
-fn relative_rms_windowed(recording: &Path, offline: &Path, sent_ticks: usize) -> (f64, f64) {
+/// the drive skipped shifts the rest of the recording by a tick), over the windows that end
+/// within the first `sent_ticks` engaged ticks (after the sender stops the drive holds and then
+/// drops its last input while the offline run plays the scenario on) and in which the drive kept
+/// its schedule: no interval of the recording's wall clock (`wall_t`) longer than
+/// [`ON_SCHEDULE_S`]. A window the machine stalled in measures the machine, not the path from
+/// the sender to the setpoints.
+struct Windowed {
+    /// RMS difference over the windows on schedule, relative to the offline amplitude.
+    rel: f64,
+    /// The offline amplitude, m.
+    amp: f64,
+    /// Windows compared, and windows left out for a stall.
+    windows: usize,
+    stalled: usize,
+}
+
+/// The longest interval between two recorded ticks of a window on schedule, s (1.5 ticks).
+const ON_SCHEDULE_S: f64 = 0.015;
+
+fn relative_rms_windowed(recording: &Path, offline: &Path, sent_ticks: usize) -> Windowed {
     let read = |p: &Path, cols: &[String], engaged_only: bool| {
         let text = std::fs::read_to_string(p).unwrap();
         let mut lines = text.lines();
@@ -1470,22 +1485,34 @@ fn relative_rms_windowed(recording: &Path, offline: &Path, sent_ticks: usize) ->
             })
             .collect::<Vec<_>>()
     };
-    let sp: Vec<String> = (1..=6).map(|i| format!("sp_v{i}")).collect();
+    let mut sp: Vec<String> = (1..=6).map(|i| format!("sp_v{i}")).collect();
+    sp.push("wall_t".into());
     let v: Vec<String> = (1..=6).map(|i| format!("v{i}")).collect();
     let rec = read(recording, &sp, true);
     let off = read(offline, &v, false);
     const W: usize = 100;
-    let (mut sq, mut n) = (0.0, 0usize);
+    let (mut sq, mut n, mut windows, mut stalled) = (0.0, 0usize, 0, 0);
     let mut start = 0;
     while start + W <= rec.len().min(sent_ticks) {
-        let lo = start.saturating_sub(250);
-        let hi = (start + 50).min(off.len().saturating_sub(W));
+        let window = &rec[start..start + W];
+        start += W;
+        let longest = window
+            .windows(2)
+            .map(|p| p[1][6] - p[0][6])
+            .fold(0.0f64, f64::max);
+        if longest > ON_SCHEDULE_S {
+            stalled += 1;
+            continue;
+        }
+        let first = start - W;
+        let lo = first.saturating_sub(250);
+        let hi = (first + 50).min(off.len().saturating_sub(W));
         let best = (lo..=hi)
             .map(|o| {
                 (0..W)
                     .map(|i| {
                         (0..6)
-                            .map(|j| (rec[start + i][j] - off[o + i][j]).powi(2))
+                            .map(|j| (window[i][j] - off[o + i][j]).powi(2))
                             .sum::<f64>()
                     })
                     .sum::<f64>()
@@ -1493,10 +1520,15 @@ fn relative_rms_windowed(recording: &Path, offline: &Path, sent_ticks: usize) ->
             .fold(f64::INFINITY, f64::min);
         sq += best;
         n += 6 * W;
-        start += W;
+        windows += 1;
     }
     let amp = off.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-    ((sq / n.max(1) as f64).sqrt() / amp, amp)
+    Windowed {
+        rel: (sq / n.max(1) as f64).sqrt() / amp,
+        amp,
+        windows,
+        stalled,
+    }
 }
 
 /// Seconds of the scenario each `send_*` test sends.
@@ -1505,11 +1537,27 @@ const SENT_S: u32 = 5;
 /// The `send_*` tests run one at a time: each is two real-time processes.
 static SEND_TESTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-/// One `washout send` into `washout drive`: (relative RMS against the offline run, amplitude,
-/// deadlines the drive skipped, the drive's stdout).
-fn send_once(format: &str, mode: &str, preview: bool, attempt: usize) -> (f64, f64, f64, String) {
-    let name = format!("send-{format}-{attempt}");
+/// The default configuration with an MPC budget no solve reaches: a slow solve on a loaded
+/// machine is then used, as offline, not fallen back on, so the drive's trajectory does not
+/// depend on the machine's load (a late tick only shifts it).
+fn no_budget_config(name: &str) -> PathBuf {
+    let text = washout_cueing::BASELINE_CONFIG_TOML.replacen("[mpc]\n", "[mpc]\nbudget_ms = 1e9\n", 1);
+    assert!(text.contains("budget_ms = 1e9"), "default.toml has an [mpc] table");
+    let path = tmp(&format!("{name}-config.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// `washout send` in one format into `washout drive --udp-input
+/// FORMAT://ADDR --rig record:FILE`; the recorded setpoints follow an offline `washout run` of
+/// the same drive (the ISO double lane change, first 5 s) within `tol` relative RMS
+/// (docs/live-operation.md, "`washout send`"), on the windows in which the drive kept its
+/// schedule (at least 3 of the 5), and the preview channel carried the preview when sent.
+fn send_into_drive_matches_offline(format: &str, mode: &str, preview: bool, tol: f64) {
+    let _one = SEND_TESTS.lock().unwrap_or_else(|e| e.into_inner());
+    let name = format!("send-{format}");
     let platform_file = fast_platform_file(&name);
+    let config = no_budget_config(&name);
     let scenario =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/scenarios/double-lane-change-80.toml");
     let port = UdpSocket::bind("127.0.0.1:0")
@@ -1521,6 +1569,7 @@ fn send_once(format: &str, mode: &str, preview: bool, attempt: usize) -> (f64, f
     let url = format!("{format}://{addr}");
     let rec = tmp(&format!("{name}.csv"));
     let rig = format!("record:{}", rec.display());
+    let config_arg = config.display().to_string();
     let mut drive = DriveProc::start(
         &[
             "--udp-input",
@@ -1529,6 +1578,8 @@ fn send_once(format: &str, mode: &str, preview: bool, attempt: usize) -> (f64, f
             &rig,
             "--mode",
             mode,
+            "--config",
+            &config_arg,
             "--duration-s",
             "6",
         ],
@@ -1562,6 +1613,8 @@ fn send_once(format: &str, mode: &str, preview: bool, attempt: usize) -> (f64, f
     let mut run = Command::new(EXE);
     run.args(["run", "--mode", mode, "--no-plots", "--platform"])
         .arg(&platform_file)
+        .arg("--config")
+        .arg(&config)
         .arg("--scenario")
         .arg(&scenario)
         .arg("--out")
@@ -1575,56 +1628,28 @@ fn send_once(format: &str, mode: &str, preview: bool, attempt: usize) -> (f64, f
         "{}",
         String::from_utf8_lossy(&ran.stderr)
     );
-    let (rel, amp) =
-        relative_rms_windowed(&rec, &off_dir.join("timeseries.csv"), 100 * SENT_S as usize);
-    let skipped = summary_number(&out, "timing:", "skipped");
+    let w = relative_rms_windowed(&rec, &off_dir.join("timeseries.csv"), 100 * SENT_S as usize);
     println!(
-        "{format} {mode} preview {preview} attempt {attempt}: relative rms {rel:.3}, amplitude {:.1} mm, skipped {skipped}\n{out}",
-        1e3 * amp
+        "{format} {mode} preview {preview}: relative rms {:.3} over {} windows ({} stalled), amplitude {:.1} mm\n{out}",
+        w.rel,
+        w.windows,
+        w.stalled,
+        1e3 * w.amp
     );
-    (rel, amp, skipped, out)
-}
-
-/// Deadlines a drive may skip and still count as undisturbed real time.
-const UNDISTURBED_SKIPS: f64 = 20.0;
-
-/// Issue 12 acceptance: `washout send` in one format into `washout drive --udp-input
-/// FORMAT://ADDR --rig record:FILE`; the recorded setpoints follow an offline `washout run` of
-/// the same drive (the ISO double lane change, first 5 s) within `tol` relative RMS (docs/live-operation.md,
-/// "`washout send`"), and the preview channel carried the preview when sent. A real-time test:
-/// when the machine is so loaded that the drive skipped more than 20 deadlines it is tried again
-/// (up to 3 times); if every attempt was disturbed, the bound is 2.5 · `tol`.
-fn send_into_drive_matches_offline(format: &str, mode: &str, preview: bool, tol: f64) {
-    let _one = SEND_TESTS.lock().unwrap_or_else(|e| e.into_inner());
-    let mut attempt = 0;
-    let (rel, amp, skipped, out) = loop {
-        let r = send_once(format, mode, preview, attempt);
-        attempt += 1;
-        if r.2 <= UNDISTURBED_SKIPS || attempt == 3 {
-            break r;
-        }
-    };
-    let bound = if skipped <= UNDISTURBED_SKIPS {
-        tol
-    } else {
-        2.5 * tol
-    };
-    assert!(amp > 0.01, "the drive hardly moved: {amp} m");
     assert!(
-        rel < bound,
-        "{format}: relative rms {rel} >= {bound}\n{out}"
+        w.windows >= 3,
+        "the drive kept its schedule in {} of {} windows only: the machine did not run it in real time\n{out}",
+        w.windows,
+        w.windows + w.stalled
     );
+    assert!(w.amp > 0.01, "the drive hardly moved: {} m", w.amp);
+    assert!(w.rel < tol, "{format}: relative rms {} >= {tol}\n{out}", w.rel);
     assert!(summary_number(&out, "input:", "accepted") >= 400.0, "{out}");
     assert_eq!(summary_number(&out, "input:", "rejected"), 0.0, "{out}");
     if preview {
         let used = summary_number(&out, "preview:", "used ticks");
-        let least = if skipped <= UNDISTURBED_SKIPS {
-            300.0
-        } else {
-            100.0
-        };
         assert!(
-            used >= least,
+            used >= 300.0,
             "the preview was used on {used} ticks only\n{out}"
         );
         assert_eq!(summary_number(&out, "preview:", "refused"), 0.0, "{out}");

@@ -1,7 +1,7 @@
 //! `washout convert-kitti` end to end: the built binary on a hand-made drive folder (a car at
 //! rest on a slope, then accelerating), on bad input, and on a real drive against the
 //! committed file when the raw data is beside the repository.
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -7,7 +7,7 @@
 //! emergency stop `estop` is faster than that (the piston limits alone) and parks.
 //!
 //! Real time: each drive takes about 9 s; the drives run side by side.
-mod common;
+use crate::common;
 
 use std::io::{BufRead, BufReader, Write};
 use std::net::{SocketAddr, TcpStream};

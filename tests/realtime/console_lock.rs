@@ -11,7 +11,7 @@
 //!   read `/events` get at most 8 streams at once, the rest `503`; beside them the trickling
 //!   connections and 80 connections that send nothing (more than the 64 the console lets wait:
 //!   the oldest are closed early); the operator's commands are still answered within 1 s.
-mod common;
+use crate::common;
 
 use common::free_tcp_port;
 use std::io::{BufRead, BufReader, ErrorKind, Read, Write};

@@ -9,7 +9,7 @@
 //!
 //! The platform is the default IFV base with a fast engage (0.5 s) and a park position 5 cm
 //! below neutral, to keep the tests short.
-mod common;
+use crate::common;
 
 use common::{free_tcp_port, wait_timeout};
 use std::io::{BufRead, BufReader, Read, Write};

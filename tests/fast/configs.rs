@@ -1,13 +1,78 @@
-//! Every shipped controller configuration parses and builds both algorithms on the default
-//! platform; the embedded default equals `problems/configs/default.toml`.
+//! The shipped controller configurations by their behaviour: the embedded default parses,
+//! validates and runs a scenario in both modes; every file of `problems/configs/` loads, builds
+//! both algorithms, and each key it sets is a known key that reaches the loaded configuration
+//! with the file's value; files layer over the baseline key by key; the decay-form fit
+//! reproduces from the training set.
 use std::path::Path;
 
 use washout_cueing::BASELINE_CONFIG_TOML as DEFAULT_CONFIG_TOML;
 use washout_cueing::{build, CueingConfig, Mode};
 use washout_kinematics::Platform;
+use washout_sim::{simulate, SimOptions};
 
+/// The embedded default, as `washout run` uses it without `--config`, parses, validates and
+/// runs the default scenario in both modes inside the platform's limits with finite outputs.
 #[test]
-fn shipped_configs_parse_and_build() {
+fn the_embedded_default_parses_validates_and_runs_a_scenario() {
+    let cfg = CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "default").unwrap();
+    assert_eq!(cfg, CueingConfig::baseline());
+    cfg.classical.validate().unwrap();
+    cfg.mpc.validate().unwrap();
+    let mut trace = washout_scenario::Scenario::default_embedded()
+        .sample()
+        .unwrap();
+    // The lane change's first manoeuvre: 4 s.
+    let n = (4.0 / trace.dt) as usize;
+    trace.t.truncate(n);
+    trace.accel.truncate(n);
+    trace.omega.truncate(n);
+    let platform = Platform::default_ifv();
+    for mode in [Mode::Classical, Mode::Mpc] {
+        let s = simulate("default", &trace, &platform, &cfg, mode, &SimOptions::default())
+            .unwrap()
+            .summary;
+        assert_eq!(s.non_finite_outputs, 0, "{mode}");
+        assert_eq!(s.stroke_violations, 0, "{mode}");
+        assert_eq!(s.pose_limit_violations, 0, "{mode}");
+        assert!(s.max_stroke_fraction > 0.01, "{mode}: the platform moved");
+        assert!(s.rmse_perceived_f.iter().all(|v| v.is_finite()), "{mode}");
+    }
+}
+
+/// `a` and `b` are the same TOML value, numbers compared by value (a file may write `4` where
+/// the configuration holds `4.0`).
+fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
+    use toml::Value::{Array, Float, Integer};
+    match (a, b) {
+        (Integer(x), Float(y)) | (Float(y), Integer(x)) => *x as f64 == *y,
+        (Float(x), Float(y)) => x == y || (x.is_nan() && y.is_nan()),
+        (Array(x), Array(y)) => x.len() == y.len() && x.iter().zip(y).all(|(p, q)| same_value(p, q)),
+        _ => a == b,
+    }
+}
+
+/// Every key the file's table `file` sets (dotted path `at`), with its value in the loaded
+/// configuration's table `loaded`; collects the keys that are missing or differ.
+fn check_keys(file: &toml::Table, loaded: &toml::Table, at: &str, bad: &mut Vec<String>) {
+    for (key, value) in file {
+        let path = if at.is_empty() {
+            key.clone()
+        } else {
+            format!("{at}.{key}")
+        };
+        match (value, loaded.get(key)) {
+            (toml::Value::Table(f), Some(toml::Value::Table(l))) => check_keys(f, l, &path, bad),
+            (v, Some(l)) if same_value(v, l) => {}
+            (v, l) => bad.push(format!("{path} = {v} loaded as {l:?}")),
+        }
+    }
+}
+
+/// Every shipped configuration loads and builds both algorithms on the default platform, and
+/// each key it sets is a known key applied as written: the loaded configuration holds the
+/// file's value under the same key.
+#[test]
+fn every_shipped_config_loads_and_each_key_it_sets_is_applied() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/configs");
     let platform = Platform::default_ifv();
     let mut n = 0;
@@ -22,32 +87,35 @@ fn shipped_configs_parse_and_build() {
             build(mode, &cfg, &platform, 0.01)
                 .unwrap_or_else(|e| panic!("{} {mode}: {e}", path.display()));
         }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let file: toml::Table = toml::from_str(&text).unwrap();
+        let loaded = toml::Table::try_from(&cfg).unwrap();
+        let mut bad = Vec::new();
+        check_keys(&file, &loaded, "", &mut bad);
+        assert!(bad.is_empty(), "{}: {bad:#?}", path.display());
         n += 1;
     }
     assert!(n >= 2, "expected the shipped configs in {}", dir.display());
-    let file = std::fs::read_to_string(dir.join("default.toml")).unwrap();
-    assert_eq!(file, DEFAULT_CONFIG_TOML);
-    let decay = CueingConfig::from_file(&dir.join("mpc-lateral-decay.toml")).unwrap();
-    assert!(decay.mpc.reference_decay_s[0].is_infinite());
-    assert_eq!(decay.mpc.reference_decay_s[1], 0.5);
-    let default = CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "default").unwrap();
-    assert_eq!(decay.classical, default.classical);
-    let predict = CueingConfig::from_file(&dir.join("mpc-predict.toml")).unwrap();
-    assert_eq!(
-        predict.mpc.reference_trend_s,
-        [0.2, 0.4, 0.0, 0.0, 0.0, 0.0]
-    );
-    assert_eq!(predict.classical, default.classical);
-    // The decay-form configs switch the default's linear predictor off.
-    for name in [
-        "mpc-fitted.toml",
-        "mpc-lateral-decay.toml",
-        "mpc-predict.toml",
-    ] {
-        let c = CueingConfig::from_file(&dir.join(name)).unwrap();
-        assert!(c.mpc.linear_predictor().is_none(), "{name}");
-    }
-    assert!(default.mpc.linear_predictor().is_some());
+}
+
+/// The key check can fail: a key the configuration does not have, and a value the loaded
+/// configuration does not hold, are both reported.
+#[test]
+fn the_key_check_reports_unknown_keys_and_other_values() {
+    let loaded = toml::Table::try_from(CueingConfig::baseline()).unwrap();
+    let file: toml::Table =
+        toml::from_str("[mpc]
+horizon = 3.0
+
+[classical]
+split_hz = 123.0
+").unwrap();
+    let mut bad = Vec::new();
+    check_keys(&file, &loaded, "", &mut bad);
+    bad.sort();
+    assert_eq!(bad.len(), 2, "{bad:?}");
+    assert!(bad[0].starts_with("classical.split_hz = 123.0"), "{bad:?}");
+    assert!(bad[1].starts_with("mpc.horizon = 3.0 loaded as None"), "{bad:?}");
 }
 
 /// Clarabel's own time limit must stay off: its solve time includes the data-update timers
@@ -123,20 +191,14 @@ fn config_files_layer_over_the_baseline() {
 /// better than holding the reference on every channel that moves.
 #[test]
 fn fitted_predictor_config_reproduces_from_the_training_set() {
-    use washout_scenario::ScenarioSet;
-    use washout_sim::{load, MotionSource};
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let files = washout_scenario::library(&root.join("problems/scenarios")).unwrap();
-    let (training, validation): (Vec<_>, Vec<_>) = files
-        .iter()
-        .map(|f| (f, load(&MotionSource::scenario(f), None, None).unwrap()))
-        .partition(|(_, l)| l.set == ScenarioSet::Training);
-    let training: Vec<_> = training.into_iter().map(|(_, l)| l).collect();
-    assert!(training.iter().any(|l| l.name.contains("trip 17")));
+    let sets = washout_sim::training::library_sets(&root.join("problems/scenarios")).unwrap();
+    assert!(sets.training.iter().any(|l| l.name.contains("trip 17")));
     // The protocol's validation set: phone trips 20 and 21 and five KITTI drives.
-    let mut names: Vec<String> = validation
+    let mut names: Vec<String> = sets
+        .validation_files
         .iter()
-        .map(|(f, _)| f.file_stem().unwrap().to_string_lossy().into_owned())
+        .map(|f| washout_sim::compare::stem(f))
         .collect();
     names.sort();
     assert_eq!(
@@ -151,12 +213,7 @@ fn fitted_predictor_config_reproduces_from_the_training_set() {
             "real-dbd-21",
         ]
     );
-    let first = &training[0];
-    let grid = washout_cueing::mpc::MpcWashout::new(&first.config.mpc, &first.platform, 0.01)
-        .unwrap()
-        .grid();
-    let traces: Vec<_> = training.iter().map(|l| l.trace.clone()).collect();
-    let fits = washout_sim::predictor::fit(&traces, &first.config.mpc, &grid);
+    let fits = washout_sim::predictor_fit::fit_decay_training(&sets.training).unwrap();
     let committed =
         CueingConfig::from_file(&root.join("problems/configs/mpc-fitted.toml")).unwrap();
     for (c, f) in fits.iter().enumerate() {

@@ -4,7 +4,7 @@
 //! through an independent forward kinematics, stay within 10 % of the stroke and 2 deg of tilt,
 //! and the drive's summary (stdout and `--summary-json`) counts the broken promises and the
 //! inconsistent ticks, with the preview never used.
-mod common;
+use crate::common;
 
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
