@@ -14,8 +14,8 @@ use washout_sim::{in_file, load, MotionSource};
 
 use crate::args::FileArgs;
 use crate::compare::{run_all, scenario_files};
-use washout_sim::compare::change_percent;
 use crate::run::AppError;
+use washout_sim::compare::change_percent;
 
 /// Arguments of `washout bound`. The configuration's perception model and the MPC's
 /// false-rotation and tilt-acceleration limits define the bound.

@@ -115,9 +115,3 @@ impl From<serde_json::Error> for AppError {
         AppError::Encode(e.to_string())
     }
 }
-
-impl From<toml::ser::Error> for AppError {
-    fn from(e: toml::ser::Error) -> Self {
-        AppError::Encode(e.to_string())
-    }
-}

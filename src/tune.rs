@@ -80,9 +80,13 @@ pub fn main(args: TuneArgs) -> Result<(), AppError> {
 /// `washout tune` of the classical washout.
 fn classical_main(sets: &Sets, args: &TuneArgs) -> Result<(), AppError> {
     let t0 = std::time::Instant::now();
-    let res = search(&sets.training, &start_point(), args.jobs, args.sweeps, |l| {
-        eprintln!("{l}")
-    })?;
+    let res = search(
+        &sets.training,
+        &start_point(),
+        args.jobs,
+        args.sweeps,
+        |l| eprintln!("{l}"),
+    )?;
     eprintln!(
         "{} candidates in {} sweeps, {:.0} s",
         res.evaluations,

@@ -3,14 +3,16 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn temp_dir(name: &str) -> PathBuf {
+/// A fresh temporary folder for the test `name`.
+pub(crate) fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("washout-compare-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
-fn scenario(dir: &Path, file: &str, axis: &str, amplitude: f64) -> PathBuf {
+/// A 2 s step of `amplitude` on `axis` at 0.3 s, written to `dir/file`.
+pub(crate) fn scenario(dir: &Path, file: &str, axis: &str, amplitude: f64) -> PathBuf {
     let p = dir.join(file);
     std::fs::write(
         &p,

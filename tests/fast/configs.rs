@@ -28,9 +28,16 @@ fn the_embedded_default_parses_validates_and_runs_a_scenario() {
     trace.omega.truncate(n);
     let platform = Platform::default_ifv();
     for mode in [Mode::Classical, Mode::Mpc] {
-        let s = simulate("default", &trace, &platform, &cfg, mode, &SimOptions::default())
-            .unwrap()
-            .summary;
+        let s = simulate(
+            "default",
+            &trace,
+            &platform,
+            &cfg,
+            mode,
+            &SimOptions::default(),
+        )
+        .unwrap()
+        .summary;
         assert_eq!(s.non_finite_outputs, 0, "{mode}");
         assert_eq!(s.stroke_violations, 0, "{mode}");
         assert_eq!(s.pose_limit_violations, 0, "{mode}");
@@ -46,7 +53,9 @@ fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
     match (a, b) {
         (Integer(x), Float(y)) | (Float(y), Integer(x)) => *x as f64 == *y,
         (Float(x), Float(y)) => x == y || (x.is_nan() && y.is_nan()),
-        (Array(x), Array(y)) => x.len() == y.len() && x.iter().zip(y).all(|(p, q)| same_value(p, q)),
+        (Array(x), Array(y)) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(p, q)| same_value(p, q))
+        }
         _ => a == b,
     }
 }
@@ -103,19 +112,24 @@ fn every_shipped_config_loads_and_each_key_it_sets_is_applied() {
 #[test]
 fn the_key_check_reports_unknown_keys_and_other_values() {
     let loaded = toml::Table::try_from(CueingConfig::baseline()).unwrap();
-    let file: toml::Table =
-        toml::from_str("[mpc]
+    let file: toml::Table = toml::from_str(
+        "[mpc]
 horizon = 3.0
 
 [classical]
 split_hz = 123.0
-").unwrap();
+",
+    )
+    .unwrap();
     let mut bad = Vec::new();
     check_keys(&file, &loaded, "", &mut bad);
     bad.sort();
     assert_eq!(bad.len(), 2, "{bad:?}");
     assert!(bad[0].starts_with("classical.split_hz = 123.0"), "{bad:?}");
-    assert!(bad[1].starts_with("mpc.horizon = 3.0 loaded as None"), "{bad:?}");
+    assert!(
+        bad[1].starts_with("mpc.horizon = 3.0 loaded as None"),
+        "{bad:?}"
+    );
 }
 
 /// Clarabel's own time limit must stay off: its solve time includes the data-update timers

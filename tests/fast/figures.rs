@@ -2,32 +2,11 @@
 //! through `washout compare --json` and one through `washout bench --json` give a results page
 //! and a benchmarks page whose figures are those of the JSON, formatted as documented, each
 //! stamped with the commit, the machine and the load.
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use crate::common::EXE;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!(
-        "figures-{}-{name}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn scenario(dir: &Path, file: &str, axis: &str, amplitude: f64) -> PathBuf {
-    let p = dir.join(file);
-    std::fs::write(
-        &p,
-        format!(
-            "name = \"tiny {axis}\"\ndescription = \"1.5 s step\"\nrate_hz = 100\nduration_s = 1.5\n\n[[profile]]\nkind = \"step\"\naxis = \"{axis}\"\namplitude = {amplitude}\nstart_s = 0.3\n"
-        ),
-    )
-    .unwrap();
-    p
-}
+use crate::compare::{scenario, temp_dir};
 
 fn run(cmd: &mut Command) -> String {
     let o = cmd.output().unwrap();
@@ -50,11 +29,14 @@ fn check_stamp(page: &str) {
 #[test]
 fn figures_are_written_from_the_json_of_compare_and_bench() {
     if Command::new("python3").arg("--version").output().is_err() {
-        assert!(std::env::var("CI").as_deref() != Ok("true"), "python3 missing");
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "python3 missing"
+        );
         eprintln!("skipped: figures test: python3 missing");
         return;
     }
-    let dir = temp_dir("two");
+    let dir = temp_dir("figures");
     let lib = dir.join("library");
     std::fs::create_dir_all(&lib).unwrap();
     let a = scenario(&lib, "tiny-surge.toml", "ax", 1.0);

@@ -1541,11 +1541,21 @@ static SEND_TESTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// machine is then used, as offline, not fallen back on, so the drive's trajectory does not
 /// depend on the machine's load (a late tick only shifts it).
 fn no_budget_config(name: &str) -> PathBuf {
-    let text = washout_cueing::BASELINE_CONFIG_TOML.replacen("[mpc]\n", "[mpc]\nbudget_ms = 1e9\n", 1);
-    assert!(text.contains("budget_ms = 1e9"), "default.toml has an [mpc] table");
+    let text =
+        washout_cueing::BASELINE_CONFIG_TOML.replacen("[mpc]\n", "[mpc]\nbudget_ms = 1e9\n", 1);
+    assert!(
+        text.contains("budget_ms = 1e9"),
+        "default.toml has an [mpc] table"
+    );
     let path = tmp(&format!("{name}-config.toml"));
     std::fs::write(&path, text).unwrap();
     path
+}
+
+/// Run `cmd` to its end; it must succeed.
+fn succeeds(cmd: &mut Command) {
+    let o = cmd.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// `washout send` in one format into `washout drive --udp-input
@@ -1601,12 +1611,7 @@ fn send_into_drive_matches_offline(format: &str, mode: &str, preview: bool, tol:
     if preview {
         send.args(["--preview-s", "2"]);
     }
-    let sent = send.output().unwrap();
-    assert!(
-        sent.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sent.stderr)
-    );
+    succeeds(&mut send);
     let (status, _, out, err) = drive.finish(Duration::from_secs(30));
     assert!(status.success(), "{status}\n{err}");
     let off_dir = tmp(&format!("{name}-offline"));
@@ -1622,12 +1627,7 @@ fn send_into_drive_matches_offline(format: &str, mode: &str, preview: bool, tol:
     if preview {
         run.args(["--preview-s", "2"]);
     }
-    let ran = run.output().unwrap();
-    assert!(
-        ran.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ran.stderr)
-    );
+    succeeds(&mut run);
     let w = relative_rms_windowed(&rec, &off_dir.join("timeseries.csv"), 100 * SENT_S as usize);
     println!(
         "{format} {mode} preview {preview}: relative rms {:.3} over {} windows ({} stalled), amplitude {:.1} mm\n{out}",
@@ -1643,7 +1643,11 @@ fn send_into_drive_matches_offline(format: &str, mode: &str, preview: bool, tol:
         w.windows + w.stalled
     );
     assert!(w.amp > 0.01, "the drive hardly moved: {} m", w.amp);
-    assert!(w.rel < tol, "{format}: relative rms {} >= {tol}\n{out}", w.rel);
+    assert!(
+        w.rel < tol,
+        "{format}: relative rms {} >= {tol}\n{out}",
+        w.rel
+    );
     assert!(summary_number(&out, "input:", "accepted") >= 400.0, "{out}");
     assert_eq!(summary_number(&out, "input:", "rejected"), 0.0, "{out}");
     if preview {

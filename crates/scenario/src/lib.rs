@@ -91,8 +91,10 @@ mod scenario;
 mod trace;
 
 pub use error::ScenarioError;
+pub use limits::MAX_DURATION_S;
 pub use profile::{Axis, Component};
 pub use recording::{parse_csv, read_csv, to_csv_string, write_csv, write_csv_with};
-pub use limits::MAX_DURATION_S;
-pub use scenario::{library, Motion, Scenario, ScenarioSet, DEFAULT_RATE_HZ, DEFAULT_SCENARIO_TOML};
+pub use scenario::{
+    library, Motion, Scenario, ScenarioSet, DEFAULT_RATE_HZ, DEFAULT_SCENARIO_TOML,
+};
 pub use trace::{VehicleTrace, CHANNELS, MAX_ACCEL, MAX_OMEGA, MAX_TICKS};

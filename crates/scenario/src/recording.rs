@@ -39,8 +39,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::ScenarioError;
-use crate::limits::{check_ticks, rate_ok, MAX_DURATION_S};
 pub use crate::limits::RATE_RANGE_HZ;
+use crate::limits::{check_ticks, rate_ok, MAX_DURATION_S};
 use crate::trace::{compact, VehicleTrace, MAX_ACCEL, MAX_OMEGA, MAX_TICKS};
 
 /// Largest CSV file read, bytes (512 MiB).

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::error::{ParamError, ScenarioError};
-use crate::profile::{synthesize, Component};
 use crate::limits::{check_rate, check_ticks, MAX_DURATION_S};
+use crate::profile::{synthesize, Component};
 use crate::recording::read_csv;
 use crate::trace::VehicleTrace;
 

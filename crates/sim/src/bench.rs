@@ -188,7 +188,10 @@ pub fn overall(runs: &[ScenarioBench]) -> TickReport {
         .iter()
         .map(|r| r.report.period_ms)
         .fold(f64::INFINITY, f64::min);
-    let budget = runs.iter().filter_map(|r| r.report.budget_ms).reduce(f64::min);
+    let budget = runs
+        .iter()
+        .filter_map(|r| r.report.budget_ms)
+        .reduce(f64::min);
     let fallbacks = runs.iter().map(|r| r.report.fallbacks).sum();
     TickReport::new("all", &mut all, period, budget, fallbacks)
 }

@@ -150,6 +150,23 @@ struct OnPlatform {
 }
 
 impl Tally {
+    /// An empty tally for a run of `n` ticks with the error threshold `threshold` and the
+    /// vehicle's perceived specific force at rest `rest_f`.
+    fn new(threshold: f64, rest_f: [f64; 3], n: usize) -> Tally {
+        let mut tally = Tally {
+            threshold,
+            rest_f,
+            wrong: [WrongDirection::new(threshold); 3],
+            series_f: Default::default(),
+            ..Tally::default()
+        };
+        for (r, s) in &mut tally.series_f {
+            r.reserve(n);
+            s.reserve(n);
+        }
+        tally
+    }
+
     /// Check the command against the workspace (true IK) and count its violations.
     fn platform(&mut self, platform: &Platform, c: &PlatformMotion) -> OnPlatform {
         let report = platform.check_workspace(&c.pose);
@@ -306,6 +323,44 @@ pub fn vehicle_motions(trace: &VehicleTrace) -> Vec<VehicleMotion> {
         .collect()
 }
 
+/// The host preview of `opts`: the preview maker, the channel and the interval between two
+/// offered previews, ticks.
+fn host_preview(
+    host: Option<&HostPreview>,
+    trace: &VehicleTrace,
+) -> Result<Option<(PreviewMaker, PreviewChannel, usize)>, SimError> {
+    let Some(h) = host else {
+        return Ok(None);
+    };
+    let dt = trace.dt;
+    let source = h.source.clone().unwrap_or_else(|| trace.clone());
+    let maker = PreviewMaker::new(source, h.window_s, h.shift_s, h.scale)?;
+    let channel = PreviewChannel::new(h.config, dt, h.window_s)?;
+    let every = ((h.every_s / dt).round() as usize).max(1);
+    Ok(Some((maker, channel, every)))
+}
+
+/// The cueing algorithm of `mode`, reset to neutral for the vehicle motion `first`; the MPC in
+/// real-time mode (its wall-clock budget enforced) when `realtime`.
+fn start_algorithm(
+    mode: Mode,
+    config: &CueingConfig,
+    platform: &Platform,
+    dt: f64,
+    realtime: bool,
+    first: &VehicleMotion,
+) -> Result<Box<dyn CueingAlgorithm>, SimError> {
+    let mut alg: Box<dyn CueingAlgorithm> = if realtime && mode == Mode::Mpc {
+        let mut mpc = washout_cueing::mpc::MpcWashout::new(&config.mpc, platform, dt)?;
+        mpc.set_realtime(true);
+        Box::new(mpc)
+    } else {
+        build(mode, config, platform, dt)?
+    };
+    alg.reset(&PlatformMotion::neutral(), first)?;
+    Ok(alg)
+}
+
 /// Run `trace` through the `mode` washout on `platform`.
 pub fn simulate(
     name: &str,
@@ -321,16 +376,7 @@ pub fn simulate(
     }
     let dt = trace.dt;
     let motions = vehicle_motions(trace);
-    let mut host = match &opts.host_preview {
-        Some(h) => {
-            let source = h.source.clone().unwrap_or_else(|| trace.clone());
-            let maker = PreviewMaker::new(source, h.window_s, h.shift_s, h.scale)?;
-            let channel = PreviewChannel::new(h.config, dt, h.window_s)?;
-            let every = ((h.every_s / dt).round() as usize).max(1);
-            Some((maker, channel, every))
-        }
-        None => None,
-    };
+    let mut host = host_preview(opts.host_preview.as_ref(), trace)?;
     let with_preview;
     let config = if host.is_some() {
         with_preview = CueingConfig {
@@ -344,14 +390,14 @@ pub fn simulate(
     } else {
         config
     };
-    let mut alg: Box<dyn CueingAlgorithm> = if opts.realtime_budget && mode == Mode::Mpc {
-        let mut mpc = washout_cueing::mpc::MpcWashout::new(&config.mpc, platform, dt)?;
-        mpc.set_realtime(true);
-        Box::new(mpc)
-    } else {
-        build(mode, config, platform, dt)?
-    };
-    alg.reset(&PlatformMotion::neutral(), &motions[0])?;
+    let mut alg = start_algorithm(
+        mode,
+        config,
+        platform,
+        dt,
+        opts.realtime_budget,
+        &motions[0],
+    )?;
     let mut tracker = PerceptionTracker::new(&config.perception, dt, platform.head)?;
     let rest = VehicleMotion::at_rest();
     tracker.reset_steady(rest.specific_force, rest.angular_velocity, &Pose::default())?;
@@ -364,17 +410,7 @@ pub fn simulate(
         .vehicle_model()
         .output(rest.specific_force, rest.angular_velocity)
         .f;
-    let mut tally = Tally {
-        threshold,
-        rest_f: rest_f.into(),
-        wrong: [WrongDirection::new(threshold); 3],
-        series_f: Default::default(),
-        ..Tally::default()
-    };
-    for (r, s) in &mut tally.series_f {
-        r.reserve(n);
-        s.reserve(n);
-    }
+    let mut tally = Tally::new(threshold, rest_f.into(), n);
     let horizon = (PREVIEW_S / dt).ceil() as usize;
     let every = opts.export_every.max(1);
     for k in 0..n {

@@ -530,4 +530,3 @@ mod ratio_tests {
         assert_eq!(change_percent(1.0, 0.0), None);
     }
 }
-

@@ -23,16 +23,17 @@
 //!
 //! # Example
 //!
-//! The embedded default scenario (the ISO 3888-1 double lane change at 80 km/h) on the
-//! default platform with the default configuration: the classical washout's perceived lateral
-//! specific force is closer to the vehicle's than a platform held still gives (the same
-//! washout with every gain at 0), inside the stroke.
+//! The library's sustained 1 m/s² forward acceleration on the default platform with the
+//! default configuration: the classical washout's perceived surge is closer to the vehicle's
+//! than a platform held still gives (the same washout with every gain at 0), inside the stroke.
 //!
 //! ```
+//! use std::path::Path;
 //! use washout_cueing::{CueingConfig, Mode};
 //! use washout_sim::{load, simulate, MotionSource, SimOptions, Summary};
 //!
-//! let l = load(&MotionSource::Scenario(None), None, None).unwrap();
+//! let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios/accel-step.toml");
+//! let l = load(&MotionSource::scenario(&file), None, None).unwrap();
 //! let run = |config: &CueingConfig| -> Summary {
 //!     let opts = SimOptions::default();
 //!     simulate(&l.name, &l.trace, &l.platform, config, Mode::Classical, &opts)
@@ -46,8 +47,8 @@
 //! still.classical.tilt_gain = 0.0;
 //! let held = run(&still);
 //! assert!(held.max_stroke_fraction < 1e-9, "the zero gains hold the platform still");
-//! let (y_cued, y_held) = (cued.rmse_perceived_f[1], held.rmse_perceived_f[1]);
-//! assert!(y_cued.is_finite() && y_cued < 0.9 * y_held, "{y_cued} against {y_held}");
+//! let (x_cued, x_held) = (cued.rmse_perceived_f[0], held.rmse_perceived_f[0]);
+//! assert!(x_cued.is_finite() && x_cued < 0.8 * x_held, "{x_cued} against {x_held}");
 //! assert_eq!(cued.stroke_violations, 0);
 //! assert_eq!(cued.non_finite_outputs, 0);
 //! ```

@@ -231,8 +231,30 @@ mod tests {
     #[test]
     fn the_report_and_the_table_of_a_fit() {
         let sets = repository_sets();
-        let training: Vec<Loaded> = sets.training.into_iter().take(3).collect();
-        let validation: Vec<Loaded> = sets.validation.into_iter().take(1).collect();
+        // Two real drives, every channel excited, and the phone trip of weight 0.
+        let pick = |loaded: Vec<Loaded>, files: &[std::path::PathBuf], stems: &[&str]| {
+            loaded
+                .into_iter()
+                .zip(files)
+                .filter(|(_, f)| stems.contains(&crate::compare::stem(f).as_str()))
+                .map(|(l, _)| l)
+                .collect::<Vec<Loaded>>()
+        };
+        let training = pick(
+            sets.training,
+            &sets.training_files,
+            &[
+                "kitti-2011_09_26_drive_0022",
+                "kitti-2011_09_26_drive_0036",
+                "real-dbd-17",
+            ],
+        );
+        let validation = pick(
+            sets.validation,
+            &sets.validation_files,
+            &["kitti-2011_09_26_drive_0117"],
+        );
+        assert_eq!((training.len(), validation.len()), (3, 1));
         let fitted = fit_training(&training).unwrap();
         let grid = horizon_grid(&training).unwrap();
         let [decay, linear] = decay_and_linear(&training[0].config.mpc, &fitted);
@@ -252,7 +274,10 @@ mod tests {
         }
         assert!(first.steps.windows(2).all(|w| w[0].t_s < w[1].t_s));
         assert_eq!(report.iter().map(|s| s.scenarios).sum::<usize>(), {
-            let w0 = training.iter().filter(|l| l.prediction_weight == 0.0).count();
+            let w0 = training
+                .iter()
+                .filter(|l| l.prediction_weight == 0.0)
+                .count();
             training.len() + validation.len() - w0
         });
         let table = predictor_table(&fitted, "a comment\nsecond line").unwrap();

@@ -54,14 +54,18 @@ mod tests {
     /// every other table stay; an absent table is appended.
     #[test]
     fn splice_replaces_a_table_and_its_sub_tables() {
-        let doc = "a = 1\n\n[mpc]\nx = 1\n\n[mpc.predictor]\nw = [1]\n\n# next\n[perception]\ny = 2\n";
+        let doc =
+            "a = 1\n\n[mpc]\nx = 1\n\n[mpc.predictor]\nw = [1]\n\n# next\n[perception]\ny = 2\n";
         let out = splice_table(doc, "mpc.predictor", "[mpc.predictor]\nw = [2]\n");
         assert_eq!(
             out,
             "a = 1\n\n[mpc]\nx = 1\n\n[mpc.predictor]\nw = [2]\n\n# next\n[perception]\ny = 2\n"
         );
         let out = splice_table(doc, "mpc", "[mpc]\nx = 3\n");
-        assert_eq!(out, "a = 1\n\n[mpc]\nx = 3\n\n# next\n[perception]\ny = 2\n");
+        assert_eq!(
+            out,
+            "a = 1\n\n[mpc]\nx = 3\n\n# next\n[perception]\ny = 2\n"
+        );
         let out = splice_table("a = 1\n", "classical", "[classical]\nb = 2\n");
         assert_eq!(out, "a = 1\n\n[classical]\nb = 2\n");
     }

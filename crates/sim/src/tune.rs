@@ -335,7 +335,6 @@ pub fn start_point() -> ClassicalConfig {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

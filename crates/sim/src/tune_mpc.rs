@@ -20,20 +20,20 @@
 //! | `weights.perceived_f` z (heave) | 0.5, 1, 2, 4, 8 |
 //! | `weights.position` z (heave washout) | 1, 2, 4 |
 //!
-//! With the linear predictor (`reference_model = "linear"`) the two decays are not used and not searched.
-//! They are the reference prediction's decay of the longitudinal and lateral specific
-//! force: `washout tune --predictor` fits them to the open-loop prediction error
-//! ([`washout_sim::predictor`]), which weighs every error alike; what the closed loop needs of
+//! The two decays are the reference prediction's decay of the longitudinal and lateral specific
+//! force (with the linear predictor, `reference_model = "linear"`, they are not used and not
+//! searched): `washout tune --predictor` fits them to the open-loop prediction error
+//! ([`crate::predictor`]), which weighs every error alike; what the closed loop needs of
 //! the prediction is judged here by `J` itself (its wrong-direction term included: a decay that
 //! predicts a braking as lasting past the stop keeps cueing it after the vehicle stopped). The
 //! heave weights are the z part of `J`.
 //!
-//! (small grids: one candidate is a full MPC run over the training set, minutes on 2 cores).
-//!
-//! starting from the configuration given (the baseline's `[mpc]`, or `--config`'s, e.g. a fitted
-//! reference prediction from `washout tune --predictor`). A candidate replaces the current value
-//! only when it lowers `J` by more than [`TIE_TOLERANCE`] (relative), so ties
-//! keep the starting point; no MPC run depends on the wall clock (deterministic).
+//! The grids are small: one candidate is a full MPC run over the training set, minutes on 2
+//! cores. The search starts from the configuration given (the baseline's `[mpc]`, or a config
+//! file's, e.g. a fitted reference prediction from `washout tune --predictor`). A candidate
+//! replaces the current value only when it lowers `J` by more than [`TIE_TOLERANCE`]
+//! (relative), so ties keep the starting point; no MPC run depends on the wall clock
+//! (deterministic).
 use washout_cueing::mpc::MpcConfig;
 use washout_cueing::Mode;
 
@@ -211,8 +211,8 @@ pub fn search_mpc(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
     use crate::load::{load, MotionSource};
+    use std::path::Path;
 
     /// On a short step the search returns a feasible configuration no worse than its start, and
     /// it changes a value only for a real improvement.

@@ -193,7 +193,6 @@ impl Default for MpcConfig {
     }
 }
 
-
 impl MpcConfig {
     /// Check every value; errors name the field, the value and the reason.
     pub fn validate(&self) -> Result<(), CueingError> {

@@ -55,12 +55,12 @@ pub mod qp;
 pub mod reference;
 
 use config::solver_settings;
-use invalid::cfg_err;
 pub use config::{MpcConfig, MpcWeights, ReferenceModel, SolverConfig};
 use fallback::{
     advance, body_rates_in_band, brake_input, brake_trajectory_inside, emergency_input,
     keep_body_rates_in_band, MotionLimits,
 };
+use invalid::cfg_err;
 use model::{geometric_grid, reduce_tf, PredictionModel, Step};
 use plan::Plan;
 use qp::Qp;

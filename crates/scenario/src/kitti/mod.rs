@@ -86,8 +86,8 @@ pub use read::{
 };
 
 use crate::filter::{resample_uniform, Butterworth2};
-pub use crate::recording::MAX_GAP_S;
 use crate::limits::MAX_DURATION_S;
+pub use crate::recording::MAX_GAP_S;
 use crate::trace::VehicleTrace;
 
 /// The 13 drives of the data set's folder, committed as `problems/drives/kitti-<drive>.csv`
