@@ -47,7 +47,7 @@ pub enum PlatformError {
     #[error("degenerate geometry: {0}")]
     Geometry(String),
     /// A value that is valid but outside the plausible range of a real 6-DOF motion base
-    /// ([`PLAUSIBLE`]): accepted only when the file lists the key in `allow_implausible`.
+    /// (`PLAUSIBLE`): accepted only when the file lists the key in `allow_implausible`.
     #[error(
         "platform field `{field}` = {value} is outside the plausible range {range} ({why}); \
          if it is deliberate, add `allow_implausible = [\"{field}\"]` at the top of the file"

@@ -1,5 +1,5 @@
 //! Evaluation of washout algorithms, everything a library user composes without the CLI:
-//! * [`load`]: a scenario or recorded drive with its platform and controller configuration;
+//! * [`load`](mod@load): a scenario or recorded drive with its platform and controller configuration;
 //! * [`closed_loop`]: the offline closed loop (cueing algorithm → true inverse kinematics →
 //!   motion felt in the cab → perceived motion of vehicle and simulator) and its
 //!   [`record::TickRecord`] time series;
@@ -12,7 +12,7 @@
 //!   tuned table into a configuration file's text;
 //! * [`predictor`], [`predictor_fit`]: the MPC's reference prediction fitted on the training
 //!   set, and its prediction error per step;
-//! * [`bench`]: the controller's compute time per tick and Clarabel's on exported QPs;
+//! * [`bench`](mod@bench): the controller's compute time per tick and Clarabel's on exported QPs;
 //! * [`bound`]: the clairvoyant lower bound of a vehicle motion prepared for
 //!   [`washout_cueing::bound`];
 //! * [`preview`]: the preview channel (the host's prediction of the vehicle's motion, its

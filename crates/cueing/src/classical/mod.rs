@@ -38,11 +38,11 @@
 //! **Limits.** The classical washout keeps one limit itself: every command's body rates lie
 //! inside the false-rotation band of the vehicle's rates, with the tilt-rate threshold
 //! `tilt_rate_limit_deg_s` as the tolerated false rate, roll and pitch by their combined rate
-//! (the two tilt limiters share one budget, [`ClassicalWashout::step_tilt`]). The tilt's rate
+//! (the two tilt limiters share one budget, `ClassicalWashout::step_tilt`). The tilt's rate
 //! limit leaves room for the yaw coupling and the rotational channels
-//! ([`ClassicalWashout::limit_tilt_rates_in_body_axes`]),
+//! (`ClassicalWashout::limit_tilt_rates_in_body_axes`),
 //! and a guard on the rotational channels clamps what is left, so that the channels' washout
-//! never turns the platform against the vehicle faster than the threshold (the [`band`] module;
+//! never turns the platform against the vehicle faster than the threshold (the `band` module;
 //! where it does not act, the command is the design bit for bit). It has no workspace limits other
 //! than its tuning and the tilt clamp: the command may leave the platform's workspace for strong
 //! inputs, and the safety supervisor downstream clamps it. Status is always

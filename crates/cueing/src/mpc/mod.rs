@@ -29,7 +29,7 @@
 //! solve (all `MaxTime` after about 50 s of updates, see git log d99c629).
 //!
 //! Files: [`config`] (the `[mpc]` table and its validation), [`model`] (prediction model and
-//! grid), [`reference`] (prediction of the vehicle's motion over the horizon), [`qp`] (the QP and
+//! grid), [`reference`](mod@reference) (prediction of the vehicle's motion over the horizon), [`qp`] (the QP and
 //! its row layout), [`plan`] (the last accepted plan), [`fallback`] (brake and rate clamp); this
 //! file holds the controller and its tick.
 use std::time::Instant;
