@@ -13,8 +13,9 @@ use washout_sim::compare::{stem, CompareSetup};
 use washout_sim::{in_file, load, MotionSource};
 
 use crate::args::FileArgs;
-use crate::compare::{change_percent, run_all, scenario_files};
+use crate::compare::{run_all, scenario_files};
 use crate::run::AppError;
+use washout_sim::compare::change_percent;
 
 /// Arguments of `washout bound`. The configuration's perception model and the MPC's
 /// false-rotation and tilt-acceleration limits define the bound.

@@ -6,6 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::CueingError;
 
+use super::invalid::cfg_err;
+
 /// Cost weights of the MPC (TOML table `[mpc.weights]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -104,7 +106,7 @@ pub struct MpcConfig {
     /// Number of prediction steps (geometric grid, first step = control tick). Default 5: the
     /// size of the QP sets the tick time (about 70 % of it is the sparse LDL factorisation), and
     /// 6 steps missed the per-tick target (p99 1.2 ms on one core of the 2-core reference machine;
-    /// BENCHMARKS.md) for 1 % of training-set `J_xy` (`washout tune --mode mpc` searches 4
+    /// docs/benchmarks.md) for 1 % of training-set `J_xy` (`washout tune --mode mpc` searches 4
     /// and 5).
     pub steps: usize,
     /// Solve each tick first without the leg-stroke and piston-speed rows (the screened
@@ -194,14 +196,6 @@ impl Default for MpcConfig {
             weights: MpcWeights::default(),
             solver: SolverConfig::default(),
         }
-    }
-}
-
-pub(crate) fn cfg_err(field: &str, value: impl std::fmt::Debug, reason: &str) -> CueingError {
-    CueingError::Config {
-        field: format!("mpc.{field}"),
-        value: format!("{value:?}"),
-        reason: reason.into(),
     }
 }
 

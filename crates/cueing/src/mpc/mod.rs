@@ -33,7 +33,7 @@
 //! solve (all `MaxTime` after about 50 s of updates, see git log d99c629).
 //!
 //! Files: [`config`] (the `[mpc]` table and its validation), [`model`] (prediction model and
-//! grid), [`reference`] (prediction of the vehicle's motion over the horizon), [`qp`] (the QP and
+//! grid), [`reference`](mod@reference) (prediction of the vehicle's motion over the horizon), [`qp`] (the QP and
 //! its row layout), [`plan`] (the last accepted plan), [`fallback`] (brake and rate clamp); this
 //! file holds the controller and its tick.
 use std::time::Instant;
@@ -51,18 +51,20 @@ use crate::{
 
 pub mod config;
 pub mod fallback;
+mod invalid;
 pub mod linear;
 pub mod model;
 pub mod plan;
 pub mod qp;
 pub mod reference;
 
-use config::{cfg_err, solver_settings};
+use config::solver_settings;
 pub use config::{MpcConfig, MpcWeights, ReferenceModel, SolverConfig};
 use fallback::{
     advance, body_rates_in_band, brake_input, brake_trajectory_inside, emergency_input,
     keep_body_rates_in_band, MotionLimits,
 };
+use invalid::cfg_err;
 use model::{geometric_grid, reduce_tf, PredictionModel, Step};
 use plan::Plan;
 use qp::{Qp, Screened};
@@ -116,6 +118,41 @@ struct ScreenedSolver {
 }
 
 /// The MPC washout.
+///
+/// # Example
+///
+/// A sustained forward acceleration of 1 m/s² from rest: the MPC moves the platform forward
+/// for the onset and tilts it nose up (negative pitch, gravity standing in for the sustained
+/// part) at no more than the tilt-rate limit, every leg inside its stroke.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use washout_cueing::mpc::{MpcConfig, MpcWashout};
+/// use washout_cueing::{CueInput, CueingAlgorithm, VehicleMotion};
+/// use washout_kinematics::Platform;
+///
+/// let platform = Platform::default_ifv();
+/// let dt = 0.01;
+/// let mut mpc = MpcWashout::new(&MpcConfig::default(), &platform, dt).unwrap();
+/// let now = VehicleMotion::from_acceleration(Vector3::new(1.0, 0.0, 0.0), Vector3::zeros());
+/// let mut poses = Vec::new();
+/// for _ in 0..150 {
+///     let out = mpc.step(&CueInput { now, dt, preview: &[] }).unwrap();
+///     poses.push(out.command.pose);
+/// }
+/// let last = poses.last().unwrap();
+/// assert!(poses.iter().any(|p| p.x > 0.005), "a forward onset cue");
+/// assert!(last.pitch < 0.0, "nose up: pitch {}", last.pitch);
+/// for w in poses.windows(2) {
+///     let rate = (w[1].pitch - w[0].pitch).abs() / dt;
+///     assert!(rate <= 3.01f64.to_radians(), "tilt rate {} deg/s", rate.to_degrees());
+/// }
+/// for p in &poses {
+///     for v in platform.displacements(p).iter() {
+///         assert!(platform.stroke_fraction(*v) < 1.0);
+///     }
+/// }
+/// ```
 pub struct MpcWashout {
     cfg: MpcConfig,
     platform: Platform,

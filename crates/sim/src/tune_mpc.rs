@@ -1,5 +1,5 @@
-//! `washout tune --mode mpc`: a coordinate search of the MPC's main parameters on the training
-//! set, with the objective and the hard limits of the classical search ([`crate::tune`]):
+//! A coordinate search of the MPC's main parameters on the training set (`washout tune --mode
+//! mpc`), with the objective and the hard limits of [`crate::objective`]:
 //! `J = J_xy + 0.5 J_z + 0.1 J_wrong`, the mean over the scenarios of the perceived
 //! specific-force RMSE of x and y (`(rmse_fx + rmse_fy) / 2`), plus half the heave RMSE, plus a
 //! tenth of the wrong-direction peak of x and y (`(wrong_peak_fx + wrong_peak_fy) / 2`), among
@@ -14,32 +14,33 @@
 //! | `weights.position` x and y | 1, 2, 4 |
 //! | `weights.perceived_discount_s` | 0.5, 1, 2 s |
 //! | `horizon_s` | 2, 2.5, 3 s |
-//! | `steps` | 4, 5 (6 and more miss the per-tick time target on the reference machine: BENCHMARKS.md; a faster rig computer may set more in its config) |
+//! | `steps` | 4, 5 (6 and more miss the per-tick time target on the reference machine: docs/benchmarks.md; a faster rig computer may set more in its config) |
 //! | `reference_decay_s` f_x | 0.8, 1.2, 2, 3, 5 s |
 //! | `reference_decay_s` f_y | 0.2, 0.3, 0.5, 0.8, 1.2 s |
 //! | `weights.perceived_f` z (heave) | 0.5, 1, 2, 4, 8 |
 //! | `weights.position` z (heave washout) | 1, 2, 4 |
 //!
-//! With the linear predictor (`reference_model = "linear"`) the two decays are not used and not searched.
-//! They are the reference prediction's decay of the longitudinal and lateral specific
-//! force: `washout tune --predictor` fits them to the open-loop prediction error
-//! ([`washout_sim::predictor`]), which weighs every error alike; what the closed loop needs of
+//! The two decays are the reference prediction's decay of the longitudinal and lateral specific
+//! force (with the linear predictor, `reference_model = "linear"`, they are not used and not
+//! searched): `washout tune --predictor` fits them to the open-loop prediction error
+//! ([`crate::predictor`]), which weighs every error alike; what the closed loop needs of
 //! the prediction is judged here by `J` itself (its wrong-direction term included: a decay that
 //! predicts a braking as lasting past the stop keeps cueing it after the vehicle stopped). The
 //! heave weights are the z part of `J`.
 //!
-//! (small grids: one candidate is a full MPC run over the training set, minutes on 2 cores).
-//!
-//! starting from the configuration given (the baseline's `[mpc]`, or `--config`'s, e.g. a fitted
-//! reference prediction from `washout tune --predictor`). A candidate replaces the current value
-//! only when it lowers `J` by more than [`crate::tune::TIE_TOLERANCE`] (relative), so ties
-//! keep the starting point; no MPC run depends on the wall clock (deterministic).
+//! The grids are small: one candidate is a full MPC run over the training set, minutes on 2
+//! cores. The search starts from the configuration given (the baseline's `[mpc]`, or a config
+//! file's, e.g. a fitted reference prediction from `washout tune --predictor`). A candidate
+//! replaces the current value only when it lowers `J` by more than [`TIE_TOLERANCE`]
+//! (relative), so ties keep the starting point; no MPC run depends on the wall clock
+//! (deterministic).
 use washout_cueing::mpc::MpcConfig;
 use washout_cueing::Mode;
-use washout_sim::Loaded;
 
-use crate::run::AppError;
-use crate::tune::{evaluate_mode, Evaluation, TIE_TOLERANCE, TILT_RATE_LIMIT_DEG_S};
+use crate::load::Loaded;
+use crate::objective::{
+    evaluate_mode, Evaluation, TuneError, TIE_TOLERANCE, TILT_RATE_LIMIT_DEG_S,
+};
 
 /// One searched MPC parameter.
 pub struct MpcParam {
@@ -152,7 +153,7 @@ pub fn search_mpc(
     jobs: usize,
     max_sweeps: usize,
     mut progress: impl FnMut(&str),
-) -> Result<MpcTuneResult, AppError> {
+) -> Result<MpcTuneResult, TuneError> {
     let eval = |c: &MpcConfig| {
         evaluate_mode(
             scenarios,
@@ -165,7 +166,7 @@ pub fn search_mpc(
     let mut current = start.clone();
     let mut best = eval(&current)?;
     let mut evaluations = 1;
-    progress(&format!("start {} {}", best.terms(), feasibility(&best)));
+    progress(&format!("start {} {}", best.terms(), best.feasibility()));
     for sweep in 1..=max_sweeps.max(1) {
         let mut changed = false;
         for p in mpc_params() {
@@ -186,7 +187,7 @@ pub fn search_mpc(
                     p.name,
                     v,
                     e.terms(),
-                    feasibility(&e),
+                    e.feasibility(),
                     if better { "  <- better" } else { "" }
                 ));
                 if better {
@@ -207,25 +208,17 @@ pub fn search_mpc(
     })
 }
 
-fn feasibility(e: &Evaluation) -> String {
-    if e.feasible() {
-        "feasible".into()
-    } else {
-        format!("violation {:.3}", e.violation)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::load::{load, MotionSource};
     use std::path::Path;
-    use washout_sim::{load, MotionSource};
 
     /// On a short step the search returns a feasible configuration no worse than its start, and
     /// it changes a value only for a real improvement.
     #[test]
     fn search_only_accepts_feasible_improvements() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/scenarios");
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios");
         let mut l = load(
             &MotionSource::scenario(&dir.join("accel-step.toml")),
             None,
