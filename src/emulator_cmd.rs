@@ -17,8 +17,8 @@ use std::time::{Duration, Instant};
 use washout_kinematics::Platform;
 use washout_rig::{Actuator, Emulator, EmulatorConfig};
 
-use crate::drive::timing::{deadline_after, seconds_option, MAX_OPTION_S};
 use crate::run::AppError;
+use washout_live::timing::{deadline_after, seconds_option, MAX_OPTION_S};
 
 /// Arguments of `washout rig-emulator`.
 #[derive(Debug, Clone, clap::Args)]

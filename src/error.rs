@@ -17,9 +17,15 @@ pub enum AppError {
     /// The clairvoyant bound.
     #[error(transparent)]
     Bound(#[from] washout_sim::bound::TraceBoundError),
-    /// Building the live pipeline.
+    /// The live loop.
     #[error(transparent)]
-    Pipeline(#[from] washout_sim::live::PipelineError),
+    Live(#[from] washout_live::LiveError),
+    /// The soak harness.
+    #[error(transparent)]
+    Soak(#[from] washout_live::soak::SoakError),
+    /// A key or token file.
+    #[error(transparent)]
+    Secret(#[from] washout_live::error::SecretError),
     /// A cueing algorithm.
     #[error(transparent)]
     Cueing(#[from] washout_cueing::CueingError),

@@ -1,5 +1,6 @@
 //! The washout application: argument parsing, printing, files and plots over the library crates
-//! (the offline loop, metrics and comparisons are in `washout-sim`).
+//! (the offline loop, metrics and comparisons are in `washout-sim`, the live loop in
+//! `washout-live`).
 pub mod args;
 pub mod bench;
 pub mod bound_cmd;
@@ -8,8 +9,6 @@ pub mod convert_cmd;
 pub mod drive;
 pub mod emulator_cmd;
 pub mod error;
-#[cfg(test)]
-mod fuzz;
 pub mod plot;
 pub mod predictor_cmd;
 pub mod report;

@@ -91,7 +91,7 @@ fn init_tracing(realtime: bool) {
 /// The log path to stderr: whole log lines are copied into a fixed buffer under a short lock
 /// and written out by a writer thread of their own, so a log call never waits for stderr.
 /// When stderr refuses a write (a closed pipe, a full disk) the lines are counted in
-/// [`washout::drive::summary::LOG_WRITE_ERRORS`] and logging goes on; the process never
+/// [`washout_live::summary::LOG_WRITE_ERRORS`] and logging goes on; the process never
 /// panics for it. When the buffer is full (stderr slower than the log), a real-time process
 /// drops the line (counted the same way) and any other waits for room. Nothing is allocated
 /// per line.
@@ -130,7 +130,7 @@ mod log {
 
     /// Set up the process's log and start its writer thread on stderr.
     pub fn start(realtime: bool) {
-        let log = Log::new(realtime, &washout::drive::summary::LOG_WRITE_ERRORS);
+        let log = Log::new(realtime, &washout_live::summary::LOG_WRITE_ERRORS);
         if LOG.set(log).is_ok() {
             if let Some(log) = LOG.get() {
                 log.spawn_writer(std::io::stderr);
@@ -258,7 +258,7 @@ mod log {
                 Some(log) => log.push(buf),
                 None => {
                     if std::io::stderr().lock().write_all(buf).is_err() {
-                        washout::drive::summary::LOG_WRITE_ERRORS
+                        washout_live::summary::LOG_WRITE_ERRORS
                             .fetch_add(lines(buf), Ordering::Relaxed);
                     }
                 }

@@ -1,22 +1,25 @@
 //! `washout send`: play a drive in real time over UDP as a vehicle simulator would, in our
 //! `WVM1` format, as BeamNG's MotionSim or as Live for Speed's OutSim (docs/live-operation.md, "`washout
 //! send`"), optionally with a `WVP1` preview of the next seconds, so a rig can be tried end to
-//! end without a simulator. The encoders here are the inverse of the default mappings of
-//! [`crate::drive::formats`].
+//! end without a simulator. The packets are encoded by the same definitions the drive decodes
+//! with ([`washout_live::formats`]).
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
 use washout_kinematics::G;
+use washout_live::formats::beamng::encode_beamng;
+use washout_live::formats::key::InputKey;
+use washout_live::formats::outsim::encode_outsim;
+use washout_live::formats::preview_wire::encode_preview;
+use washout_live::formats::wvm::MotionPacket;
+use washout_live::input::Replay;
+use washout_live::preview::PreviewMaker;
+use washout_live::timing::{seconds_option, MAX_OPTION_S};
 use washout_sim::closed_loop::PREVIEW_EVERY_S;
-use washout_sim::preview::PreviewMaker;
 use washout_sim::{load, MotionSource};
 
-use crate::drive::formats::{outsim_rotation, BEAMNG_LEN, BEAMNG_MAGIC, OUTSIM_LEN};
-use crate::drive::input::{InputKey, MotionPacket, Replay};
-use crate::drive::preview_wire::encode_preview;
-use crate::drive::timing::{seconds_option, MAX_OPTION_S};
 use crate::run::AppError;
 
 /// The wire format `washout send` speaks.
@@ -76,59 +79,9 @@ pub struct SendArgs {
     pub input_key: Option<PathBuf>,
 }
 
-/// BeamNG MotionSim packet for acceleration `a` (without gravity, our frame) and rates `w`:
-/// the inverse of the default mapping (`accX = ay`, `accY = −ax`, `accZ = az`, rates as they
-/// are), up vector +z, other fields zero.
-pub fn encode_beamng(a: &Vector3<f64>, w: &Vector3<f64>) -> [u8; BEAMNG_LEN] {
-    let mut f = [0.0f32; 21];
-    f[6] = a.y as f32;
-    f[7] = -a.x as f32;
-    f[8] = a.z as f32;
-    f[11] = 1.0;
-    f[15] = w.x as f32;
-    f[16] = w.y as f32;
-    f[17] = w.z as f32;
-    let mut b = [0u8; BEAMNG_LEN];
-    b[0..4].copy_from_slice(&BEAMNG_MAGIC);
-    for (i, v) in f.iter().enumerate() {
-        b[4 + 4 * i..8 + 4 * i].copy_from_slice(&v.to_le_bytes());
-    }
-    b
-}
-
-/// Live for Speed OutSim packet at time `t` (s) with heading `heading` (rad, level road):
-/// acceleration and angular velocity rotated from our vehicle frame into LFS's car frame
-/// (X right = −y, Y forward = x, Z up) and then into its world frame.
-pub fn encode_outsim(t: f64, heading: f64, a: &Vector3<f64>, w: &Vector3<f64>) -> [u8; OUTSIM_LEN] {
-    let r = outsim_rotation(heading, 0.0, 0.0);
-    let car = |v: &Vector3<f64>| Vector3::new(-v.y, v.x, v.z);
-    let (aw, ww) = (r * car(a), r * car(w));
-    let mut b = [0u8; OUTSIM_LEN];
-    let ms = (t * 1e3).round().clamp(0.0, u32::MAX as f64) as u32;
-    b[0..4].copy_from_slice(&ms.to_le_bytes());
-    let floats = [
-        ww.x, ww.y, ww.z, heading, 0.0, 0.0, aw.x, aw.y, aw.z, 0.0, 0.0, 0.0,
-    ];
-    for (i, v) in floats.iter().enumerate() {
-        b[4 + 4 * i..8 + 4 * i].copy_from_slice(&(*v as f32).to_le_bytes());
-    }
-    b
-}
-
 /// `washout send`.
 pub fn main(args: SendArgs) -> Result<(), AppError> {
-    if !(args.rate.is_finite() && (1.0..=2000.0).contains(&args.rate)) {
-        return Err(format!("--rate {} Hz: must lie in [1, 2000] Hz", args.rate).into());
-    }
-    if let Some(d) = args.duration_s {
-        seconds_option("--duration-s", d, MAX_OPTION_S)?;
-    }
-    if args.format == SendFormat::Beamng && args.preview_s.is_some() {
-        return Err("--preview-s with --format beamng: BeamNG packets carry no time stamp to align a preview with".into());
-    }
-    if args.format != SendFormat::Wvm1 && args.input_key.is_some() {
-        return Err("--input-key: only the wvm1 format is authenticated".into());
-    }
+    check(&args)?;
     let key = args
         .input_key
         .as_deref()
@@ -141,8 +94,56 @@ pub fn main(args: SendArgs) -> Result<(), AppError> {
         },
         None => MotionSource::Scenario(args.scenario.clone()),
     };
-    let l = load(&source, None, None)?;
-    let trace = l.trace;
+    let trace = load(&source, None, None)?.trace;
+    let maker = preview_maker(&args, &trace)?;
+    let replay = Replay::new(trace, args.repeat)?;
+    let socket = UdpSocket::bind(args.bind)
+        .map_err(|e| format!("cannot bind the sending socket {}: {e}", args.bind))?;
+    let start = Instant::now();
+    tracing::info!(to = %args.to, format = ?args.format, rate_hz = args.rate, preview_s = ?args.preview_s, "sending");
+    let mut sender = Sender {
+        args: &args,
+        socket,
+        key,
+        maker,
+        pass: replay.duration() + 1.0 / args.rate,
+        heading: 0.0,
+        sent: 0,
+        previews: 0,
+    };
+    sender.play(&replay, start)?;
+    println!(
+        "sent {} packets and {} previews to {} in {:.2} s",
+        sender.sent,
+        sender.previews,
+        args.to,
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// The options' limits and combinations.
+fn check(args: &SendArgs) -> Result<(), AppError> {
+    if !(args.rate.is_finite() && (1.0..=2000.0).contains(&args.rate)) {
+        return Err(format!("--rate {} Hz: must lie in [1, 2000] Hz", args.rate).into());
+    }
+    if let Some(d) = args.duration_s {
+        seconds_option("--duration-s", d, MAX_OPTION_S)?;
+    }
+    if args.format == SendFormat::Beamng && args.preview_s.is_some() {
+        return Err("--preview-s with --format beamng: BeamNG packets carry no time stamp to align a preview with".into());
+    }
+    if args.format != SendFormat::Wvm1 && args.input_key.is_some() {
+        return Err("--input-key: only the wvm1 format is authenticated".into());
+    }
+    Ok(())
+}
+
+/// The preview of `--preview-s` (and its deliberate errors) over `trace`.
+fn preview_maker(
+    args: &SendArgs,
+    trace: &washout_scenario::VehicleTrace,
+) -> Result<Option<PreviewMaker>, AppError> {
     let mut maker = args
         .preview_s
         .map(|s| {
@@ -161,100 +162,111 @@ pub fn main(args: SendArgs) -> Result<(), AppError> {
             .transpose()
             .map_err(|e| format!("--preview-lie-surge / --preview-lie-ahead-s: {e}"))?;
     }
-    let replay = Replay::new(trace, args.repeat)?;
-    let pass = replay.duration() + 1.0 / args.rate;
-    let socket = UdpSocket::bind(args.bind)
-        .map_err(|e| format!("cannot bind the sending socket {}: {e}", args.bind))?;
-    let period = Duration::from_secs_f64(1.0 / args.rate);
-    let every = ((PREVIEW_EVERY_S * args.rate).round() as u64).max(1);
-    let start = Instant::now();
-    let (mut heading, mut sent, mut previews) = (0.0f64, 0u64, 0u32);
-    tracing::info!(to = %args.to, format = ?args.format, rate_hz = args.rate, preview_s = ?args.preview_s, "sending");
-    for k in 0u64.. {
-        let t = k as f64 / args.rate;
-        if args.duration_s.is_some_and(|d| t > d) {
-            break;
+    Ok(maker)
+}
+
+/// The sending side of `washout send`.
+struct Sender<'a> {
+    args: &'a SendArgs,
+    socket: UdpSocket,
+    key: Option<InputKey>,
+    maker: Option<PreviewMaker>,
+    /// One pass of the drive, s.
+    pass: f64,
+    /// OutSim's heading, integrated from the yaw rate, rad.
+    heading: f64,
+    sent: u64,
+    previews: u32,
+}
+
+impl Sender<'_> {
+    /// Send the drive in real time from `start`, packet `k` at `start + k / rate`.
+    fn play(&mut self, replay: &Replay, start: Instant) -> Result<(), AppError> {
+        let rate = self.args.rate;
+        let period = Duration::from_secs_f64(1.0 / rate);
+        let every = ((PREVIEW_EVERY_S * rate).round() as u64).max(1);
+        for k in 0u64.. {
+            let t = k as f64 / rate;
+            if self.args.duration_s.is_some_and(|d| t > d) {
+                break;
+            }
+            let sample = replay.at(t);
+            if sample.finished {
+                break;
+            }
+            let m = sample.motion;
+            let a = m.specific_force - Vector3::new(0.0, 0.0, G);
+            self.motion(k, t, &a, &m.angular_velocity)?;
+            if k % every == 0 {
+                self.preview(t)?;
+            }
+            let next = start + period.mul_f64((k + 1) as f64);
+            if let Some(wait) = next.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
         }
-        let sample = replay.at(t);
-        if sample.finished {
-            break;
-        }
-        let m = sample.motion;
-        let a = m.specific_force - Vector3::new(0.0, 0.0, G);
-        let w = m.angular_velocity;
-        let seq = k as u32;
-        let send = |b: &[u8]| {
-            socket
-                .send_to(b, args.to)
-                .map_err(|e| format!("cannot send to {}: {e}", args.to))
-        };
-        match args.format {
+        Ok(())
+    }
+
+    fn send(&self, b: &[u8]) -> Result<(), AppError> {
+        self.socket
+            .send_to(b, self.args.to)
+            .map(|_| ())
+            .map_err(|e| format!("cannot send to {}: {e}", self.args.to).into())
+    }
+
+    /// Packet `k` at time `t`: acceleration `a` (without gravity) and angular velocity `w`.
+    fn motion(
+        &mut self,
+        k: u64,
+        t: f64,
+        a: &Vector3<f64>,
+        w: &Vector3<f64>,
+    ) -> Result<(), AppError> {
+        match self.args.format {
             SendFormat::Wvm1 => {
                 let p = MotionPacket {
-                    seq,
+                    seq: k as u32,
                     t,
                     accel: [a.x, a.y, a.z],
                     omega: [w.x, w.y, w.z],
                 };
-                match &key {
-                    Some(k) => send(&p.encode_authenticated(k))?,
-                    None => send(&p.encode())?,
-                };
+                match &self.key {
+                    Some(key) => self.send(&p.encode_authenticated(key))?,
+                    None => self.send(&p.encode())?,
+                }
             }
-            SendFormat::Beamng => {
-                send(&encode_beamng(&a, &w))?;
-            }
+            SendFormat::Beamng => self.send(&encode_beamng(a, w))?,
             SendFormat::Outsim => {
-                send(&encode_outsim(t, heading, &a, &w))?;
-                heading = (heading + w.z / args.rate).rem_euclid(std::f64::consts::TAU);
+                self.send(&encode_outsim(t, self.heading, a, w))?;
+                self.heading =
+                    (self.heading + w.z / self.args.rate).rem_euclid(std::f64::consts::TAU);
             }
         }
-        sent += 1;
-        if let Some(mk) = maker.as_mut().filter(|_| k % every == 0) {
-            let source_t = if args.repeat { t.rem_euclid(pass) } else { t };
-            // OutSim time stamps are whole milliseconds: stamp the preview on the same clock.
-            let t0 = if args.format == SendFormat::Outsim {
-                (t * 1e3).round() * 1e-3
-            } else {
-                t
-            };
-            let frame = mk.frame(t0, source_t);
-            send(&encode_preview(previews, &frame, key.as_ref()))?;
-            previews = previews.wrapping_add(1);
-        }
-        let next = start + period.mul_f64((k + 1) as f64);
-        if let Some(wait) = next.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
-        }
+        self.sent += 1;
+        Ok(())
     }
-    println!(
-        "sent {sent} packets and {previews} previews to {} in {:.2} s",
-        args.to,
-        start.elapsed().as_secs_f64()
-    );
-    Ok(())
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::drive::formats::{decode_beamng, decode_outsim, InputFormat};
-
-    /// The encoders invert the decoders' default mappings (the decoders themselves are tested
-    /// on hand-built packets in `drive::formats`).
-    #[test]
-    fn encoders_round_trip_through_the_decoders() {
-        let a = Vector3::new(-3.0, 1.5, 0.25);
-        let w = Vector3::new(0.1, -0.05, 0.3);
-        let close = |x: [f64; 3], y: &Vector3<f64>| (0..3).all(|i| (x[i] - y[i]).abs() < 1e-5);
-        let raw = decode_beamng(&encode_beamng(&a, &w)).unwrap();
-        let (ra, rw) = InputFormat::BeamNg.default_map().apply(&raw.channels);
-        assert!(close(ra, &a) && close(rw, &w), "{ra:?} {rw:?}");
-        for heading in [0.0, 1.0, 4.0] {
-            let raw = decode_outsim(&encode_outsim(12.345, heading, &a, &w)).unwrap();
-            let (ra, rw) = InputFormat::OutSim.default_map().apply(&raw.channels);
-            assert!(close(ra, &a) && close(rw, &w), "{heading}: {ra:?} {rw:?}");
-            assert_eq!(raw.seq, Some(12345));
-        }
+    /// The preview at time `t`, when `--preview-s` is given.
+    fn preview(&mut self, t: f64) -> Result<(), AppError> {
+        let Some(mk) = self.maker.as_mut() else {
+            return Ok(());
+        };
+        let source_t = if self.args.repeat {
+            t.rem_euclid(self.pass)
+        } else {
+            t
+        };
+        // OutSim time stamps are whole milliseconds: stamp the preview on the same clock.
+        let t0 = if self.args.format == SendFormat::Outsim {
+            (t * 1e3).round() * 1e-3
+        } else {
+            t
+        };
+        let frame = mk.frame(t0, source_t);
+        let bytes = encode_preview(self.previews, &frame, self.key.as_ref());
+        self.send(&bytes)?;
+        self.previews = self.previews.wrapping_add(1);
+        Ok(())
     }
 }

@@ -12,9 +12,9 @@ use nalgebra::{Vector3, Vector6};
 use washout_cueing::BASELINE_CONFIG_TOML as DEFAULT_CONFIG_TOML;
 use washout_cueing::{build, CueInput, CueingConfig, Mode, PlatformMotion, VehicleMotion};
 use washout_kinematics::Platform;
+use washout_live::pipeline::Pipeline;
 use washout_rig::{Actuator, RigState, SimRig, SupervisorConfig};
 use washout_scenario::Scenario;
-use washout_sim::live::Pipeline;
 
 const DT: f64 = 0.01;
 

@@ -319,7 +319,7 @@ fn drive_stops_on_a_base_fault() {
 /// (counted) while the drive keeps running and washes out.
 #[test]
 fn drive_takes_live_udp_input() {
-    use washout::drive::input::MotionPacket;
+    use washout_live::formats::wvm::MotionPacket;
     let platform_file = fast_platform_file("udp");
     let port = UdpSocket::bind("127.0.0.1:0")
         .unwrap()

@@ -7,14 +7,15 @@ use std::net::{TcpStream, UdpSocket};
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
-use washout::drive::control::{Command, ControlServer};
-use washout::drive::input::{MotionPacket, UdpInput};
-use washout::drive::timing::{Histogram, Pacer};
 use washout_cueing::BASELINE_CONFIG_TOML as DEFAULT_CONFIG_TOML;
 use washout_cueing::{CueingConfig, Mode, VehicleMotion};
 use washout_kinematics::Platform;
+use washout_live::control::{Command, ControlServer};
+use washout_live::formats::wvm::MotionPacket;
+use washout_live::input::UdpInput;
+use washout_live::pipeline::Pipeline;
+use washout_live::timing::{Histogram, Pacer};
 use washout_rig::SupervisorConfig;
-use washout_sim::live::Pipeline;
 use washout_test_support::alloc::{count_allocations, CountingAlloc};
 
 #[global_allocator]
@@ -178,8 +179,8 @@ fn input_control_and_timing_do_not_allocate() {
 /// allocates nothing, also while a client streams the snapshots from its own thread.
 #[test]
 fn console_publication_does_not_allocate() {
-    use washout::drive::console::{Console, ConsoleSetup, TickView};
-    use washout::drive::DriveStats;
+    use washout_live::console::{Console, ConsoleSetup, TickView};
+    use washout_live::stats::DriveStats;
     use washout_rig::{Faults, Feedback, RigState, Setpoint, SupervisorCounters};
     let platform = Platform::default_ifv();
     let cfg = CueingConfig::from_toml_str(DEFAULT_CONFIG_TOML, "default").unwrap();

@@ -19,7 +19,7 @@ use std::process::{Command, Stdio};
 use std::thread;
 use std::time::{Duration, Instant};
 
-use washout::drive::summary::DriveSummary;
+use washout_live::summary::DriveSummary;
 
 const EXE: &str = env!("CARGO_BIN_EXE_washout");
 

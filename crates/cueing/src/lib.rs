@@ -236,7 +236,7 @@ pub trait CueingAlgorithm: Send {
     /// How much a given [`CueInput::preview`] replaces the algorithm's own (causal) prediction
     /// from the next tick on, in `[0, 1]` (clamped; NaN counts as 0): 1 (the default) takes the
     /// preview as it is, 0 ignores it, in between blends the two predictions linearly. The live
-    /// preview channel (`washout_sim::preview`) moves it gradually so that starting or dropping
+    /// preview channel (`washout_live::preview`) moves it gradually so that starting or dropping
     /// a preview causes no jump. Algorithms without a prediction ignore it.
     fn set_preview_weight(&mut self, _weight: f64) {}
 

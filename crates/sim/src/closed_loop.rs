@@ -15,10 +15,10 @@ use washout_scenario::VehicleTrace;
 use crate::metrics::{
     cross_correlation_lag, false_rotation_rate, PairStats, Summary, TickTimes, WrongDirection,
 };
-use crate::preview::{
+use crate::record::TickRecord;
+use washout_live::preview::{
     PreviewChannel, PreviewConfig, PreviewConfigError, PreviewCounters, PreviewMaker,
 };
-use crate::record::TickRecord;
 
 /// Options of an offline run.
 #[derive(Debug, Clone, Default)]

@@ -1,36 +1,31 @@
 //! Evaluation of washout algorithms, everything a library user composes without the CLI:
-//! * [`load`]: a scenario or recorded drive with its platform and controller configuration;
+//! * [`load`]: a scenario or recorded drive with its platform and controller configuration
+//!   (defined in `washout-live`, which the live loop shares, and re-exported here);
 //! * [`closed_loop`]: the offline closed loop (cueing algorithm → true inverse kinematics →
 //!   motion felt in the cab → perceived motion of vehicle and simulator) and its
 //!   [`record::TickRecord`] time series;
 //! * [`metrics`]: the figures of merit of a run ([`metrics::Summary`]);
 //! * [`compare`]: cueing modes over a scenario library, on a few threads ([`parallel`]);
 //! * [`bound`]: the clairvoyant lower bound of a vehicle motion prepared for
-//!   [`washout_cueing::bound`];
-//! * [`preview`]: the preview channel (the host's prediction of the vehicle's motion, its
-//!   staleness, time alignment, consistency check and blending);
-//! * [`live`]: one tick of the live loop (cueing → pose guard → inverse kinematics →
-//!   supervisor → feed-forward), independent of timing and I/O, with the controlled stop
-//!   ([`stop`]) and the pose guard ([`guard`]).
+//!   [`washout_cueing::bound`].
+//!
+//! The offline closed loop replays a host's preview through the live loop's preview channel
+//! ([`washout_live::preview`]).
 #![deny(missing_docs)]
 
 pub mod bound;
 pub mod closed_loop;
 pub mod compare;
-pub mod guard;
-pub mod live;
-pub mod load;
 pub mod metrics;
 pub mod parallel;
 pub mod predictor;
-pub mod preview;
 pub mod record;
-pub mod stop;
 
 pub use closed_loop::{simulate, SimError, SimOptions, SimResult};
-pub use load::{load, LoadError, Loaded, MotionSource};
 pub use metrics::Summary;
 pub use record::TickRecord;
+pub use washout_live::load;
+pub use washout_live::load::{LoadError, Loaded, MotionSource};
 
 /// `error` prefixed with the file it concerns, unless its message already starts with it.
 pub fn in_file(file: &std::path::Path, error: &dyn std::fmt::Display) -> String {

@@ -15,10 +15,10 @@
 //! tokens of the formats inserted, truncation. A panic is caught, counted and reported with the
 //! input that caused it; the tests assert there is none.
 //!
-//! Short run (part of `cargo test`): `fuzz::tests::short_fuzz_run_finds_no_panic`. Full run
-//! (10^5 files and 10^6 datagrams, a few minutes in release):
+//! Short run (part of `cargo test`): `short_fuzz_run_finds_no_panic`. Full run (10^5 files and
+//! 10^6 datagrams, a few minutes in release):
 //! ```sh
-//! cargo test --release -p washout --lib fuzz::tests::full -- --ignored --nocapture
+//! cargo test --release -p washout-live --test fuzz full -- --ignored --nocapture
 //! WASHOUT_FUZZ_FILES=1000000 WASHOUT_FUZZ_DATAGRAMS=10000000 WASHOUT_FUZZ_SEED=7 cargo test ...
 //! ```
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -35,8 +35,9 @@ use washout_rig::protocol::{
 use washout_rig::{Actuator, Faults, HydraulicParams, SimRig};
 use washout_scenario::{parse_csv, Scenario};
 
-use crate::drive::control;
-use crate::drive::input::{InputKey, MotionPacket};
+use washout_live::control;
+use washout_live::formats::key::InputKey;
+use washout_live::formats::wvm::MotionPacket;
 
 /// Longest motion sampled per fuzzed scenario, ticks (longer ones are checked, not sampled).
 const SAMPLE_TICKS_MAX: f64 = 2e5;
@@ -61,19 +62,19 @@ impl Rng {
 
 /// What a fuzz run did.
 #[derive(Debug, Default)]
-pub struct FuzzReport {
+struct FuzzReport {
     /// Files tried.
-    pub files: u64,
+    files: u64,
     /// Files accepted by their parser (then exercised further).
-    pub files_accepted: u64,
+    files_accepted: u64,
     /// Datagrams and lines tried.
-    pub datagrams: u64,
+    datagrams: u64,
     /// Datagrams and lines accepted by their decoder.
-    pub datagrams_accepted: u64,
+    datagrams_accepted: u64,
     /// Panics caught.
-    pub panics: u64,
+    panics: u64,
     /// The first few panicking inputs (kind and text or bytes).
-    pub examples: Vec<String>,
+    examples: Vec<String>,
 }
 
 const TEXT_TOKENS: [&str; 30] = [
@@ -260,7 +261,7 @@ fn caught(report: &mut FuzzReport, kind: &str, input: impl FnOnce() -> String, o
 }
 
 /// Fuzz `files` text files and `datagrams` datagrams/lines from `seed`.
-pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
+fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
     let mut rng = Rng(seed | 1);
     let mut report = FuzzReport::default();
     let platform = Platform::default_ifv();
@@ -271,18 +272,18 @@ pub fn run(files: u64, datagrams: u64, seed: u64) -> FuzzReport {
 
 /// The file part of [`run`]: mutated platform, config, scenario and CSV texts.
 fn fuzz_files(files: u64, rng: &mut Rng, platform: &Platform, report: &mut FuzzReport) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let configs = [
         washout_cueing::BASELINE_CONFIG_TOML,
-        include_str!("../problems/configs/mpc-predict.toml"),
+        include_str!("../../../problems/configs/mpc-predict.toml"),
     ];
     let scenarios = [
-        include_str!("../problems/scenarios/double-lane-change-80.toml"),
-        include_str!("../problems/scenarios/accel-step.toml"),
-        include_str!("../problems/scenarios/slalom.toml"),
-        include_str!("../problems/scenarios/offroad-heave.toml"),
+        include_str!("../../../problems/scenarios/double-lane-change-80.toml"),
+        include_str!("../../../problems/scenarios/accel-step.toml"),
+        include_str!("../../../problems/scenarios/slalom.toml"),
+        include_str!("../../../problems/scenarios/offroad-heave.toml"),
     ];
-    let csv: String = include_str!("../problems/drives/mixed-drive.csv")
+    let csv: String = include_str!("../../../problems/drives/mixed-drive.csv")
         .lines()
         .take(120)
         .flat_map(|l| [l, "\n"])
@@ -413,44 +414,39 @@ fn fuzz_datagrams(datagrams: u64, rng: &mut Rng, platform: &Platform, report: &m
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+fn check(report: &FuzzReport) {
+    println!("{report:?}");
+    assert_eq!(report.panics, 0, "panics: {:#?}", report.examples);
+    // The mutations are mild enough that parsers accept a share (the deeper code runs)
+    // and strong enough that they reject a share (the checks run).
+    assert!(report.files_accepted > report.files / 50, "{report:?}");
+    assert!(report.files_accepted < report.files, "{report:?}");
+    assert!(
+        report.datagrams_accepted > report.datagrams / 50,
+        "{report:?}"
+    );
+    assert!(report.datagrams_accepted < report.datagrams, "{report:?}");
+}
 
-    fn check(report: &FuzzReport) {
-        println!("{report:?}");
-        assert_eq!(report.panics, 0, "panics: {:#?}", report.examples);
-        // The mutations are mild enough that parsers accept a share (the deeper code runs)
-        // and strong enough that they reject a share (the checks run).
-        assert!(report.files_accepted > report.files / 50, "{report:?}");
-        assert!(report.files_accepted < report.files, "{report:?}");
-        assert!(
-            report.datagrams_accepted > report.datagrams / 50,
-            "{report:?}"
-        );
-        assert!(report.datagrams_accepted < report.datagrams, "{report:?}");
-    }
+#[test]
+fn short_fuzz_run_finds_no_panic() {
+    check(&run(800, 40_000, 0x5eed));
+}
 
-    #[test]
-    fn short_fuzz_run_finds_no_panic() {
-        check(&run(800, 40_000, 0x5eed));
-    }
-
-    /// The full run of the acceptance figures; see the module documentation.
-    #[test]
-    #[ignore = "minutes: run with --ignored (release)"]
-    fn full() {
-        let env = |k: &str, d: u64| {
-            std::env::var(k)
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(d)
-        };
-        let report = run(
-            env("WASHOUT_FUZZ_FILES", 100_000),
-            env("WASHOUT_FUZZ_DATAGRAMS", 1_000_000),
-            env("WASHOUT_FUZZ_SEED", 1),
-        );
-        check(&report);
-    }
+/// The full run of the acceptance figures; see the module documentation.
+#[test]
+#[ignore = "minutes: run with --ignored (release)"]
+fn full() {
+    let env = |k: &str, d: u64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let report = run(
+        env("WASHOUT_FUZZ_FILES", 100_000),
+        env("WASHOUT_FUZZ_DATAGRAMS", 1_000_000),
+        env("WASHOUT_FUZZ_SEED", 1),
+    );
+    check(&report);
 }

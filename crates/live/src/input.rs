@@ -1,61 +1,15 @@
-//! Vehicle-motion input of `washout drive`: a scenario replayed in real time, or a live UDP
-//! stream from a vehicle simulator.
+//! Vehicle-motion input of `washout drive`: a scenario replayed in real time ([`Replay`]), or a
+//! live UDP stream from a vehicle simulator ([`UdpInput`]) in one of the [`crate::formats`],
+//! with the host's preview beside it.
 //!
-//! # UDP packet (64 bytes, little-endian)
-//!
-//! | offset | type | field | unit / meaning |
-//! |---|---|---|---|
-//! | 0 | u32 | magic | [`MAGIC`]: the ASCII bytes `W V M 1` (0x57 0x56 0x4D 0x31) |
-//! | 4 | u32 | seq | sequence number, +1 per packet (wraps at 2³²) |
-//! | 8 | f64 | t | sender's simulation time, s (informational, must be finite) |
-//! | 16 | f64 | ax | vehicle acceleration WITHOUT gravity, forward, m/s² |
-//! | 24 | f64 | ay | … left, m/s² |
-//! | 32 | f64 | az | … up, m/s² (0 at rest) |
-//! | 40 | f64 | wx | angular velocity, roll rate about x (forward), rad/s |
-//! | 48 | f64 | wy | pitch rate about y (left), rad/s |
-//! | 56 | f64 | wz | yaw rate about z (up), rad/s |
-//!
-//! Vehicle frame x forward, y left, z up (as in the scenario CSV); the drive forms the specific
-//! force `f = a + (0, 0, G)`.
-//!
-//! # Authenticated packet `WVM2` (80 bytes, with `--input-key FILE`)
-//!
-//! The 64 bytes above with the magic [`MAGIC_AUTH`] (`W V M 2`) instead of `WVM1`, followed by a
-//! 16-byte tag: the first 16 bytes of HMAC-SHA-256 (RFC 2104, FIPS 180-4) keyed with the
-//! contents of the key file, over bytes 0..64. With a key configured only `WVM2` packets with
-//! a valid tag are accepted (a `WVM1` packet is rejected as unauthenticated); without a key
-//! only `WVM1` is accepted (a `WVM2` packet is rejected, there is nothing to check it with).
-//! A sender that does not authenticate keeps sending `WVM1` unchanged.
-//!
-//! # Acceptance
-//!
-//! Rejected and counted ([`InputCounters`]): a datagram of any other size, a wrong magic, a
-//! missing or wrong tag, a NaN/infinite field, `|a_i| > MAX_ACCEL` (50 m/s²) or
-//! `|w_i| > MAX_OMEGA` (10 rad/s), a packet from a source other than the bound sender
-//! (below), a sequence number not newer than the last accepted one
-//! (`(seq − last) as i32 <= 0`: duplicates and reordered packets), and a sequence number more
-//! than [`MAX_SEQ_JUMP`] ahead of the last accepted one (a far-ahead packet cannot lock the
-//! real sender out). Of several valid packets arriving within one tick the newest is used.
-//! Sequence numbers skipped between accepted packets are counted as `seq_gaps` (packets lost
-//! on the way or dropped by the kernel's full socket buffer: the portable substitute for
-//! Linux's `SO_RXQ_OVFL`).
-//!
-//! # One sender
-//!
-//! The input is bound to one sender (IP address and UDP port). With `--input-peer ADDR` it is
-//! that address, for the whole drive. Otherwise the first sender whose packet is valid is bound
-//! until its stream goes stale (below); then the binding is released and the next valid packet,
-//! from any sender and with any sequence number, binds again (a restarted sender resynchronises;
-//! logged at warn with the new address). Packets from any other source while bound are
-//! rejected as `foreign`.
-//!
-//! # Staleness
-//!
-//! No accepted packet for longer than the input timeout (default 100 ms, also before the first
-//! packet): the input is stale and the drive feeds the cueing algorithm the vehicle at rest
-//! ([`VehicleMotion::at_rest`]), so the algorithm's own washout brings the platform smoothly back
-//! to neutral and its internal state stays consistent with the platform (no jump when the
-//! stream resumes). Stale ticks are counted.
+//! The rules a UDP stream is held to are specified in docs/protocols.md ("UDP vehicle input",
+//! "Simulator inputs"): every datagram of another size, magic or key, with a non-finite or
+//! implausible value, from a source other than the bound sender, out of order or too far ahead
+//! is rejected and counted ([`InputCounters`]); the newest valid packet of a tick is used; the
+//! input is bound to one sender until its stream goes stale; and a stale input (nothing
+//! accepted for the timeout, also before the first packet) gives the vehicle at rest
+//! ([`VehicleMotion::at_rest`]), so the algorithm's own washout brings the platform smoothly
+//! back to neutral.
 use std::io::ErrorKind;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
@@ -64,238 +18,17 @@ use nalgebra::Vector3;
 use washout_cueing::VehicleMotion;
 use washout_scenario::{VehicleTrace, MAX_ACCEL, MAX_OMEGA};
 
-use hmac::{Hmac, Mac};
-use sha2::Sha256;
-
-use super::formats::{decode_beamng, decode_outsim, AxisMap, InputFormat, RawMotion};
-use super::preview_wire::{decode_preview, is_preview, MAX_PREVIEW_LEN};
-use crate::run::AppError;
-use washout_sim::preview::{
+use crate::error::LiveError;
+use crate::formats::beamng::decode_beamng;
+use crate::formats::key::InputKey;
+use crate::formats::outsim::decode_outsim;
+use crate::formats::packet::{AxisMap, PacketError, RawMotion};
+use crate::formats::preview_wire::{decode_preview, is_preview, MAX_PREVIEW_LEN};
+use crate::formats::url::InputFormat;
+use crate::formats::wvm::{MotionPacket, MAX_SEQ_JUMP};
+use crate::preview::{
     PreviewChannel, PreviewCounters, PreviewFrame, PreviewState, PreviewTick, MAX_SAMPLES,
 };
-
-/// Packet magic: the bytes `W V M 1` read as a little-endian u32.
-pub const MAGIC: u32 = u32::from_le_bytes(*b"WVM1");
-/// Magic of the authenticated packet: the bytes `W V M 2`.
-pub const MAGIC_AUTH: u32 = u32::from_le_bytes(*b"WVM2");
-/// Packet size, bytes.
-pub const PACKET_LEN: usize = 64;
-/// Length of the authentication tag of a `WVM2` packet, bytes.
-pub const TAG_LEN: usize = 16;
-/// Size of an authenticated (`WVM2`) packet, bytes.
-pub const AUTH_PACKET_LEN: usize = PACKET_LEN + TAG_LEN;
-/// Largest accepted step of the sequence number from one accepted packet to the next while
-/// the stream is live (10 s of a 100 Hz stream lost in between).
-pub const MAX_SEQ_JUMP: u32 = 1000;
-/// Shortest key accepted from a key file, bytes.
-pub const KEY_MIN: usize = 16;
-/// Longest key file read, bytes.
-pub const KEY_MAX: usize = 4096;
-
-/// A shared key for `WVM2` packets (HMAC-SHA-256), read from a file.
-#[derive(Clone)]
-pub struct InputKey {
-    mac: Hmac<Sha256>,
-}
-
-impl std::fmt::Debug for InputKey {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("InputKey(..)")
-    }
-}
-
-impl InputKey {
-    /// A key from its bytes (at least [`KEY_MIN`]).
-    pub fn new(key: &[u8]) -> Result<InputKey, String> {
-        if key.len() < KEY_MIN {
-            return Err(format!(
-                "the key is {} bytes long: at least {KEY_MIN} are needed",
-                key.len()
-            ));
-        }
-        let mac = Hmac::<Sha256>::new_from_slice(key).map_err(|e| e.to_string())?;
-        Ok(InputKey { mac })
-    }
-
-    /// Read a key file: its contents without trailing white space (so `openssl rand -hex 32 >
-    /// FILE` works), between [`KEY_MIN`] and [`KEY_MAX`] bytes. On Unix a file readable by group
-    /// or others is refused (anyone who can read it can forge packets).
-    pub fn from_file(path: &std::path::Path) -> Result<InputKey, String> {
-        let shown = path.display();
-        let meta = std::fs::metadata(path).map_err(|e| format!("--input-key {shown}: {e}"))?;
-        if meta.len() > KEY_MAX as u64 {
-            return Err(format!(
-                "--input-key {shown}: {} bytes, longer than the {KEY_MAX} bytes accepted",
-                meta.len()
-            ));
-        }
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let mode = meta.permissions().mode();
-            if mode & 0o077 != 0 {
-                return Err(format!(
-                    "--input-key {shown}: readable by group or others (mode {:o}); `chmod 600` it",
-                    mode & 0o777
-                ));
-            }
-        }
-        let bytes = std::fs::read(path).map_err(|e| format!("--input-key {shown}: {e}"))?;
-        let end = bytes
-            .iter()
-            .rposition(|b| !b.is_ascii_whitespace())
-            .map_or(0, |i| i + 1);
-        InputKey::new(&bytes[..end]).map_err(|e| format!("--input-key {shown}: {e}"))
-    }
-
-    pub(crate) fn tag(&self, body: &[u8]) -> [u8; TAG_LEN] {
-        let mut mac = self.mac.clone();
-        mac.update(body);
-        let full = mac.finalize().into_bytes();
-        let mut tag = [0u8; TAG_LEN];
-        tag.copy_from_slice(&full[..TAG_LEN]);
-        tag
-    }
-
-    pub(crate) fn verify(&self, body: &[u8], tag: &[u8]) -> bool {
-        let mut mac = self.mac.clone();
-        mac.update(body);
-        mac.verify_truncated_left(tag).is_ok()
-    }
-}
-
-/// One decoded vehicle-motion packet.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MotionPacket {
-    /// Sequence number.
-    pub seq: u32,
-    /// Sender time, s.
-    pub t: f64,
-    /// Acceleration without gravity (x forward, y left, z up), m/s².
-    pub accel: [f64; 3],
-    /// Angular velocity, rad/s.
-    pub omega: [f64; 3],
-}
-
-/// Why a packet was rejected.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PacketError {
-    /// Not exactly [`PACKET_LEN`] bytes.
-    WrongSize,
-    /// The magic is not [`MAGIC`].
-    BadMagic,
-    /// A NaN or infinite field.
-    NonFinite,
-    /// A component beyond [`MAX_ACCEL`] or [`MAX_OMEGA`].
-    OutOfRange,
-    /// A `WVM1` packet while a key is configured, or a `WVM2` packet without one.
-    Unauthenticated,
-    /// A `WVM2` packet whose tag does not match.
-    BadTag,
-}
-
-impl MotionPacket {
-    /// Encode into the 64-byte wire format.
-    pub fn encode(&self) -> [u8; PACKET_LEN] {
-        let mut b = [0u8; PACKET_LEN];
-        b[0..4].copy_from_slice(&MAGIC.to_le_bytes());
-        b[4..8].copy_from_slice(&self.seq.to_le_bytes());
-        let vals = [
-            self.t,
-            self.accel[0],
-            self.accel[1],
-            self.accel[2],
-            self.omega[0],
-            self.omega[1],
-            self.omega[2],
-        ];
-        for (i, v) in vals.iter().enumerate() {
-            b[8 + 8 * i..16 + 8 * i].copy_from_slice(&v.to_le_bytes());
-        }
-        b
-    }
-
-    /// Encode into the 80-byte authenticated `WVM2` format.
-    pub fn encode_authenticated(&self, key: &InputKey) -> [u8; AUTH_PACKET_LEN] {
-        let mut b = [0u8; AUTH_PACKET_LEN];
-        b[..PACKET_LEN].copy_from_slice(&self.encode());
-        b[0..4].copy_from_slice(&MAGIC_AUTH.to_le_bytes());
-        let tag = key.tag(&b[..PACKET_LEN]);
-        b[PACKET_LEN..].copy_from_slice(&tag);
-        b
-    }
-
-    /// Decode and validate a `WVM1` packet (size, magic, finite values, plausibility ranges).
-    pub fn decode(bytes: &[u8]) -> Result<MotionPacket, PacketError> {
-        MotionPacket::decode_with(bytes, None)
-    }
-
-    /// Decode and validate under the key policy of the module documentation: with `key` only a
-    /// `WVM2` packet with a valid tag, without one only `WVM1`.
-    pub fn decode_with(bytes: &[u8], key: Option<&InputKey>) -> Result<MotionPacket, PacketError> {
-        let magic = |b: &[u8]| {
-            b.get(0..4)
-                .map(|m| u32::from_le_bytes([m[0], m[1], m[2], m[3]]))
-        };
-        let body = match (key, bytes.len()) {
-            (None, PACKET_LEN) => match magic(bytes) {
-                Some(MAGIC) => bytes,
-                Some(MAGIC_AUTH) => return Err(PacketError::Unauthenticated),
-                _ => return Err(PacketError::BadMagic),
-            },
-            (None, AUTH_PACKET_LEN) if magic(bytes) == Some(MAGIC_AUTH) => {
-                return Err(PacketError::Unauthenticated)
-            }
-            (Some(_), PACKET_LEN) if magic(bytes) == Some(MAGIC) => {
-                return Err(PacketError::Unauthenticated)
-            }
-            (Some(k), AUTH_PACKET_LEN) => {
-                if magic(bytes) != Some(MAGIC_AUTH) {
-                    return Err(PacketError::BadMagic);
-                }
-                let (body, tag) = bytes.split_at(PACKET_LEN);
-                if !k.verify(body, tag) {
-                    return Err(PacketError::BadTag);
-                }
-                body
-            }
-            _ => return Err(PacketError::WrongSize),
-        };
-        MotionPacket::decode_body(body)
-    }
-
-    /// The fields of a 64-byte body whose magic has been checked.
-    fn decode_body(bytes: &[u8]) -> Result<MotionPacket, PacketError> {
-        let u32_at =
-            |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
-        let mut v = [0.0f64; 7];
-        for (i, x) in v.iter_mut().enumerate() {
-            let o = 8 + 8 * i;
-            let mut w = [0u8; 8];
-            w.copy_from_slice(&bytes[o..o + 8]);
-            *x = f64::from_le_bytes(w);
-        }
-        if v.iter().any(|x| !x.is_finite()) {
-            return Err(PacketError::NonFinite);
-        }
-        if v[1..4].iter().any(|a| a.abs() > MAX_ACCEL)
-            || v[4..7].iter().any(|w| w.abs() > MAX_OMEGA)
-        {
-            return Err(PacketError::OutOfRange);
-        }
-        Ok(MotionPacket {
-            seq: u32_at(4),
-            t: v[0],
-            accel: [v[1], v[2], v[3]],
-            omega: [v[4], v[5], v[6]],
-        })
-    }
-
-    /// The vehicle motion it carries.
-    pub fn motion(&self) -> VehicleMotion {
-        VehicleMotion::from_acceleration(Vector3::from(self.accel), Vector3::from(self.omega))
-    }
-}
 
 /// Counters of the vehicle input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -331,9 +64,10 @@ pub struct InputCounters {
     /// Preview datagrams refused: malformed, unauthenticated, not newer than the last, while
     /// no motion stream is bound, from a format without time stamps, or refused by the channel.
     pub preview_rejected: u64,
-    /// The preview channel's ticks with the preview inconsistent with the measured motion, and
-    /// its broken promises (see `washout_sim::preview::PreviewCounters`).
+    /// The preview channel's ticks with the preview inconsistent with the measured motion
+    /// ([`PreviewCounters::inconsistent_ticks`]).
     pub preview_inconsistent_ticks: u64,
+    /// The preview channel's broken promises ([`PreviewCounters::broken_promises`]).
     pub preview_broken_promises: u64,
 }
 
@@ -372,9 +106,9 @@ pub struct Replay {
 
 impl Replay {
     /// Replay `trace`; `looped` repeats it from the start after its end.
-    pub fn new(trace: VehicleTrace, looped: bool) -> Result<Replay, AppError> {
+    pub fn new(trace: VehicleTrace, looped: bool) -> Result<Replay, LiveError> {
         if trace.is_empty() || !(trace.dt.is_finite() && trace.dt > 0.0) {
-            return Err("the scenario has no samples".into());
+            return Err(LiveError::EmptyScenario);
         }
         Ok(Replay { trace, looped })
     }
@@ -430,7 +164,7 @@ pub struct InputConfig {
     pub peer: Option<SocketAddr>,
     /// Require authenticated `WVM2` packets with this key (`--input-key`).
     pub key: Option<InputKey>,
-    /// The telemetry format decoded ([`super::formats`]).
+    /// The telemetry format decoded ([`crate::formats`]).
     pub format: InputFormat,
     /// Its channels → our vehicle frame.
     pub map: AxisMap,
@@ -481,17 +215,18 @@ pub struct UdpInput {
 
 impl UdpInput {
     /// Bind `addr` (non-blocking), any sender, no key.
-    pub fn bind(addr: SocketAddr, timeout: Duration) -> Result<UdpInput, AppError> {
+    pub fn bind(addr: SocketAddr, timeout: Duration) -> Result<UdpInput, LiveError> {
         UdpInput::bind_with(addr, InputConfig::open(timeout))
     }
 
     /// Bind `addr` (non-blocking) with `config`.
-    pub fn bind_with(addr: SocketAddr, config: InputConfig) -> Result<UdpInput, AppError> {
-        let socket = UdpSocket::bind(addr)
-            .map_err(|e| format!("cannot bind the vehicle input socket {addr}: {e}"))?;
+    pub fn bind_with(addr: SocketAddr, config: InputConfig) -> Result<UdpInput, LiveError> {
+        let socket = UdpSocket::bind(addr).map_err(|e| {
+            LiveError::io(format!("cannot bind the vehicle input socket {addr}"), e)
+        })?;
         socket
             .set_nonblocking(true)
-            .map_err(|e| format!("vehicle input socket: {e}"))?;
+            .map_err(|e| LiveError::io("vehicle input socket", e))?;
         Ok(UdpInput {
             socket,
             timeout: config.timeout,
@@ -763,52 +498,7 @@ impl Input {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn packet(seq: u32) -> MotionPacket {
-        MotionPacket {
-            seq,
-            t: 1.5,
-            accel: [1.0, -2.0, 0.25],
-            omega: [0.1, -0.2, 0.3],
-        }
-    }
-
-    #[test]
-    fn packet_layout_is_little_endian_at_the_documented_offsets() {
-        let b = packet(7).encode();
-        assert_eq!(&b[0..4], b"WVM1");
-        assert_eq!(&b[4..8], &[7, 0, 0, 0]);
-        assert_eq!(&b[8..16], &1.5f64.to_le_bytes());
-        assert_eq!(&b[24..32], &(-2.0f64).to_le_bytes());
-        assert_eq!(&b[56..64], &0.3f64.to_le_bytes());
-        assert_eq!(MotionPacket::decode(&b), Ok(packet(7)));
-        let m = packet(7).motion();
-        assert_eq!(m.specific_force.z, 0.25 + washout_kinematics::G);
-    }
-
-    #[test]
-    fn bad_packets_are_rejected() {
-        let good = packet(1).encode();
-        assert_eq!(
-            MotionPacket::decode(&good[..63]),
-            Err(PacketError::WrongSize)
-        );
-        let mut long = [0u8; 65];
-        long[..64].copy_from_slice(&good);
-        assert_eq!(MotionPacket::decode(&long), Err(PacketError::WrongSize));
-        let mut b = good;
-        b[0] = b'X';
-        assert_eq!(MotionPacket::decode(&b), Err(PacketError::BadMagic));
-        let mut b = good;
-        b[16..24].copy_from_slice(&f64::NAN.to_le_bytes());
-        assert_eq!(MotionPacket::decode(&b), Err(PacketError::NonFinite));
-        let mut b = good;
-        b[48..56].copy_from_slice(&10.5f64.to_le_bytes());
-        assert_eq!(MotionPacket::decode(&b), Err(PacketError::OutOfRange));
-        let mut b = good;
-        b[32..40].copy_from_slice(&(-50.5f64).to_le_bytes());
-        assert_eq!(MotionPacket::decode(&b), Err(PacketError::OutOfRange));
-    }
+    use crate::formats::wvm::tests::{key, packet};
 
     #[test]
     fn udp_input_orders_counts_and_goes_stale() {
@@ -848,97 +538,6 @@ mod tests {
         input.accept(&packet(3).encode(), tx.local_addr().unwrap(), later);
         assert_eq!(input.counters().accepted, 4);
         assert!(!input.poll(later).stale);
-    }
-
-    fn key() -> InputKey {
-        InputKey::new(b"0123456789abcdef0123456789abcdef").unwrap()
-    }
-
-    #[test]
-    fn authenticated_packet_tag_matches_an_independent_hmac() {
-        // Tag computed with Python's hmac/hashlib (HMAC-SHA-256, first 16 bytes) over the
-        // packet(7) body with the magic WVM2.
-        let b = packet(7).encode_authenticated(&key());
-        assert_eq!(&b[0..4], b"WVM2");
-        assert_eq!(&b[4..64], &packet(7).encode()[4..64]);
-        let hex: String = b[64..].iter().map(|x| format!("{x:02x}")).collect();
-        assert_eq!(hex, "3d8e66bfbec1c7d6bf3ef8bc1a0bb5ec");
-        assert_eq!(MotionPacket::decode_with(&b, Some(&key())), Ok(packet(7)));
-        // Every single-bit flip anywhere is refused.
-        for i in 0..AUTH_PACKET_LEN {
-            let mut t = b;
-            t[i] ^= 0x10;
-            assert!(
-                MotionPacket::decode_with(&t, Some(&key())).is_err(),
-                "byte {i}"
-            );
-        }
-        // The policy: no WVM1 with a key, no WVM2 without.
-        let plain = packet(7).encode();
-        assert_eq!(
-            MotionPacket::decode_with(&plain, Some(&key())),
-            Err(PacketError::Unauthenticated)
-        );
-        assert_eq!(MotionPacket::decode(&b), Err(PacketError::Unauthenticated));
-        let other = InputKey::new(b"another key of 16+ bytes").unwrap();
-        assert_eq!(
-            MotionPacket::decode_with(&b, Some(&other)),
-            Err(PacketError::BadTag)
-        );
-        assert!(InputKey::new(b"short").is_err());
-    }
-
-    #[cfg(unix)]
-    #[test]
-    fn key_files_must_be_private_and_long_enough() {
-        use std::os::unix::fs::PermissionsExt;
-        let dir = std::env::temp_dir().join(format!("washout-key-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("input.key");
-        std::fs::write(&path, "0123456789abcdef0123456789abcdef\n").unwrap();
-        let mode =
-            |m: u32| std::fs::set_permissions(&path, std::fs::Permissions::from_mode(m)).unwrap();
-        mode(0o644);
-        let e = InputKey::from_file(&path).unwrap_err();
-        assert!(e.contains("readable by group or others (mode 644)"), "{e}");
-        mode(0o600);
-        // The trailing newline is not part of the key: tags match the in-memory key.
-        let k = InputKey::from_file(&path).unwrap();
-        assert_eq!(
-            packet(1).encode_authenticated(&k),
-            packet(1).encode_authenticated(&key())
-        );
-        std::fs::write(&path, "short\n").unwrap();
-        let e = InputKey::from_file(&path).unwrap_err();
-        assert!(e.contains("5 bytes long: at least 16"), "{e}");
-        let e = InputKey::from_file(&dir.join("missing.key")).unwrap_err();
-        assert!(e.contains("missing.key"), "{e}");
-        let _ = std::fs::remove_dir_all(&dir);
-    }
-
-    #[test]
-    fn random_payloads_with_the_right_magic_do_not_pass_the_key() {
-        // The defect: 60 random bytes behind the magic were taken as motion.
-        let mut x = 0x9e37_79b9_7f4a_7c15u64;
-        let mut accepted_plain = 0;
-        for _ in 0..2000 {
-            let mut b = [0u8; AUTH_PACKET_LEN];
-            b[0..4].copy_from_slice(b"WVM2");
-            for byte in b[4..].iter_mut() {
-                x ^= x << 13;
-                x ^= x >> 7;
-                x ^= x << 17;
-                *byte = x as u8;
-            }
-            assert!(MotionPacket::decode_with(&b, Some(&key())).is_err());
-            let mut p = [0u8; PACKET_LEN];
-            p.copy_from_slice(&b[..PACKET_LEN]);
-            p[0..4].copy_from_slice(b"WVM1");
-            accepted_plain += MotionPacket::decode(&p).is_ok() as u32;
-        }
-        // Without a key some such payloads decode (small floats are plausible): that is why
-        // the key exists. The count shows the test exercises the case.
-        assert!(accepted_plain > 0);
     }
 
     /// Poll until `n` datagrams have been counted (accepted or rejected).
@@ -1036,7 +635,6 @@ mod tests {
 
     #[test]
     fn beamng_stream_is_validated_and_counted_as_wvm1() {
-        use super::super::formats::InputFormat;
         let fmt = InputFormat::BeamNg;
         let config = InputConfig {
             format: fmt,

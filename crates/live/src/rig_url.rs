@@ -1,4 +1,4 @@
-//! The `--rig URL` of `washout drive`.
+//! The `--rig URL` of `washout drive`: which motion base the drive commands.
 //!
 //! | URL | backend |
 //! |---|---|
@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use washout_kinematics::Platform;
 use washout_rig::{Actuator, LinkConfig, MoogLink, Recorder, SimRig};
 
-use crate::run::AppError;
+use crate::error::LiveError;
 
 /// A parsed `--rig` URL.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -31,68 +31,123 @@ pub enum RigUrl {
     Record(PathBuf, Option<Box<RigUrl>>),
 }
 
-const EXPECTED: &str = "expected `sim`, `moog://HOST:PORT[?local=ADDR:PORT]`, `record:FILE` or \
-     `record:FILE,<sim|moog://HOST:PORT[?local=ADDR:PORT]>`";
+/// Why a `--rig` URL was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RigUrlError {
+    /// Not one of the forms.
+    #[error(
+        "unknown rig URL `{0}`: expected `sim`, `moog://HOST:PORT[?local=ADDR:PORT]`, `record:FILE` or `record:FILE,<sim|moog://HOST:PORT[?local=ADDR:PORT]>`"
+    )]
+    Unknown(String),
+    /// A `moog://` query other than `local=`.
+    #[error("rig URL `{url}`: unknown option `{option}` (only `local=ADDR:PORT`)")]
+    Option {
+        /// The URL.
+        url: String,
+        /// The query given.
+        option: String,
+    },
+    /// `local=` not an address and port.
+    #[error("rig URL `{url}`: `local={local}` is not an IP address and port")]
+    Local {
+        /// The URL.
+        url: String,
+        /// The value given.
+        local: String,
+    },
+    /// `local=` with port 0.
+    #[error("rig URL `{0}`: `local=` needs a fixed port (not 0) for the base to pin")]
+    LocalPort(String),
+    /// No `:PORT`.
+    #[error("rig URL `{0}`: missing `:PORT` after the host")]
+    MissingPort(String),
+    /// No host.
+    #[error("rig URL `{0}`: missing host")]
+    MissingHost(String),
+    /// A port outside 1..=65535.
+    #[error("rig URL `{url}`: port `{port}` is not in 1..=65535")]
+    Port {
+        /// The URL.
+        url: String,
+        /// The port given.
+        port: String,
+    },
+    /// `record:` without a file.
+    #[error("rig URL `{0}`: `record:` needs a file name")]
+    NoFile(String),
+    /// `record:FILE,record:...`.
+    #[error("rig URL `{0}`: a recorder cannot wrap a recorder")]
+    Nested(String),
+}
 
 impl std::str::FromStr for RigUrl {
-    type Err = String;
-    fn from_str(s: &str) -> Result<RigUrl, String> {
+    type Err = RigUrlError;
+    fn from_str(s: &str) -> Result<RigUrl, RigUrlError> {
         let s = s.trim();
         if s == "sim" {
             return Ok(RigUrl::Sim);
         }
         if let Some(rest) = s.strip_prefix("moog://") {
-            let (addr, local) = match rest.split_once('?') {
-                None => (rest, None),
-                Some((a, q)) => {
-                    let l = q.strip_prefix("local=").ok_or_else(|| {
-                        format!("rig URL `{s}`: unknown option `{q}` (only `local=ADDR:PORT`)")
-                    })?;
-                    let l: SocketAddr = l.parse().map_err(|_| {
-                        format!("rig URL `{s}`: `local={l}` is not an IP address and port")
-                    })?;
-                    if l.port() == 0 {
-                        return Err(format!(
-                            "rig URL `{s}`: `local=` needs a fixed port (not 0) for the base to pin"
-                        ));
-                    }
-                    (a, Some(l))
-                }
-            };
-            let (host, port) = addr
-                .rsplit_once(':')
-                .ok_or_else(|| format!("rig URL `{s}`: missing `:PORT` after the host"))?;
-            if host.is_empty() {
-                return Err(format!("rig URL `{s}`: missing host"));
-            }
-            match port.parse::<u16>() {
-                Ok(p) if p > 0 => Ok(RigUrl::Moog {
-                    addr: addr.to_string(),
-                    local,
-                }),
-                _ => Err(format!("rig URL `{s}`: port `{port}` is not in 1..=65535")),
-            }
+            parse_moog(s, rest)
         } else if let Some(rest) = s.strip_prefix("record:") {
             let (file, inner) = match rest.split_once(',') {
                 Some((f, i)) => (f, Some(i)),
                 None => (rest, None),
             };
             if file.is_empty() {
-                return Err(format!("rig URL `{s}`: `record:` needs a file name"));
+                return Err(RigUrlError::NoFile(s.to_string()));
             }
             let inner = match inner {
                 None => None,
                 Some(i) => match i.parse::<RigUrl>()? {
-                    RigUrl::Record(..) => {
-                        return Err(format!("rig URL `{s}`: a recorder cannot wrap a recorder"))
-                    }
+                    RigUrl::Record(..) => return Err(RigUrlError::Nested(s.to_string())),
                     other => Some(Box::new(other)),
                 },
             };
             Ok(RigUrl::Record(PathBuf::from(file), inner))
         } else {
-            Err(format!("unknown rig URL `{s}`: {EXPECTED}"))
+            Err(RigUrlError::Unknown(s.to_string()))
         }
+    }
+}
+
+/// `moog://` URL `s`, `rest` what follows the scheme.
+fn parse_moog(s: &str, rest: &str) -> Result<RigUrl, RigUrlError> {
+    let url = || s.to_string();
+    let (addr, local) = match rest.split_once('?') {
+        None => (rest, None),
+        Some((a, q)) => {
+            let l = q
+                .strip_prefix("local=")
+                .ok_or_else(|| RigUrlError::Option {
+                    url: url(),
+                    option: q.to_string(),
+                })?;
+            let l: SocketAddr = l.parse().map_err(|_| RigUrlError::Local {
+                url: url(),
+                local: l.to_string(),
+            })?;
+            if l.port() == 0 {
+                return Err(RigUrlError::LocalPort(url()));
+            }
+            (a, Some(l))
+        }
+    };
+    let (host, port) = addr
+        .rsplit_once(':')
+        .ok_or_else(|| RigUrlError::MissingPort(url()))?;
+    if host.is_empty() {
+        return Err(RigUrlError::MissingHost(url()));
+    }
+    match port.parse::<u16>() {
+        Ok(p) if p > 0 => Ok(RigUrl::Moog {
+            addr: addr.to_string(),
+            local,
+        }),
+        _ => Err(RigUrlError::Port {
+            url: url(),
+            port: port.to_string(),
+        }),
     }
 }
 
@@ -113,7 +168,7 @@ impl std::fmt::Display for RigUrl {
 
 impl RigUrl {
     /// Open the backend for `platform`.
-    pub fn open(&self, platform: &Platform) -> Result<Box<dyn Actuator>, AppError> {
+    pub fn open(&self, platform: &Platform) -> Result<Box<dyn Actuator>, LiveError> {
         Ok(match self {
             RigUrl::Sim => Box::new(SimRig::new(platform)?),
             RigUrl::Moog { addr, local } => {
@@ -122,8 +177,12 @@ impl RigUrl {
                     ..LinkConfig::default()
                 };
                 Box::new(
-                    MoogLink::connect(addr.as_str(), platform, config)
-                        .map_err(|e| format!("motion base {addr}: {e}"))?,
+                    MoogLink::connect(addr.as_str(), platform, config).map_err(|source| {
+                        LiveError::Link {
+                            addr: addr.clone(),
+                            source,
+                        }
+                    })?,
                 )
             }
             RigUrl::Record(path, None) => Box::new(Recorder::standalone(platform, path)?),
@@ -180,7 +239,7 @@ mod tests {
 
     #[test]
     fn rejects_bad_urls_with_the_reason() {
-        let e = |s: &str| s.parse::<RigUrl>().unwrap_err();
+        let e = |s: &str| s.parse::<RigUrl>().unwrap_err().to_string();
         assert!(e("udp://x:1").contains("unknown rig URL"));
         assert!(e("moog://127.0.0.1").contains("missing `:PORT`"));
         assert!(e("moog://127.0.0.1:0").contains("not in 1..=65535"));

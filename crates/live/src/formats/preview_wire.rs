@@ -1,21 +1,10 @@
-//! The `WVP1` preview datagram (../../docs/protocols.md, "Preview channel"): the host's predicted vehicle motion
-//! over the next seconds, on the same socket and from the same sender as the motion packets.
-//!
-//! | offset | type | field | unit / meaning |
-//! |---|---|---|---|
-//! | 0 | u32 | magic | `W V P 1` (`W V P 2` when keyed) |
-//! | 4 | u32 | seq | +1 per preview (wraps); a preview not newer than the last is dropped |
-//! | 8 | f64 | t0 | sender time of sample 0 (the clock of the motion packets' `t`), s |
-//! | 16 | f64 | interval | sample interval, s, in [0.001, 1] |
-//! | 24 | u32 | count | samples, 1 to 128 |
-//! | 28 | u32 | reserved | 0 |
-//! | 32 + 48 i | 6 × f64 | sample i | `ax, ay, az` (without gravity, m/s²), `wx, wy, wz` (rad/s), vehicle frame |
-//!
-//! Size `32 + 48 · count` bytes; keyed (`--input-key`, magic `WVP2`) 16 more: the first 16
-//! bytes of HMAC-SHA-256 over everything before, as for `WVM2`.
-use washout_sim::preview::{PreviewFrame, MAX_SAMPLES};
-
-use super::input::{InputKey, PacketError};
+//! The preview datagram `WVP1` (`WVP2` keyed): the host's predicted vehicle motion over the
+//! next seconds, on the same socket and from the same sender as the motion packets, decoded by
+//! the drive and encoded by `washout send --preview-s`. The layout and the key policy are
+//! specified in docs/protocols.md, "Preview channel".
+use crate::formats::key::{InputKey, TAG_LEN};
+use crate::formats::packet::{f64_at, u32_at, PacketError};
+use crate::preview::{PreviewFrame, MAX_SAMPLES};
 
 /// Magic of a plain preview.
 pub const PREVIEW_MAGIC: [u8; 4] = *b"WVP1";
@@ -26,7 +15,7 @@ pub const HEADER_LEN: usize = 32;
 /// Size of one sample, bytes.
 pub const SAMPLE_LEN: usize = 48;
 /// Largest preview datagram (128 samples, keyed), bytes.
-pub const MAX_PREVIEW_LEN: usize = HEADER_LEN + SAMPLE_LEN * MAX_SAMPLES + super::input::TAG_LEN;
+pub const MAX_PREVIEW_LEN: usize = HEADER_LEN + SAMPLE_LEN * MAX_SAMPLES + TAG_LEN;
 
 /// Is this datagram a preview (by its magic)?
 pub fn is_preview(b: &[u8]) -> bool {
@@ -48,7 +37,7 @@ pub struct PreviewHeader {
 
 /// Decode a preview into `samples` (at least [`MAX_SAMPLES`] long) under the key policy of
 /// `WVM1`/`WVM2` (with a key only a keyed preview with a valid tag, without one only `WVP1`).
-/// Ranges (interval, values) are checked by the channel ([`washout_sim::preview`]).
+/// Ranges (interval, values) are checked by the channel ([`crate::preview`]).
 pub fn decode_preview(
     b: &[u8],
     key: Option<&InputKey>,
@@ -64,14 +53,8 @@ pub fn decode_preview(
     if keyed != key.is_some() {
         return Err(PacketError::Unauthenticated);
     }
-    let u32_at = |o: usize| u32::from_le_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
-    let f64_at = |o: usize| {
-        let mut w = [0u8; 8];
-        w.copy_from_slice(&b[o..o + 8]);
-        f64::from_le_bytes(w)
-    };
-    let count = u32_at(24) as usize;
-    let tag = if keyed { super::input::TAG_LEN } else { 0 };
+    let count = u32_at(b, 24) as usize;
+    let tag = if keyed { TAG_LEN } else { 0 };
     if count == 0 || count > MAX_SAMPLES || b.len() != HEADER_LEN + SAMPLE_LEN * count + tag {
         return Err(PacketError::WrongSize);
     }
@@ -81,20 +64,20 @@ pub fn decode_preview(
             return Err(PacketError::BadTag);
         }
     }
-    let (t0, interval) = (f64_at(8), f64_at(16));
+    let (t0, interval) = (f64_at(b, 8), f64_at(b, 16));
     if !(t0.is_finite() && interval.is_finite()) {
         return Err(PacketError::NonFinite);
     }
     for (i, s) in samples.iter_mut().take(count).enumerate() {
         for (c, v) in s.iter_mut().enumerate() {
-            *v = f64_at(HEADER_LEN + SAMPLE_LEN * i + 8 * c);
+            *v = f64_at(b, HEADER_LEN + SAMPLE_LEN * i + 8 * c);
             if !v.is_finite() {
                 return Err(PacketError::NonFinite);
             }
         }
     }
     Ok(PreviewHeader {
-        seq: u32_at(4),
+        seq: u32_at(b, 4),
         t0,
         interval,
         count,
@@ -131,9 +114,7 @@ pub fn encode_preview(seq: u32, frame: &PreviewFrame<'_>, key: Option<&InputKey>
 mod tests {
     use super::*;
 
-    fn key() -> InputKey {
-        InputKey::new(b"0123456789abcdef0123456789abcdef").unwrap()
-    }
+    use crate::formats::wvm::tests::key;
 
     #[test]
     fn layout_by_hand_and_round_trip() {

@@ -26,7 +26,7 @@
 //! busy machine an operator's `park` must not wait behind everything else.
 //!
 //! Commands (`POST /cmd`, body one control-port command line such as `mode mpc`) are parsed by
-//! [`control::parse`](super::control::parse) and queued (capacity one: a second command while
+//! [`crate::control::parse`] and queued (capacity one: a second command while
 //! one is pending is refused busy); the loop takes at most one per tick and runs it through the
 //! same code as the control port (`Drive::command`: the supervisor is never bypassed), then
 //! posts its answer, which the request thread returns (`ok ...` / `err ...`).
@@ -64,10 +64,10 @@ use washout_kinematics::{Platform, Pose, LEGS};
 use washout_perception::{false_rotation_rate, PerceptionTracker};
 use washout_rig::{Feedback, LinkCounters, RigState, Setpoint, SupervisorCounters};
 
-use super::control::{parse, Answer, Command};
-use super::input::InputCounters;
-use super::DriveStats;
-use crate::run::AppError;
+use crate::control::{parse, Answer, Command};
+use crate::error::{LiveError, SecretError, SecretProblem};
+use crate::input::InputCounters;
+use crate::stats::DriveStats;
 
 /// Interval between two frames of one event-stream client (25 Hz).
 pub const FRAME_PERIOD: Duration = Duration::from_millis(40);
@@ -313,6 +313,41 @@ pub struct ConsoleCounters {
     pub skipped_publish: AtomicU64,
 }
 
+/// The console's counters at one instant, for the end-of-drive report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ConsoleTotals {
+    /// [`ConsoleCounters::connections`].
+    pub connections: u64,
+    /// [`ConsoleCounters::streams`].
+    pub streams: u64,
+    /// [`ConsoleCounters::frames`].
+    pub frames: u64,
+    /// [`ConsoleCounters::dropped`].
+    pub dropped: u64,
+    /// [`ConsoleCounters::refused`].
+    pub refused: u64,
+    /// [`ConsoleCounters::commands`].
+    pub commands: u64,
+    /// [`ConsoleCounters::skipped_publish`].
+    pub skipped_publish: u64,
+}
+
+impl ConsoleCounters {
+    /// The counters now.
+    pub fn totals(&self) -> ConsoleTotals {
+        let n = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        ConsoleTotals {
+            connections: n(&self.connections),
+            streams: n(&self.streams),
+            frames: n(&self.frames),
+            dropped: n(&self.dropped),
+            refused: n(&self.refused),
+            commands: n(&self.commands),
+            skipped_publish: n(&self.skipped_publish),
+        }
+    }
+}
+
 /// State shared by the loop and the server threads.
 struct Shared {
     snapshot: Mutex<Snapshot>,
@@ -365,50 +400,58 @@ pub struct Console {
 
 /// Read the access token: `file` (mode 600, trailing white space dropped), else the
 /// environment variable [`TOKEN_ENV`]; `None` when neither is set.
-pub fn read_token(file: Option<&Path>) -> Result<Option<String>, AppError> {
+pub fn read_token(file: Option<&Path>) -> Result<Option<String>, SecretError> {
     let (text, origin) = match file {
         Some(path) => {
-            let shown = path.display();
-            let meta =
-                std::fs::metadata(path).map_err(|e| format!("--http-token-file {shown}: {e}"))?;
-            if meta.len() > 4096 {
-                return Err(format!(
-                    "--http-token-file {shown}: {} bytes, longer than the 4096 accepted",
-                    meta.len()
-                )
-                .into());
-            }
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::PermissionsExt;
-                let mode = meta.permissions().mode();
-                if mode & 0o077 != 0 {
-                    return Err(format!(
-                        "--http-token-file {shown}: readable by group or others (mode {:o}); `chmod 600` it",
-                        mode & 0o777
-                    )
-                    .into());
-                }
-            }
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("--http-token-file {shown}: {e}"))?;
-            (text, format!("--http-token-file {shown}"))
+            let origin = format!("--http-token-file {}", path.display());
+            (read_token_file(path, &origin)?, origin)
         }
         None => match std::env::var(TOKEN_ENV) {
             Ok(t) => (t, TOKEN_ENV.to_string()),
             Err(std::env::VarError::NotPresent) => return Ok(None),
-            Err(e) => return Err(format!("{TOKEN_ENV}: {e}").into()),
+            Err(e) => {
+                return Err(SecretError {
+                    origin: TOKEN_ENV.to_string(),
+                    problem: SecretProblem::Var(e),
+                })
+            }
         },
     };
     let token = text.trim_end().to_string();
     if token.len() < TOKEN_MIN || !token.bytes().all(|b| b.is_ascii_graphic()) {
-        return Err(format!(
-            "{origin}: the token must be at least {TOKEN_MIN} printable ASCII characters without spaces (got {} characters)",
-            token.chars().count()
-        )
-        .into());
+        return Err(SecretError {
+            origin,
+            problem: SecretProblem::BadToken {
+                min: TOKEN_MIN,
+                got: token.chars().count(),
+            },
+        });
     }
     Ok(Some(token))
+}
+
+/// The contents of a token file, refused when too long or (Unix) readable by others.
+fn read_token_file(path: &Path, origin: &str) -> Result<String, SecretError> {
+    let err = |problem| SecretError {
+        origin: origin.to_string(),
+        problem,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| err(SecretProblem::Read(e)))?;
+    if meta.len() > 4096 {
+        return Err(err(SecretProblem::TooLong {
+            len: meta.len(),
+            max: 4096,
+        }));
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = meta.permissions().mode();
+        if mode & 0o077 != 0 {
+            return Err(err(SecretProblem::Readable { mode: mode & 0o777 }));
+        }
+    }
+    std::fs::read_to_string(path).map_err(|e| err(SecretProblem::Read(e)))
 }
 
 fn geometry_json(platform: &Platform, config: &CueingConfig, dt: f64) -> String {
@@ -428,27 +471,23 @@ fn geometry_json(platform: &Platform, config: &CueingConfig, dt: f64) -> String 
 
 impl Console {
     /// Read the token, check the bind rule, listen, and start the server thread.
-    pub fn open(setup: ConsoleSetup<'_>) -> Result<Console, AppError> {
+    pub fn open(setup: ConsoleSetup<'_>) -> Result<Console, LiveError> {
         let token = read_token(setup.token_file)?;
         if token.is_none() && !setup.addr.ip().is_loopback() {
-            return Err(format!(
-                "--http {}: serving beyond loopback requires an access token (--http-token-file FILE or {TOKEN_ENV})",
-                setup.addr
-            )
-            .into());
+            return Err(LiveError::ConsoleNeedsToken {
+                addr: setup.addr,
+                env: TOKEN_ENV,
+            });
         }
         let listener = TcpListener::bind(setup.addr)
-            .map_err(|e| format!("--http {}: cannot listen: {e}", setup.addr))?;
+            .map_err(|e| LiveError::io(format!("--http {}: cannot listen", setup.addr), e))?;
         let addr = listener
             .local_addr()
-            .map_err(|e| format!("--http {}: {e}", setup.addr))?;
+            .map_err(|e| LiveError::io(format!("--http {}", setup.addr), e))?;
         let mut tracker =
-            PerceptionTracker::new(&setup.config.perception, setup.dt, setup.platform.head)
-                .map_err(|e| format!("console perception model: {e}"))?;
+            PerceptionTracker::new(&setup.config.perception, setup.dt, setup.platform.head)?;
         let rest = VehicleMotion::at_rest();
-        tracker
-            .reset_steady(rest.specific_force, rest.angular_velocity, &Pose::default())
-            .map_err(|e| format!("console perception model: {e}"))?;
+        tracker.reset_steady(rest.specific_force, rest.angular_velocity, &Pose::default())?;
         let (tx, rx) = sync_channel(1);
         let snap = Snapshot::new(setup.platform, setup.mode);
         let shared = Arc::new(Shared {
@@ -477,7 +516,7 @@ impl Console {
         std::thread::Builder::new()
             .name("console-gate".into())
             .spawn(move || gate.run(listener))
-            .map_err(|e| format!("console thread: {e}"))?;
+            .map_err(|e| LiveError::io("console thread", e))?;
         Ok(Console {
             shared,
             commands: rx,

@@ -1,31 +1,21 @@
-//! Vehicle-simulator telemetry formats of `washout drive --udp-input URL`, chosen by the URL's
-//! scheme (../../docs/protocols.md, "Simulator inputs"):
+//! The `--udp-input URL` of `washout drive`: its scheme chooses the format, its query the
+//! mapping of the format's channels onto our vehicle frame (docs/protocols.md, "Simulator
+//! inputs"):
 //!
-//! * `wvm1://ADDR` or a bare `ADDR`: our own `WVM1`/`WVM2` packet ([`super::input`]);
-//! * `beamng://ADDR`: BeamNG's MotionSim packet (`BNG1`, 88 bytes);
-//! * `outsim://ADDR`: Live for Speed's OutSim packet (64 bytes, or 68 with `OutSim ID`).
+//! * `wvm1://ADDR` or a bare `ADDR`: our own `WVM1`/`WVM2` packet ([`crate::formats::wvm`]);
+//! * `beamng://ADDR`: BeamNG's MotionSim packet ([`crate::formats::beamng`]);
+//! * `outsim://ADDR`: Live for Speed's OutSim packet ([`crate::formats::outsim`]).
 //!
-//! Each publisher's channels are first brought into its own vehicle frame (for OutSim: its
-//! world-frame acceleration and angular velocity rotated into the car with the packet's heading,
-//! pitch and roll), then mapped onto ours (x forward, y left, z up) by an [`AxisMap`]: every
+//! Each publisher's channels are first brought into its own vehicle frame (for OutSim: rotated
+//! into the car), then mapped onto ours (x forward, y left, z up) by an [`AxisMap`]: every
 //! output channel is one of the format's channels with a sign. The defaults follow the
-//! publishers' documentation; where it is silent on an axis or a sign the mapping can be
-//! changed in the URL's query, e.g. `beamng://0.0.0.0:4444?wx=-rollRate&wy=-pitchRate`.
+//! publishers' documentation; the query changes them, e.g.
+//! `beamng://0.0.0.0:4444?wx=-rollRate&wy=-pitchRate`.
 use std::net::SocketAddr;
 use std::str::FromStr;
 
-use nalgebra::{Matrix3, Vector3};
-
-use super::input::PacketError;
-
-/// Size of a BeamNG MotionSim packet: the magic and 21 little-endian f32.
-pub const BEAMNG_LEN: usize = 88;
-/// Size of a Live for Speed OutSim packet without the optional ID.
-pub const OUTSIM_LEN: usize = 64;
-/// Size of an OutSim packet with the optional ID (`OutSim ID` non-zero in LFS's cfg.txt).
-pub const OUTSIM_ID_LEN: usize = 68;
-/// Magic of a BeamNG MotionSim packet, the ASCII bytes `BNG1`.
-pub const BEAMNG_MAGIC: [u8; 4] = *b"BNG1";
+use crate::formats::packet::{AxisMap, OUR_CHANNELS};
+use crate::formats::{beamng, outsim, wvm};
 
 /// Which telemetry a `--udp-input` socket decodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,141 +39,23 @@ impl InputFormat {
     }
 
     /// Names of the format's six source channels (after the frame rotation for OutSim), in the
-    /// order of [`RawMotion::channels`].
+    /// order of [`crate::formats::packet::RawMotion::channels`].
     pub fn channel_names(self) -> [&'static str; 6] {
         match self {
-            InputFormat::Wvm1 => ["ax", "ay", "az", "wx", "wy", "wz"],
-            InputFormat::BeamNg => ["accX", "accY", "accZ", "rollRate", "pitchRate", "yawRate"],
-            // LFS's car frame: X right, Y forward, Z up.
-            InputFormat::OutSim => ["ax", "ay", "az", "wx", "wy", "wz"],
+            InputFormat::Wvm1 => wvm::CHANNELS,
+            InputFormat::BeamNg => beamng::CHANNELS,
+            InputFormat::OutSim => outsim::CHANNELS,
         }
     }
 
-    /// The default mapping onto our vehicle frame (../../docs/protocols.md, "Simulator inputs").
+    /// The default mapping onto our vehicle frame (docs/protocols.md, "Simulator inputs").
     pub fn default_map(self) -> AxisMap {
         match self {
-            InputFormat::Wvm1 => AxisMap::identity(),
-            // BeamNG's vehicle frame: forward is −y, up is +z, so +x is left (right-handed);
-            // accX = −sensorX etc. is the acceleration without gravity.
-            InputFormat::BeamNg => AxisMap {
-                src: [(1, -1.0), (0, 1.0), (2, 1.0), (3, 1.0), (4, 1.0), (5, 1.0)],
-            },
-            // LFS's car frame X right, Y forward, Z up: ours x = Y, y = −X, z = Z.
-            InputFormat::OutSim => AxisMap {
-                src: [(1, 1.0), (0, -1.0), (2, 1.0), (4, 1.0), (3, -1.0), (5, 1.0)],
-            },
+            InputFormat::Wvm1 => wvm::DEFAULT_MAP,
+            InputFormat::BeamNg => beamng::DEFAULT_MAP,
+            InputFormat::OutSim => outsim::DEFAULT_MAP,
         }
     }
-}
-
-/// Our channel `i` (`ax, ay, az, wx, wy, wz` of the vehicle frame) is `sign · raw[src]`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AxisMap {
-    /// Per output channel: the source channel's index and the sign (±1).
-    pub src: [(usize, f64); 6],
-}
-
-/// Our channel names, the keys of a URL query.
-pub const OUR_CHANNELS: [&str; 6] = ["ax", "ay", "az", "wx", "wy", "wz"];
-
-impl AxisMap {
-    /// Every channel to itself.
-    pub fn identity() -> AxisMap {
-        AxisMap {
-            src: [(0, 1.0), (1, 1.0), (2, 1.0), (3, 1.0), (4, 1.0), (5, 1.0)],
-        }
-    }
-
-    /// Acceleration (without gravity, m/s²) and angular velocity (rad/s) in our frame.
-    pub fn apply(&self, raw: &[f64; 6]) -> ([f64; 3], [f64; 3]) {
-        let v = |i: usize| self.src[i].1 * raw[self.src[i].0];
-        ([v(0), v(1), v(2)], [v(3), v(4), v(5)])
-    }
-}
-
-/// One telemetry datagram, decoded into the publisher's vehicle frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RawMotion {
-    /// A sequence number when the format has one (OutSim: its time in ms).
-    pub seq: Option<u32>,
-    /// The sender's time when the format has one, s.
-    pub t: Option<f64>,
-    /// The six source channels ([`InputFormat::channel_names`]).
-    pub channels: [f64; 6],
-}
-
-fn f32_at(b: &[u8], o: usize) -> f64 {
-    f64::from(f32::from_le_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]))
-}
-
-/// Decode a BeamNG MotionSim packet (88 bytes: `BNG1`, then position, velocity, acceleration,
-/// up vector, roll/pitch/yaw angles, rates and angular accelerations, 3 × f32 each). Only the
-/// acceleration (bytes 28..40) and the rates (bytes 64..76) are used.
-pub fn decode_beamng(b: &[u8]) -> Result<RawMotion, PacketError> {
-    if b.len() != BEAMNG_LEN {
-        return Err(PacketError::WrongSize);
-    }
-    if b[0..4] != BEAMNG_MAGIC {
-        return Err(PacketError::BadMagic);
-    }
-    let c = [
-        f32_at(b, 28),
-        f32_at(b, 32),
-        f32_at(b, 36),
-        f32_at(b, 64),
-        f32_at(b, 68),
-        f32_at(b, 72),
-    ];
-    if c.iter().any(|x| !x.is_finite()) {
-        return Err(PacketError::NonFinite);
-    }
-    Ok(RawMotion {
-        seq: None,
-        t: None,
-        channels: c,
-    })
-}
-
-/// The rotation from LFS's car frame (X right, Y forward, Z up) to its world frame for heading
-/// `h` (about Z, anticlockwise from above), pitch `p` (about X, anticlockwise seen from the
-/// right) and roll `r` (about Y, anticlockwise seen from the front), applied in that order:
-/// `R = Rz(h) · Rx(p) · Ry(r)`.
-pub fn outsim_rotation(h: f64, p: f64, r: f64) -> Matrix3<f64> {
-    let (sh, ch) = h.sin_cos();
-    let (sp, cp) = p.sin_cos();
-    let (sr, cr) = r.sin_cos();
-    let rz = Matrix3::new(ch, -sh, 0.0, sh, ch, 0.0, 0.0, 0.0, 1.0);
-    let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, cp, -sp, 0.0, sp, cp);
-    let ry = Matrix3::new(cr, 0.0, sr, 0.0, 1.0, 0.0, -sr, 0.0, cr);
-    rz * rx * ry
-}
-
-/// Decode a Live for Speed OutSim packet (64 bytes, or 68 with the optional ID): `Time` (u32,
-/// ms), `AngVel` (3 × f32, rad/s), `Heading`, `Pitch`, `Roll` (f32, rad), `Accel` (3 × f32,
-/// m/s²), `Vel` (3 × f32, m/s), `Pos` (3 × i32, 1 m = 65536), [`ID` (i32)]. The world-frame
-/// acceleration and angular velocity are rotated into the car frame ([`outsim_rotation`]).
-pub fn decode_outsim(b: &[u8]) -> Result<RawMotion, PacketError> {
-    if b.len() != OUTSIM_LEN && b.len() != OUTSIM_ID_LEN {
-        return Err(PacketError::WrongSize);
-    }
-    let time = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-    let w = Vector3::new(f32_at(b, 4), f32_at(b, 8), f32_at(b, 12));
-    let (h, p, r) = (f32_at(b, 16), f32_at(b, 20), f32_at(b, 24));
-    let a = Vector3::new(f32_at(b, 28), f32_at(b, 32), f32_at(b, 36));
-    if !(w.iter().chain(a.iter()).all(|x| x.is_finite())
-        && h.is_finite()
-        && p.is_finite()
-        && r.is_finite())
-    {
-        return Err(PacketError::NonFinite);
-    }
-    let rt = outsim_rotation(h, p, r).transpose();
-    let (ac, wc) = (rt * a, rt * w);
-    Ok(RawMotion {
-        seq: Some(time),
-        t: Some(f64::from(time) * 1e-3),
-        channels: [ac.x, ac.y, ac.z, wc.x, wc.y, wc.z],
-    })
 }
 
 /// `--udp-input`: format, address and axis mapping.
@@ -203,46 +75,93 @@ impl std::fmt::Display for InputUrl {
     }
 }
 
+/// Why a `--udp-input` URL was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("--udp-input {url}: {problem}")]
+pub struct InputUrlError {
+    /// The URL given.
+    pub url: String,
+    /// What is wrong with it.
+    pub problem: InputUrlProblem,
+}
+
+/// What is wrong with a `--udp-input` URL.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InputUrlProblem {
+    /// A scheme other than `wvm1`, `beamng`, `outsim`.
+    #[error("unknown scheme `{0}` (wvm1, beamng or outsim)")]
+    Scheme(String),
+    /// The address does not parse.
+    #[error("address `{addr}`: {source}")]
+    Address {
+        /// The address given.
+        addr: String,
+        /// Cause.
+        source: std::net::AddrParseError,
+    },
+    /// A query pair without `=`.
+    #[error("`{0}` is not OURS=[-]SOURCE")]
+    Pair(String),
+    /// A key that is not one of our channels.
+    #[error("`{0}` is not one of {OUR_CHANNELS:?}")]
+    Ours(String),
+    /// A value that is not one of the format's channels.
+    #[error("`{name}` is not a {scheme} channel ({names:?})")]
+    Source {
+        /// The channel named.
+        name: String,
+        /// The format's scheme.
+        scheme: &'static str,
+        /// The format's channels.
+        names: [&'static str; 6],
+    },
+}
+
 impl FromStr for InputUrl {
-    type Err = String;
+    type Err = InputUrlError;
 
     /// `ADDR`, `wvm1://ADDR`, `beamng://ADDR[?MAP]` or `outsim://ADDR[?MAP]`, MAP being
     /// `&`-separated `OURS=[-]SOURCE` pairs (`OURS` one of `ax ay az wx wy wz`, `SOURCE` one
     /// of the format's channel names); channels not named keep their default.
-    fn from_str(s: &str) -> Result<InputUrl, String> {
+    fn from_str(s: &str) -> Result<InputUrl, InputUrlError> {
+        let err = |problem| InputUrlError {
+            url: s.to_string(),
+            problem,
+        };
         let (format, rest) = match s.split_once("://") {
             None => (InputFormat::Wvm1, s),
             Some(("wvm1", r)) => (InputFormat::Wvm1, r),
             Some(("beamng", r)) => (InputFormat::BeamNg, r),
             Some(("outsim", r)) => (InputFormat::OutSim, r),
-            Some((other, _)) => {
-                return Err(format!(
-                    "--udp-input {s}: unknown scheme `{other}` (wvm1, beamng or outsim)"
-                ))
-            }
+            Some((other, _)) => return Err(err(InputUrlProblem::Scheme(other.to_string()))),
         };
         let (addr, query) = rest.split_once('?').unwrap_or((rest, ""));
-        let addr: SocketAddr = addr
-            .parse()
-            .map_err(|e| format!("--udp-input {s}: address `{addr}`: {e}"))?;
+        let addr: SocketAddr = addr.parse().map_err(|source| {
+            err(InputUrlProblem::Address {
+                addr: addr.to_string(),
+                source,
+            })
+        })?;
         let mut map = format.default_map();
         let names = format.channel_names();
         for pair in query.split('&').filter(|p| !p.is_empty()) {
             let (key, value) = pair
                 .split_once('=')
-                .ok_or_else(|| format!("--udp-input {s}: `{pair}` is not OURS=[-]SOURCE"))?;
-            let out = OUR_CHANNELS.iter().position(|c| *c == key).ok_or_else(|| {
-                format!("--udp-input {s}: `{key}` is not one of {OUR_CHANNELS:?}")
-            })?;
+                .ok_or_else(|| err(InputUrlProblem::Pair(pair.to_string())))?;
+            let out = OUR_CHANNELS
+                .iter()
+                .position(|c| *c == key)
+                .ok_or_else(|| err(InputUrlProblem::Ours(key.to_string())))?;
             let (sign, name) = match value.strip_prefix('-') {
                 Some(n) => (-1.0, n),
                 None => (1.0, value.strip_prefix('+').unwrap_or(value)),
             };
             let src = names.iter().position(|c| *c == name).ok_or_else(|| {
-                format!(
-                    "--udp-input {s}: `{name}` is not a {} channel ({names:?})",
-                    format.scheme()
-                )
+                err(InputUrlProblem::Source {
+                    name: name.to_string(),
+                    scheme: format.scheme(),
+                    names,
+                })
             })?;
             map.src[out] = (src, sign);
         }
@@ -253,6 +172,10 @@ impl FromStr for InputUrl {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::formats::beamng::{decode_beamng, BEAMNG_LEN};
+    use crate::formats::outsim::{decode_outsim, outsim_rotation, OUTSIM_ID_LEN, OUTSIM_LEN};
+    use crate::formats::packet::PacketError;
+    use nalgebra::Vector3;
     use washout_kinematics::G;
 
     // Packets are built byte by byte from the publishers' layouts (not with an encoder of ours).
@@ -444,7 +367,7 @@ mod tests {
             "beamng://1.2.3.4:5?q=accX",
             "outsim://1.2.3.4:5?ax=accX",
         ] {
-            let e = bad.parse::<InputUrl>().unwrap_err();
+            let e = bad.parse::<InputUrl>().unwrap_err().to_string();
             assert!(e.contains(bad), "{e}");
         }
     }

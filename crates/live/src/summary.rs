@@ -1,5 +1,5 @@
-//! The end-of-drive summary as data: printed to stdout by `washout drive` and, with
-//! `--summary-json FILE`, written as one JSON object (the fields below, durations in µs, stroke
+//! The end-of-drive summary as data ([`crate::report::DriveReport::summary`]): with `washout
+//! drive --summary-json FILE` written as one JSON object (the fields below, durations in µs, stroke
 //! as a fraction of the half stroke, rates in deg/s). `washout soak` reads it back.
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -23,7 +23,8 @@ pub fn stdout_write_errors() -> u64 {
 }
 
 /// Figures of one drive (see the module documentation). Counters that do not apply (no link,
-/// no control port) are 0.
+/// no control port) are 0. The fields are documented in groups.
+#[allow(missing_docs)]
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DriveSummary {
     /// Ticks run, and those while driving.

@@ -39,7 +39,7 @@ use std::time::{Duration, Instant};
 
 use washout_cueing::Mode;
 
-use crate::run::AppError;
+use crate::error::LiveError;
 
 /// Longest command line accepted, bytes.
 pub const LINE_MAX: usize = 128;
@@ -222,24 +222,28 @@ pub struct ControlServer {
 
 impl ControlServer {
     /// Listen on `addr` (non-blocking) with the default [`ControlLimits`].
-    pub fn bind(addr: SocketAddr) -> Result<ControlServer, AppError> {
+    pub fn bind(addr: SocketAddr) -> Result<ControlServer, LiveError> {
         ControlServer::bind_with(addr, ControlLimits::default())
     }
 
     /// Listen on `addr` (non-blocking) with `limits`.
-    pub fn bind_with(addr: SocketAddr, limits: ControlLimits) -> Result<ControlServer, AppError> {
+    pub fn bind_with(addr: SocketAddr, limits: ControlLimits) -> Result<ControlServer, LiveError> {
         if limits.lines_per_poll == 0
             || limits.bytes_per_poll == 0
             || limits.accepts_per_poll == 0
             || limits.idle_timeout.is_zero()
         {
-            return Err(format!("control port limits must be positive: {limits:?}").into());
+            return Err(LiveError::ControlLimits(format!("{limits:?}")));
         }
-        let listener = TcpListener::bind(addr)
-            .map_err(|e| format!("cannot listen for control connections on {addr}: {e}"))?;
+        let listener = TcpListener::bind(addr).map_err(|e| {
+            LiveError::io(
+                format!("cannot listen for control connections on {addr}"),
+                e,
+            )
+        })?;
         listener
             .set_nonblocking(true)
-            .map_err(|e| format!("control socket: {e}"))?;
+            .map_err(|e| LiveError::io("control socket", e))?;
         Ok(ControlServer {
             listener,
             client: None,

@@ -11,6 +11,8 @@
 //! not run a burst of back-to-back ticks; the schedule stays on the grid `start + k · period`.
 use std::time::{Duration, Instant};
 
+use crate::error::LiveError;
+
 /// Longest duration any time option accepts (`--duration-s`, `--status-every-s`,
 /// `--engage-timeout-s`, the emulator's `--duration-s`): 30 days. Far beyond any drive, and far
 /// below the point where `Instant + Duration` overflows.
@@ -22,21 +24,25 @@ pub use washout_kinematics::Compact;
 
 /// Validate a time option given in seconds: finite, `> 0` and at most `max_s`; the error names
 /// the option, the value and the limit.
-pub fn seconds_option(option: &str, value: f64, max_s: f64) -> Result<Duration, String> {
+pub fn seconds_option(option: &'static str, value: f64, max_s: f64) -> Result<Duration, LiveError> {
     if !(value.is_finite() && value > 0.0 && value <= max_s) {
-        return Err(format!(
-            "{option} {}: must be a positive number of seconds, at most {} s",
+        return Err(LiveError::setting(
+            option,
             Compact(value),
-            Compact(max_s)
+            format!(
+                "must be a positive number of seconds, at most {} s",
+                Compact(max_s)
+            ),
         ));
     }
-    Duration::try_from_secs_f64(value).map_err(|e| format!("{option} {}: {e}", Compact(value)))
+    Duration::try_from_secs_f64(value)
+        .map_err(|e| LiveError::setting(option, Compact(value), e.to_string()))
 }
 
 /// `at + d`, or an error naming `what` when the clock cannot represent it.
-pub fn deadline_after(at: Instant, d: Duration, what: &str) -> Result<Instant, String> {
+pub fn deadline_after(at: Instant, d: Duration, what: &'static str) -> Result<Instant, LiveError> {
     at.checked_add(d)
-        .ok_or_else(|| format!("{what}: {d:?} from now is beyond the clock's range"))
+        .ok_or(LiveError::ClockRange { what, after: d })
 }
 
 /// How long before a deadline [`Pacer::wait`] stops sleeping and starts to spin.
@@ -216,12 +222,16 @@ mod tests {
             f64::INFINITY,
             MAX_OPTION_S * 1.01,
         ] {
-            let e = seconds_option("--status-every-s", bad, MAX_OPTION_S).unwrap_err();
+            let e = seconds_option("--status-every-s", bad, MAX_OPTION_S)
+                .unwrap_err()
+                .to_string();
             assert!(e.starts_with("--status-every-s "), "{e}");
             assert!(e.contains("at most 2592000 s"), "{e}");
             assert!(e.len() < 120, "compact message: {e}");
         }
-        let e = seconds_option("--duration-s", 1e300, MAX_OPTION_S).unwrap_err();
+        let e = seconds_option("--duration-s", 1e300, MAX_OPTION_S)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("1e300"), "{e}");
         // The largest accepted value can be added to the clock.
         let now = Instant::now();

@@ -521,7 +521,7 @@ mod tests {
     ) -> (f64, f64, crate::preview::PreviewCounters) {
         use crate::preview::{PreviewChannel, PreviewFrame};
         use washout_kinematics::{FkOptions, Pose};
-        let l = crate::load(&crate::MotionSource::Scenario(None), None, None).unwrap();
+        let l = crate::load::load(&crate::load::MotionSource::Scenario(None), None, None).unwrap();
         let mut config = l.config.clone();
         config.mpc.preview = true;
         let dt = 0.01;
