@@ -186,6 +186,133 @@ impl Default for PreviewConfig {
     }
 }
 
+impl PreviewConfig {
+    /// Check every setting, and the tick `dt` and horizon `horizon_s` (s) of a channel, in
+    /// this order; the first one out of its range is the error.
+    fn check(&self, dt: f64, horizon_s: f64) -> Result<(), PreviewConfigError> {
+        let check = |&(name, value, lo, hi, limit): &Range| {
+            if value.is_finite() && (lo..=hi).contains(&value) {
+                Ok(())
+            } else {
+                Err(PreviewConfigError::Setting { name, value, limit })
+            }
+        };
+        let first: [Range; 14] = [
+            ("dt", dt, 1e-4, 1.0, "must lie in [1e-4, 1] s"),
+            ("horizon_s", horizon_s, dt, 30.0, "must lie in [dt, 30] s"),
+            (
+                "timeout_s",
+                self.timeout_s,
+                1e-3,
+                10.0,
+                "must lie in [1e-3, 10] s",
+            ),
+            ("tol_f", self.tol_f, 0.0, 100.0, "must lie in [0, 100] m/s²"),
+            ("rel_f", self.rel_f, 0.0, 10.0, "must lie in [0, 10]"),
+            ("tol_w", self.tol_w, 0.0, 10.0, "must lie in [0, 10] rad/s"),
+            ("rel_w", self.rel_w, 0.0, 10.0, "must lie in [0, 10]"),
+            (
+                "blend_s",
+                self.blend_s,
+                1e-3,
+                10.0,
+                "must lie in [1e-3, 10] s",
+            ),
+            (
+                "settle_s",
+                self.settle_s,
+                0.0,
+                10.0,
+                "must lie in [0, 10] s",
+            ),
+            (
+                "distrust_gain",
+                self.distrust_gain,
+                0.0,
+                100.0,
+                "must lie in [0, 100]",
+            ),
+            (
+                "filter_s",
+                self.filter_s,
+                1e-3,
+                10.0,
+                "must lie in [1e-3, 10] s",
+            ),
+            (
+                "avg_tol_f",
+                self.avg_tol_f,
+                0.0,
+                100.0,
+                "must lie in [0, 100] m/s²",
+            ),
+            (
+                "avg_tol_w",
+                self.avg_tol_w,
+                0.0,
+                10.0,
+                "must lie in [0, 10] rad/s",
+            ),
+            ("avg_rel", self.avg_rel, 0.0, 10.0, "must lie in [0, 10]"),
+        ];
+        first.iter().try_for_each(check)?;
+        for a in self.promise_ahead_s {
+            if a != 0.0 {
+                check(&(
+                    "promise_ahead_s",
+                    a,
+                    dt,
+                    MAX_PROMISE_S,
+                    "each must be 0 (off) or lie in [dt, 5] s",
+                ))?;
+            }
+        }
+        let rest: [Range; 7] = [
+            (
+                "promise_window_s",
+                self.promise_window_s,
+                0.0,
+                1.0,
+                "must lie in [0, 1] s",
+            ),
+            (
+                "recover_s",
+                self.recover_s,
+                0.0,
+                10.0,
+                "must lie in [0, 10] s",
+            ),
+            ("cap_f", self.cap_f, 0.0, 100.0, "must lie in [0, 100] m/s²"),
+            ("cap_w", self.cap_w, 0.0, 20.0, "must lie in [0, 20] rad/s"),
+            (
+                "cap_gain",
+                self.cap_gain,
+                0.0,
+                100.0,
+                "must lie in [0, 100]",
+            ),
+            (
+                "confirm_s",
+                self.confirm_s,
+                1e-3,
+                10.0,
+                "must lie in [1e-3, 10] s",
+            ),
+            (
+                "cap_after_s",
+                self.cap_after_s,
+                0.0,
+                MAX_PROMISE_S,
+                "must lie in [0, 5] s",
+            ),
+        ];
+        rest.iter().try_for_each(check)
+    }
+}
+
+/// A setting's name, its value, its range and the range in words.
+type Range = (&'static str, f64, f64, f64, &'static str);
+
 /// One preview as sent: samples `[ax, ay, az, wx, wy, wz]` (vehicle frame, acceleration
 /// without gravity m/s², angular velocity rad/s) at sender times `t0 + i · interval`.
 #[derive(Debug, Clone, Copy)]
@@ -374,105 +501,7 @@ impl PreviewChannel {
         dt: f64,
         horizon_s: f64,
     ) -> Result<PreviewChannel, PreviewConfigError> {
-        let check = |name, value: f64, lo: f64, hi: f64, limit| {
-            if value.is_finite() && (lo..=hi).contains(&value) {
-                Ok(())
-            } else {
-                Err(PreviewConfigError::Setting { name, value, limit })
-            }
-        };
-        check("dt", dt, 1e-4, 1.0, "must lie in [1e-4, 1] s")?;
-        check("horizon_s", horizon_s, dt, 30.0, "must lie in [dt, 30] s")?;
-        check(
-            "timeout_s",
-            cfg.timeout_s,
-            1e-3,
-            10.0,
-            "must lie in [1e-3, 10] s",
-        )?;
-        check("tol_f", cfg.tol_f, 0.0, 100.0, "must lie in [0, 100] m/s²")?;
-        check("rel_f", cfg.rel_f, 0.0, 10.0, "must lie in [0, 10]")?;
-        check("tol_w", cfg.tol_w, 0.0, 10.0, "must lie in [0, 10] rad/s")?;
-        check("rel_w", cfg.rel_w, 0.0, 10.0, "must lie in [0, 10]")?;
-        check(
-            "blend_s",
-            cfg.blend_s,
-            1e-3,
-            10.0,
-            "must lie in [1e-3, 10] s",
-        )?;
-        check("settle_s", cfg.settle_s, 0.0, 10.0, "must lie in [0, 10] s")?;
-        check(
-            "distrust_gain",
-            cfg.distrust_gain,
-            0.0,
-            100.0,
-            "must lie in [0, 100]",
-        )?;
-        check(
-            "filter_s",
-            cfg.filter_s,
-            1e-3,
-            10.0,
-            "must lie in [1e-3, 10] s",
-        )?;
-        check(
-            "avg_tol_f",
-            cfg.avg_tol_f,
-            0.0,
-            100.0,
-            "must lie in [0, 100] m/s²",
-        )?;
-        check(
-            "avg_tol_w",
-            cfg.avg_tol_w,
-            0.0,
-            10.0,
-            "must lie in [0, 10] rad/s",
-        )?;
-        check("avg_rel", cfg.avg_rel, 0.0, 10.0, "must lie in [0, 10]")?;
-        for a in cfg.promise_ahead_s {
-            if a != 0.0 {
-                check(
-                    "promise_ahead_s",
-                    a,
-                    dt,
-                    MAX_PROMISE_S,
-                    "each must be 0 (off) or lie in [dt, 5] s",
-                )?;
-            }
-        }
-        check(
-            "promise_window_s",
-            cfg.promise_window_s,
-            0.0,
-            1.0,
-            "must lie in [0, 1] s",
-        )?;
-        check(
-            "recover_s",
-            cfg.recover_s,
-            0.0,
-            10.0,
-            "must lie in [0, 10] s",
-        )?;
-        check("cap_f", cfg.cap_f, 0.0, 100.0, "must lie in [0, 100] m/s²")?;
-        check("cap_w", cfg.cap_w, 0.0, 20.0, "must lie in [0, 20] rad/s")?;
-        check("cap_gain", cfg.cap_gain, 0.0, 100.0, "must lie in [0, 100]")?;
-        check(
-            "confirm_s",
-            cfg.confirm_s,
-            1e-3,
-            10.0,
-            "must lie in [1e-3, 10] s",
-        )?;
-        check(
-            "cap_after_s",
-            cfg.cap_after_s,
-            0.0,
-            MAX_PROMISE_S,
-            "must lie in [0, 5] s",
-        )?;
+        cfg.check(dt, horizon_s)?;
         let ticks = (horizon_s / dt).ceil() as usize;
         // One promise per tick and horizon, each kept until due (a margin for jitter).
         let promises = cfg.promise_ahead_s.map(|a| {
@@ -610,28 +639,7 @@ impl PreviewChannel {
         };
         let state = match now {
             _ if !have => PreviewState::None,
-            Some(t) if fresh => {
-                let agrees = self.consistent(t, measured);
-                if agrees && !broken_now {
-                    let since = *self.consistent_since.get_or_insert(local_now);
-                    self.distrust_s *= 1.0 - self.dt / DISTRUST_DECAY_S;
-                    let base = if self.broken {
-                        self.cfg.settle_s.max(self.cfg.recover_s)
-                    } else {
-                        self.cfg.settle_s
-                    };
-                    let settle = base + self.cfg.distrust_gain * self.distrust_s;
-                    if local_now - since >= settle {
-                        PreviewState::Used
-                    } else {
-                        PreviewState::Settling
-                    }
-                } else {
-                    self.consistent_since = None;
-                    self.distrust_s += self.dt;
-                    PreviewState::Inconsistent
-                }
-            }
+            Some(t) if fresh => self.judge(t, local_now, measured, broken_now),
             _ => {
                 self.consistent_since = None;
                 PreviewState::Stale
@@ -661,22 +669,7 @@ impl PreviewChannel {
         self.weight += (target - self.weight).clamp(-step, step);
         let preview: &[VehicleMotion] = match now {
             Some(t) if have && self.weight > 0.0 => {
-                let (lo, hi) = self.cap_bounds(&meas);
-                let mut limited = false;
-                let from = (self.cfg.cap_after_s / self.dt - 1e-9).floor().max(0.0) as usize;
-                for i in 0..self.out.len() {
-                    let mut s = self.at(t + (i + 1) as f64 * self.dt);
-                    for c in (0..6).filter(|_| i >= from) {
-                        let v = s[c].clamp(lo[c], hi[c]);
-                        limited |= v != s[c];
-                        s[c] = v;
-                    }
-                    self.out[i] = VehicleMotion::from_acceleration(
-                        Vector3::new(s[0], s[1], s[2]),
-                        Vector3::new(s[3], s[4], s[5]),
-                    );
-                }
-                self.counters.limited_ticks += limited as u64;
+                self.resample(t, &meas);
                 &self.out
             }
             _ => {
@@ -692,6 +685,59 @@ impl PreviewChannel {
             weight: if preview.is_empty() { 0.0 } else { self.weight },
             state,
         }
+    }
+
+    /// The state of a fresh preview at sender time `t` and local time `local_now`: used once
+    /// it has agreed with the `measured` motion (and kept its promises) long enough, settling
+    /// before, inconsistent when it disagrees or `broken_now`.
+    fn judge(
+        &mut self,
+        t: f64,
+        local_now: f64,
+        measured: &VehicleMotion,
+        broken_now: bool,
+    ) -> PreviewState {
+        let agrees = self.consistent(t, measured);
+        if agrees && !broken_now {
+            let since = *self.consistent_since.get_or_insert(local_now);
+            self.distrust_s *= 1.0 - self.dt / DISTRUST_DECAY_S;
+            let base = if self.broken {
+                self.cfg.settle_s.max(self.cfg.recover_s)
+            } else {
+                self.cfg.settle_s
+            };
+            let settle = base + self.cfg.distrust_gain * self.distrust_s;
+            if local_now - since >= settle {
+                PreviewState::Used
+            } else {
+                PreviewState::Settling
+            }
+        } else {
+            self.consistent_since = None;
+            self.distrust_s += self.dt;
+            PreviewState::Inconsistent
+        }
+    }
+
+    /// Resample the preview on the tick grid after sender time `t` into `out`, the samples
+    /// beyond `cap_after_s` clamped to the bound of the measured channels `meas`.
+    fn resample(&mut self, t: f64, meas: &[f64; 6]) {
+        let (lo, hi) = self.cap_bounds(meas);
+        let mut limited = false;
+        let from = (self.cfg.cap_after_s / self.dt - 1e-9).floor().max(0.0) as usize;
+        for i in 0..self.out.len() {
+            let mut s = self.at(t + (i + 1) as f64 * self.dt);
+            for c in (0..6).filter(|_| i >= from) {
+                let v = s[c].clamp(lo[c], hi[c]);
+                limited |= v != s[c];
+                s[c] = v;
+            }
+            self.out[i] = VehicleMotion::from_acceleration(
+                Vector3::new(s[0], s[1], s[2]),
+                Vector3::new(s[3], s[4], s[5]),
+            );
+        }
+        self.counters.limited_ticks += limited as u64;
     }
 
     /// Sender time of the preview's last sample.
