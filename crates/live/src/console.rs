@@ -67,6 +67,7 @@ use washout_rig::{Feedback, LinkCounters, RigState, Setpoint, SupervisorCounters
 use crate::control::{parse, Answer, Command};
 use crate::error::{LiveError, SecretError, SecretProblem};
 use crate::input::InputCounters;
+use crate::secret::read_private;
 use crate::stats::DriveStats;
 
 /// Interval between two frames of one event-stream client (25 Hz).
@@ -404,7 +405,8 @@ pub fn read_token(file: Option<&Path>) -> Result<Option<String>, SecretError> {
     let (text, origin) = match file {
         Some(path) => {
             let origin = format!("--http-token-file {}", path.display());
-            (read_token_file(path, &origin)?, origin)
+            let text = read_private(path, &origin, 4096, |p| std::fs::read_to_string(p))?;
+            (text, origin)
         }
         None => match std::env::var(TOKEN_ENV) {
             Ok(t) => (t, TOKEN_ENV.to_string()),
@@ -428,30 +430,6 @@ pub fn read_token(file: Option<&Path>) -> Result<Option<String>, SecretError> {
         });
     }
     Ok(Some(token))
-}
-
-/// The contents of a token file, refused when too long or (Unix) readable by others.
-fn read_token_file(path: &Path, origin: &str) -> Result<String, SecretError> {
-    let err = |problem| SecretError {
-        origin: origin.to_string(),
-        problem,
-    };
-    let meta = std::fs::metadata(path).map_err(|e| err(SecretProblem::Read(e)))?;
-    if meta.len() > 4096 {
-        return Err(err(SecretProblem::TooLong {
-            len: meta.len(),
-            max: 4096,
-        }));
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let mode = meta.permissions().mode();
-        if mode & 0o077 != 0 {
-            return Err(err(SecretProblem::Readable { mode: mode & 0o777 }));
-        }
-    }
-    std::fs::read_to_string(path).map_err(|e| err(SecretProblem::Read(e)))
 }
 
 fn geometry_json(platform: &Platform, config: &CueingConfig, dt: f64) -> String {

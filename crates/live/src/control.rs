@@ -1,15 +1,7 @@
-//! The control interface of `washout drive`: a line protocol on a local TCP port.
-//!
-//! One client at a time (a second connection is answered `err busy` and closed). Commands,
-//! one per line (ASCII, `\n` or `\r\n`, at most [`LINE_MAX`] bytes):
-//!
-//! | command | effect | answer |
-//! |---|---|---|
-//! | `mode classical` / `mode mpc` | bumpless switch of the cueing algorithm | `ok mode mpc` |
-//! | `park` | wash out to neutral, then park (the drive keeps running) | `ok parking` |
-//! | `engage` | engage again after a park | `ok engaging` |
-//! | `status` | | `ok state=... mode=... ticks=...` |
-//! | `quit` | wash out, park and end the drive | `ok quitting` |
+//! The control interface of `washout drive`: a line protocol on a local TCP port, one client
+//! at a time (a second connection is answered `err busy` and closed). The commands and their
+//! answers are specified in docs/live-operation.md, "Control port"; [`parse`] reads them, at
+//! most [`LINE_MAX`] bytes a line (ASCII, `\n` or `\r\n`).
 //!
 //! Every line is answered with exactly one line starting `ok ` or `err `. Sockets are
 //! non-blocking and polled once per tick; reads go into a fixed buffer and answers are

@@ -29,6 +29,7 @@ pub mod pipeline;
 pub mod preview;
 pub mod report;
 pub mod rig_url;
+mod secret;
 pub mod soak;
 pub mod stats;
 pub mod stop;

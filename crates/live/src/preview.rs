@@ -30,16 +30,10 @@
 //!   agrees). A preview that lags the drive disagrees at every onset and then agrees while the
 //!   motion is steady, wrong only about when the motion will end, which no check can see
 //!   before it ends; the longer settling keeps such a preview out for a while after each
-//!   disagreement. Measured on the library (training set) with a preview 0.5 s late: braking
-//!   to standstill cost the MPC 5.1 % against no preview with a fixed `settle_s`, and is 0.4 %
-//!   better than no preview with the default gain 0.5; a gain of 2 cost the acceleration ramp
-//!   6 % instead (the preview kept out during the ramp, let in at its end). `settle_s` 0.5 s
-//!   (was 0.2 s): a preview 0.5 s ahead of the drive agrees while the vehicle is still at rest
-//!   and shows the lane change's start 0.5 s early, which no check sees until the preview's
-//!   onset; with the MPC of the last tune that cost 5.4 % of the lane change's lateral RMSE
-//!   against no preview (the gain does not help: there was no disagreement before). With 0.5 s
-//!   it is 3.2 %; the honest preview's gain on the training set shrinks by 1.2 % of `J_xy`
-//!   (0.3003 → 0.3039 m/s²; 0.7 s: 0.3125).
+//!   disagreement. A preview ahead of the drive agrees while the vehicle is still at rest and
+//!   shows a manoeuvre's start early, which no check sees until the preview's onset: `settle_s`
+//!   keeps it out for that long (the measured costs and gains of these settings:
+//!   docs/protocols.md, "Preview channel").
 //!
 //! # Promises
 //!
@@ -75,11 +69,9 @@
 //! predict the motion ending (towards zero); with the vehicle steady it may lead it by the cap
 //! only, and as the vehicle starts to move the way the preview says, the bound opens. With the
 //! vehicle at rest a lie of any size beyond 1 s so asks for at most 0.3 m/s² (under 2 deg of
-//! tilt coordination) and 0.03 rad/s. Measured on the lane change (training set, MPC, perceived
-//! lateral RMSE): no preview 1.471, honest preview uncapped 0.884, capped beyond 1 s 1.051,
-//! capped everywhere 1.575 m/s² (the clamped near samples are a wrong prediction at every
-//! reversal, worse than the MPC's own). Ticks on which the cap acted are counted (`limited_ticks`);
-//! the promises compare the host's unclamped prediction.
+//! tilt coordination) and 0.03 rad/s. The near samples are not clamped: clamped, they would be
+//! a wrong prediction at every reversal of the motion. Ticks on which the cap acted are
+//! counted (`limited_ticks`); the promises compare the host's unclamped prediction.
 //!
 //! The weight of the preview against the algorithm's own prediction
 //! ([`washout_cueing::CueingAlgorithm::set_preview_weight`]) moves towards 1 while it is used and
@@ -190,14 +182,26 @@ impl PreviewConfig {
     /// Check every setting, and the tick `dt` and horizon `horizon_s` (s) of a channel, in
     /// this order; the first one out of its range is the error.
     fn check(&self, dt: f64, horizon_s: f64) -> Result<(), PreviewConfigError> {
-        let check = |&(name, value, lo, hi, limit): &Range| {
-            if value.is_finite() && (lo..=hi).contains(&value) {
-                Ok(())
-            } else {
-                Err(PreviewConfigError::Setting { name, value, limit })
+        self.consistency_ranges(dt, horizon_s)
+            .iter()
+            .try_for_each(in_range)?;
+        for a in self.promise_ahead_s {
+            if a != 0.0 {
+                in_range(&(
+                    "promise_ahead_s",
+                    a,
+                    dt,
+                    MAX_PROMISE_S,
+                    "each must be 0 (off) or lie in [dt, 5] s",
+                ))?;
             }
-        };
-        let first: [Range; 14] = [
+        }
+        self.bound_ranges().iter().try_for_each(in_range)
+    }
+
+    /// The ranges of the tick, the horizon and the settings of the consistency check.
+    fn consistency_ranges(&self, dt: f64, horizon_s: f64) -> [Range; 14] {
+        [
             ("dt", dt, 1e-4, 1.0, "must lie in [1e-4, 1] s"),
             ("horizon_s", horizon_s, dt, 30.0, "must lie in [dt, 30] s"),
             (
@@ -254,20 +258,12 @@ impl PreviewConfig {
                 "must lie in [0, 10] rad/s",
             ),
             ("avg_rel", self.avg_rel, 0.0, 10.0, "must lie in [0, 10]"),
-        ];
-        first.iter().try_for_each(check)?;
-        for a in self.promise_ahead_s {
-            if a != 0.0 {
-                check(&(
-                    "promise_ahead_s",
-                    a,
-                    dt,
-                    MAX_PROMISE_S,
-                    "each must be 0 (off) or lie in [dt, 5] s",
-                ))?;
-            }
-        }
-        let rest: [Range; 7] = [
+        ]
+    }
+
+    /// The ranges of the settings of the promises and the bound.
+    fn bound_ranges(&self) -> [Range; 7] {
+        [
             (
                 "promise_window_s",
                 self.promise_window_s,
@@ -305,8 +301,16 @@ impl PreviewConfig {
                 MAX_PROMISE_S,
                 "must lie in [0, 5] s",
             ),
-        ];
-        rest.iter().try_for_each(check)
+        ]
+    }
+}
+
+/// `Ok` when the value of `range` is finite and in it.
+fn in_range(&(name, value, lo, hi, limit): &Range) -> Result<(), PreviewConfigError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(PreviewConfigError::Setting { name, value, limit })
     }
 }
 

@@ -65,20 +65,3 @@ pub fn encode_beamng(a: &Vector3<f64>, w: &Vector3<f64>) -> [u8; BEAMNG_LEN] {
     }
     b
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The encoder inverts the decoder's default mapping (the decoder itself is tested on
-    /// hand-built packets in `formats::url`).
-    #[test]
-    fn the_encoder_round_trips_through_the_decoder() {
-        let a = Vector3::new(-3.0, 1.5, 0.25);
-        let w = Vector3::new(0.1, -0.05, 0.3);
-        let close = |x: [f64; 3], y: &Vector3<f64>| (0..3).all(|i| (x[i] - y[i]).abs() < 1e-5);
-        let raw = decode_beamng(&encode_beamng(&a, &w)).unwrap();
-        let (ra, rw) = DEFAULT_MAP.apply(&raw.channels);
-        assert!(close(ra, &a) && close(rw, &w), "{ra:?} {rw:?}");
-    }
-}

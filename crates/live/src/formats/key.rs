@@ -4,6 +4,7 @@ use hmac::{Hmac, Mac};
 use sha2::Sha256;
 
 use crate::error::{SecretError, SecretProblem};
+use crate::secret::read_private;
 
 /// Length of the authentication tag of a keyed datagram, bytes.
 pub const TAG_LEN: usize = 16;
@@ -42,31 +43,13 @@ impl InputKey {
     /// FILE` works), between [`KEY_MIN`] and [`KEY_MAX`] bytes. On Unix a file readable by group
     /// or others is refused (anyone who can read it can forge packets).
     pub fn from_file(path: &std::path::Path) -> Result<InputKey, SecretError> {
-        let err = |problem| SecretError {
-            origin: format!("--input-key {}", path.display()),
-            problem,
-        };
-        let meta = std::fs::metadata(path).map_err(|e| err(SecretProblem::Read(e)))?;
-        if meta.len() > KEY_MAX as u64 {
-            return Err(err(SecretProblem::TooLong {
-                len: meta.len(),
-                max: KEY_MAX,
-            }));
-        }
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let mode = meta.permissions().mode();
-            if mode & 0o077 != 0 {
-                return Err(err(SecretProblem::Readable { mode: mode & 0o777 }));
-            }
-        }
-        let bytes = std::fs::read(path).map_err(|e| err(SecretProblem::Read(e)))?;
+        let origin = format!("--input-key {}", path.display());
+        let bytes = read_private(path, &origin, KEY_MAX, |p| std::fs::read(p))?;
         let end = bytes
             .iter()
             .rposition(|b| !b.is_ascii_whitespace())
             .map_or(0, |i| i + 1);
-        InputKey::new(&bytes[..end]).map_err(err)
+        InputKey::new(&bytes[..end]).map_err(|problem| SecretError { origin, problem })
     }
 
     /// The tag of `body`.

@@ -172,8 +172,10 @@ impl FromStr for InputUrl {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::formats::beamng::{decode_beamng, BEAMNG_LEN};
-    use crate::formats::outsim::{decode_outsim, outsim_rotation, OUTSIM_ID_LEN, OUTSIM_LEN};
+    use crate::formats::beamng::{decode_beamng, encode_beamng, BEAMNG_LEN};
+    use crate::formats::outsim::{
+        decode_outsim, encode_outsim, outsim_rotation, OUTSIM_ID_LEN, OUTSIM_LEN,
+    };
     use crate::formats::packet::PacketError;
     use nalgebra::Vector3;
     use washout_kinematics::G;
@@ -369,6 +371,24 @@ mod tests {
         ] {
             let e = bad.parse::<InputUrl>().unwrap_err().to_string();
             assert!(e.contains(bad), "{e}");
+        }
+    }
+
+    /// The encoders invert the decoders' default mappings (the decoders themselves are tested
+    /// on hand-built packets above).
+    #[test]
+    fn encoders_round_trip_through_the_decoders() {
+        let a = Vector3::new(-3.0, 1.5, 0.25);
+        let w = Vector3::new(0.1, -0.05, 0.3);
+        let close = |x: [f64; 3], y: &Vector3<f64>| (0..3).all(|i| (x[i] - y[i]).abs() < 1e-5);
+        let raw = decode_beamng(&encode_beamng(&a, &w)).unwrap();
+        let (ra, rw) = InputFormat::BeamNg.default_map().apply(&raw.channels);
+        assert!(close(ra, &a) && close(rw, &w), "{ra:?} {rw:?}");
+        for heading in [0.0, 1.0, 4.0] {
+            let raw = decode_outsim(&encode_outsim(12.345, heading, &a, &w)).unwrap();
+            let (ra, rw) = InputFormat::OutSim.default_map().apply(&raw.channels);
+            assert!(close(ra, &a) && close(rw, &w), "{heading}: {ra:?} {rw:?}");
+            assert_eq!(raw.seq, Some(12345));
         }
     }
 }
