@@ -8,15 +8,18 @@
 //!   CSV recordings ([`parse_csv`]);
 //! * datagrams: vehicle input packets (`WVM1` without a key and `WVM2` with one), Moog command
 //!   and response frames (a decoded response is converted to displacements and solved by FK, as
-//!   the link does), and control-port lines.
+//!   the link does), and control-port lines;
+//! * the simulators' packets (BeamNG `BNG1`, OutSim, mapped onto our frame as the drive does)
+//!   and the preview datagram (`WVP1`, and `WVP2` with a key).
 //!
 //! Inputs are the shipped files and valid frames, mutated: bytes flipped, replaced, deleted,
 //! duplicated or inserted, numbers replaced by extremes (`nan`, `1e300`, `-0`, `1e-308`, ...),
 //! tokens of the formats inserted, truncation. A panic is caught, counted and reported with the
 //! input that caused it; the tests assert there is none.
 //!
-//! Short run (part of `cargo test`): `short_fuzz_run_finds_no_panic`. Full run (10^5 files and
-//! 10^6 datagrams, a few minutes in release):
+//! Short runs (part of `cargo test`): `short_fuzz_run_finds_no_panic` and
+//! `short_fuzz_of_the_simulator_formats_and_previews_finds_no_panic`. Full run (10^5 files,
+//! 10^6 datagrams and 10^6 simulator packets and previews, a few minutes in release):
 //! ```sh
 //! cargo test --release -p washout-live --test fuzz full -- --ignored --nocapture
 //! WASHOUT_FUZZ_FILES=1000000 WASHOUT_FUZZ_DATAGRAMS=10000000 WASHOUT_FUZZ_SEED=7 cargo test ...
@@ -36,8 +39,13 @@ use washout_rig::{Actuator, Faults, HydraulicParams, SimRig};
 use washout_scenario::{parse_csv, Scenario};
 
 use washout_live::control;
+use washout_live::formats::beamng::{decode_beamng, encode_beamng};
 use washout_live::formats::key::InputKey;
+use washout_live::formats::outsim::{decode_outsim, encode_outsim};
+use washout_live::formats::preview_wire::{decode_preview, encode_preview};
+use washout_live::formats::url::InputFormat;
 use washout_live::formats::wvm::MotionPacket;
+use washout_live::preview::{PreviewFrame, MAX_SAMPLES};
 
 /// Longest motion sampled per fuzzed scenario, ticks (longer ones are checked, not sampled).
 const SAMPLE_TICKS_MAX: f64 = 2e5;
@@ -414,6 +422,55 @@ fn fuzz_datagrams(datagrams: u64, rng: &mut Rng, platform: &Platform, report: &m
     }
 }
 
+/// Fuzz `datagrams` simulator packets and previews from `seed`: mutated valid `BNG1`, OutSim,
+/// `WVP1` and `WVP2` datagrams through their decoders.
+fn run_formats(datagrams: u64, seed: u64) -> FuzzReport {
+    let mut rng = Rng(seed | 1);
+    let mut report = FuzzReport::default();
+    let key = InputKey::new(b"fuzzing key, 32 bytes long......").expect("a valid key");
+    let (a, w) = (Vector3::new(1.0, -2.0, 0.5), Vector3::new(0.1, 0.0, -0.3));
+    let samples = [[0.5, -0.2, 0.1, 0.01, 0.0, -0.02]; 20];
+    let frame = PreviewFrame {
+        t0: 3.0,
+        interval: 0.05,
+        samples: &samples,
+    };
+    let seeds = [
+        encode_beamng(&a, &w).to_vec(),
+        encode_outsim(12.5, 0.7, &a, &w).to_vec(),
+        encode_preview(3, &frame, None),
+        encode_preview(4, &frame, Some(&key)),
+    ];
+    let mut decoded = vec![[0.0; 6]; MAX_SAMPLES];
+    let mut buf = Vec::with_capacity(4096);
+    for k in 0..datagrams {
+        report.datagrams += 1;
+        let kind = (k % 4) as usize;
+        mutate_bytes(&mut rng, &seeds[kind], &mut buf);
+        let bytes = &buf;
+        let result = catch_unwind(AssertUnwindSafe(|| match kind {
+            0 => decode_beamng(bytes)
+                .map(|r| InputFormat::BeamNg.default_map().apply(&r.channels))
+                .is_ok(),
+            1 => decode_outsim(bytes)
+                .map(|r| InputFormat::OutSim.default_map().apply(&r.channels))
+                .is_ok(),
+            2 => decode_preview(bytes, None, &mut decoded).is_ok(),
+            _ => decode_preview(bytes, Some(&key), &mut decoded).is_ok(),
+        }));
+        if let Ok(true) = result {
+            report.datagrams_accepted += 1;
+        }
+        caught(
+            &mut report,
+            "datagram",
+            || format!("format {kind}: {bytes:02x?}"),
+            result.is_ok(),
+        );
+    }
+    report
+}
+
 fn check(report: &FuzzReport) {
     println!("{report:?}");
     assert_eq!(report.panics, 0, "panics: {:#?}", report.examples);
@@ -433,6 +490,18 @@ fn short_fuzz_run_finds_no_panic() {
     check(&run(800, 40_000, 0x5eed));
 }
 
+#[test]
+fn short_fuzz_of_the_simulator_formats_and_previews_finds_no_panic() {
+    let report = run_formats(40_000, 0x5eed);
+    println!("{report:?}");
+    assert_eq!(report.panics, 0, "panics: {:#?}", report.examples);
+    assert!(
+        report.datagrams_accepted > report.datagrams / 50,
+        "{report:?}"
+    );
+    assert!(report.datagrams_accepted < report.datagrams, "{report:?}");
+}
+
 /// The full run of the acceptance figures; see the module documentation.
 #[test]
 #[ignore = "minutes: run with --ignored (release)"]
@@ -449,4 +518,10 @@ fn full() {
         env("WASHOUT_FUZZ_SEED", 1),
     );
     check(&report);
+    let formats = run_formats(
+        env("WASHOUT_FUZZ_DATAGRAMS", 1_000_000),
+        env("WASHOUT_FUZZ_SEED", 1),
+    );
+    println!("{formats:?}");
+    assert_eq!(formats.panics, 0, "panics: {:#?}", formats.examples);
 }
