@@ -11,7 +11,7 @@
 //!   figures ([`report`], [`summary`]);
 //! * the vehicle input: [`input`] (a replayed scenario or a UDP stream) in the wire
 //!   [`formats`] (one module per format, decoder and encoder side by side);
-//! * [`load`]: a scenario or recorded drive with its platform and controller configuration;
+//! * [`load`](mod@load): a scenario or recorded drive with its platform and controller configuration;
 //! * [`soak`]: the live loop's reliability suite, driving the `washout` binary's own commands;
 //! * [`error`]: the typed errors ([`LiveError`]).
 #![deny(missing_docs)]

@@ -1,5 +1,5 @@
 //! Evaluation of washout algorithms, everything a library user composes without the CLI:
-//! * [`load`]: a scenario or recorded drive with its platform and controller configuration
+//! * [`load`](mod@load): a scenario or recorded drive with its platform and controller configuration
 //!   (defined in `washout-live`, which the live loop shares, and re-exported here);
 //! * [`closed_loop`]: the offline closed loop (cueing algorithm → true inverse kinematics →
 //!   motion felt in the cab → perceived motion of vehicle and simulator) and its
