@@ -32,9 +32,15 @@ pub enum AppError {
     /// A benchmark.
     #[error(transparent)]
     Bench(#[from] washout_sim::bench::BenchError),
-    /// Building the live pipeline.
+    /// The live loop.
     #[error(transparent)]
-    Pipeline(#[from] washout_sim::live::PipelineError),
+    Live(#[from] washout_live::LiveError),
+    /// The soak harness.
+    #[error(transparent)]
+    Soak(#[from] washout_live::soak::SoakError),
+    /// A key or token file.
+    #[error(transparent)]
+    Secret(#[from] washout_live::error::SecretError),
     /// A cueing algorithm.
     #[error(transparent)]
     Cueing(#[from] washout_cueing::CueingError),

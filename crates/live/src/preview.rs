@@ -30,16 +30,10 @@
 //!   agrees). A preview that lags the drive disagrees at every onset and then agrees while the
 //!   motion is steady, wrong only about when the motion will end, which no check can see
 //!   before it ends; the longer settling keeps such a preview out for a while after each
-//!   disagreement. Measured on the library (training set) with a preview 0.5 s late: braking
-//!   to standstill cost the MPC 5.1 % against no preview with a fixed `settle_s`, and is 0.4 %
-//!   better than no preview with the default gain 0.5; a gain of 2 cost the acceleration ramp
-//!   6 % instead (the preview kept out during the ramp, let in at its end). `settle_s` 0.5 s
-//!   (was 0.2 s): a preview 0.5 s ahead of the drive agrees while the vehicle is still at rest
-//!   and shows the lane change's start 0.5 s early, which no check sees until the preview's
-//!   onset; with the MPC of the last tune that cost 5.4 % of the lane change's lateral RMSE
-//!   against no preview (the gain does not help: there was no disagreement before). With 0.5 s
-//!   it is 3.2 %; the honest preview's gain on the training set shrinks by 1.2 % of `J_xy`
-//!   (0.3003 → 0.3039 m/s²; 0.7 s: 0.3125).
+//!   disagreement. A preview ahead of the drive agrees while the vehicle is still at rest and
+//!   shows a manoeuvre's start early, which no check sees until the preview's onset: `settle_s`
+//!   keeps it out for that long (the measured costs and gains of these settings:
+//!   docs/protocols.md, "Preview channel").
 //!
 //! # Promises
 //!
@@ -75,11 +69,9 @@
 //! predict the motion ending (towards zero); with the vehicle steady it may lead it by the cap
 //! only, and as the vehicle starts to move the way the preview says, the bound opens. With the
 //! vehicle at rest a lie of any size beyond 1 s so asks for at most 0.3 m/s² (under 2 deg of
-//! tilt coordination) and 0.03 rad/s. Measured on the lane change (training set, MPC, perceived
-//! lateral RMSE): no preview 1.471, honest preview uncapped 0.884, capped beyond 1 s 1.051,
-//! capped everywhere 1.575 m/s² (the clamped near samples are a wrong prediction at every
-//! reversal, worse than the MPC's own). Ticks on which the cap acted are counted (`limited_ticks`);
-//! the promises compare the host's unclamped prediction.
+//! tilt coordination) and 0.03 rad/s. The near samples are not clamped: clamped, they would be
+//! a wrong prediction at every reversal of the motion. Ticks on which the cap acted are
+//! counted (`limited_ticks`); the promises compare the host's unclamped prediction.
 //!
 //! The weight of the preview against the algorithm's own prediction
 //! ([`washout_cueing::CueingAlgorithm::set_preview_weight`]) moves towards 1 while it is used and
@@ -185,6 +177,145 @@ impl Default for PreviewConfig {
         }
     }
 }
+
+impl PreviewConfig {
+    /// Check every setting, and the tick `dt` and horizon `horizon_s` (s) of a channel, in
+    /// this order; the first one out of its range is the error.
+    fn check(&self, dt: f64, horizon_s: f64) -> Result<(), PreviewConfigError> {
+        self.consistency_ranges(dt, horizon_s)
+            .iter()
+            .try_for_each(in_range)?;
+        for a in self.promise_ahead_s {
+            if a != 0.0 {
+                in_range(&(
+                    "promise_ahead_s",
+                    a,
+                    dt,
+                    MAX_PROMISE_S,
+                    "each must be 0 (off) or lie in [dt, 5] s",
+                ))?;
+            }
+        }
+        self.bound_ranges().iter().try_for_each(in_range)
+    }
+
+    /// The ranges of the tick, the horizon and the settings of the consistency check.
+    fn consistency_ranges(&self, dt: f64, horizon_s: f64) -> [Range; 14] {
+        [
+            ("dt", dt, 1e-4, 1.0, "must lie in [1e-4, 1] s"),
+            ("horizon_s", horizon_s, dt, 30.0, "must lie in [dt, 30] s"),
+            (
+                "timeout_s",
+                self.timeout_s,
+                1e-3,
+                10.0,
+                "must lie in [1e-3, 10] s",
+            ),
+            ("tol_f", self.tol_f, 0.0, 100.0, "must lie in [0, 100] m/s²"),
+            ("rel_f", self.rel_f, 0.0, 10.0, "must lie in [0, 10]"),
+            ("tol_w", self.tol_w, 0.0, 10.0, "must lie in [0, 10] rad/s"),
+            ("rel_w", self.rel_w, 0.0, 10.0, "must lie in [0, 10]"),
+            (
+                "blend_s",
+                self.blend_s,
+                1e-3,
+                10.0,
+                "must lie in [1e-3, 10] s",
+            ),
+            (
+                "settle_s",
+                self.settle_s,
+                0.0,
+                10.0,
+                "must lie in [0, 10] s",
+            ),
+            (
+                "distrust_gain",
+                self.distrust_gain,
+                0.0,
+                100.0,
+                "must lie in [0, 100]",
+            ),
+            (
+                "filter_s",
+                self.filter_s,
+                1e-3,
+                10.0,
+                "must lie in [1e-3, 10] s",
+            ),
+            (
+                "avg_tol_f",
+                self.avg_tol_f,
+                0.0,
+                100.0,
+                "must lie in [0, 100] m/s²",
+            ),
+            (
+                "avg_tol_w",
+                self.avg_tol_w,
+                0.0,
+                10.0,
+                "must lie in [0, 10] rad/s",
+            ),
+            ("avg_rel", self.avg_rel, 0.0, 10.0, "must lie in [0, 10]"),
+        ]
+    }
+
+    /// The ranges of the settings of the promises and the bound.
+    fn bound_ranges(&self) -> [Range; 7] {
+        [
+            (
+                "promise_window_s",
+                self.promise_window_s,
+                0.0,
+                1.0,
+                "must lie in [0, 1] s",
+            ),
+            (
+                "recover_s",
+                self.recover_s,
+                0.0,
+                10.0,
+                "must lie in [0, 10] s",
+            ),
+            ("cap_f", self.cap_f, 0.0, 100.0, "must lie in [0, 100] m/s²"),
+            ("cap_w", self.cap_w, 0.0, 20.0, "must lie in [0, 20] rad/s"),
+            (
+                "cap_gain",
+                self.cap_gain,
+                0.0,
+                100.0,
+                "must lie in [0, 100]",
+            ),
+            (
+                "confirm_s",
+                self.confirm_s,
+                1e-3,
+                10.0,
+                "must lie in [1e-3, 10] s",
+            ),
+            (
+                "cap_after_s",
+                self.cap_after_s,
+                0.0,
+                MAX_PROMISE_S,
+                "must lie in [0, 5] s",
+            ),
+        ]
+    }
+}
+
+/// `Ok` when the value of `range` is finite and in it.
+fn in_range(&(name, value, lo, hi, limit): &Range) -> Result<(), PreviewConfigError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(PreviewConfigError::Setting { name, value, limit })
+    }
+}
+
+/// A setting's name, its value, its range and the range in words.
+type Range = (&'static str, f64, f64, f64, &'static str);
 
 /// One preview as sent: samples `[ax, ay, az, wx, wy, wz]` (vehicle frame, acceleration
 /// without gravity m/s², angular velocity rad/s) at sender times `t0 + i · interval`.
@@ -374,105 +505,7 @@ impl PreviewChannel {
         dt: f64,
         horizon_s: f64,
     ) -> Result<PreviewChannel, PreviewConfigError> {
-        let check = |name, value: f64, lo: f64, hi: f64, limit| {
-            if value.is_finite() && (lo..=hi).contains(&value) {
-                Ok(())
-            } else {
-                Err(PreviewConfigError::Setting { name, value, limit })
-            }
-        };
-        check("dt", dt, 1e-4, 1.0, "must lie in [1e-4, 1] s")?;
-        check("horizon_s", horizon_s, dt, 30.0, "must lie in [dt, 30] s")?;
-        check(
-            "timeout_s",
-            cfg.timeout_s,
-            1e-3,
-            10.0,
-            "must lie in [1e-3, 10] s",
-        )?;
-        check("tol_f", cfg.tol_f, 0.0, 100.0, "must lie in [0, 100] m/s²")?;
-        check("rel_f", cfg.rel_f, 0.0, 10.0, "must lie in [0, 10]")?;
-        check("tol_w", cfg.tol_w, 0.0, 10.0, "must lie in [0, 10] rad/s")?;
-        check("rel_w", cfg.rel_w, 0.0, 10.0, "must lie in [0, 10]")?;
-        check(
-            "blend_s",
-            cfg.blend_s,
-            1e-3,
-            10.0,
-            "must lie in [1e-3, 10] s",
-        )?;
-        check("settle_s", cfg.settle_s, 0.0, 10.0, "must lie in [0, 10] s")?;
-        check(
-            "distrust_gain",
-            cfg.distrust_gain,
-            0.0,
-            100.0,
-            "must lie in [0, 100]",
-        )?;
-        check(
-            "filter_s",
-            cfg.filter_s,
-            1e-3,
-            10.0,
-            "must lie in [1e-3, 10] s",
-        )?;
-        check(
-            "avg_tol_f",
-            cfg.avg_tol_f,
-            0.0,
-            100.0,
-            "must lie in [0, 100] m/s²",
-        )?;
-        check(
-            "avg_tol_w",
-            cfg.avg_tol_w,
-            0.0,
-            10.0,
-            "must lie in [0, 10] rad/s",
-        )?;
-        check("avg_rel", cfg.avg_rel, 0.0, 10.0, "must lie in [0, 10]")?;
-        for a in cfg.promise_ahead_s {
-            if a != 0.0 {
-                check(
-                    "promise_ahead_s",
-                    a,
-                    dt,
-                    MAX_PROMISE_S,
-                    "each must be 0 (off) or lie in [dt, 5] s",
-                )?;
-            }
-        }
-        check(
-            "promise_window_s",
-            cfg.promise_window_s,
-            0.0,
-            1.0,
-            "must lie in [0, 1] s",
-        )?;
-        check(
-            "recover_s",
-            cfg.recover_s,
-            0.0,
-            10.0,
-            "must lie in [0, 10] s",
-        )?;
-        check("cap_f", cfg.cap_f, 0.0, 100.0, "must lie in [0, 100] m/s²")?;
-        check("cap_w", cfg.cap_w, 0.0, 20.0, "must lie in [0, 20] rad/s")?;
-        check("cap_gain", cfg.cap_gain, 0.0, 100.0, "must lie in [0, 100]")?;
-        check(
-            "confirm_s",
-            cfg.confirm_s,
-            1e-3,
-            10.0,
-            "must lie in [1e-3, 10] s",
-        )?;
-        check(
-            "cap_after_s",
-            cfg.cap_after_s,
-            0.0,
-            MAX_PROMISE_S,
-            "must lie in [0, 5] s",
-        )?;
+        cfg.check(dt, horizon_s)?;
         let ticks = (horizon_s / dt).ceil() as usize;
         // One promise per tick and horizon, each kept until due (a margin for jitter).
         let promises = cfg.promise_ahead_s.map(|a| {
@@ -610,28 +643,7 @@ impl PreviewChannel {
         };
         let state = match now {
             _ if !have => PreviewState::None,
-            Some(t) if fresh => {
-                let agrees = self.consistent(t, measured);
-                if agrees && !broken_now {
-                    let since = *self.consistent_since.get_or_insert(local_now);
-                    self.distrust_s *= 1.0 - self.dt / DISTRUST_DECAY_S;
-                    let base = if self.broken {
-                        self.cfg.settle_s.max(self.cfg.recover_s)
-                    } else {
-                        self.cfg.settle_s
-                    };
-                    let settle = base + self.cfg.distrust_gain * self.distrust_s;
-                    if local_now - since >= settle {
-                        PreviewState::Used
-                    } else {
-                        PreviewState::Settling
-                    }
-                } else {
-                    self.consistent_since = None;
-                    self.distrust_s += self.dt;
-                    PreviewState::Inconsistent
-                }
-            }
+            Some(t) if fresh => self.judge(t, local_now, measured, broken_now),
             _ => {
                 self.consistent_since = None;
                 PreviewState::Stale
@@ -661,22 +673,7 @@ impl PreviewChannel {
         self.weight += (target - self.weight).clamp(-step, step);
         let preview: &[VehicleMotion] = match now {
             Some(t) if have && self.weight > 0.0 => {
-                let (lo, hi) = self.cap_bounds(&meas);
-                let mut limited = false;
-                let from = (self.cfg.cap_after_s / self.dt - 1e-9).floor().max(0.0) as usize;
-                for i in 0..self.out.len() {
-                    let mut s = self.at(t + (i + 1) as f64 * self.dt);
-                    for c in (0..6).filter(|_| i >= from) {
-                        let v = s[c].clamp(lo[c], hi[c]);
-                        limited |= v != s[c];
-                        s[c] = v;
-                    }
-                    self.out[i] = VehicleMotion::from_acceleration(
-                        Vector3::new(s[0], s[1], s[2]),
-                        Vector3::new(s[3], s[4], s[5]),
-                    );
-                }
-                self.counters.limited_ticks += limited as u64;
+                self.resample(t, &meas);
                 &self.out
             }
             _ => {
@@ -692,6 +689,59 @@ impl PreviewChannel {
             weight: if preview.is_empty() { 0.0 } else { self.weight },
             state,
         }
+    }
+
+    /// The state of a fresh preview at sender time `t` and local time `local_now`: used once
+    /// it has agreed with the `measured` motion (and kept its promises) long enough, settling
+    /// before, inconsistent when it disagrees or `broken_now`.
+    fn judge(
+        &mut self,
+        t: f64,
+        local_now: f64,
+        measured: &VehicleMotion,
+        broken_now: bool,
+    ) -> PreviewState {
+        let agrees = self.consistent(t, measured);
+        if agrees && !broken_now {
+            let since = *self.consistent_since.get_or_insert(local_now);
+            self.distrust_s *= 1.0 - self.dt / DISTRUST_DECAY_S;
+            let base = if self.broken {
+                self.cfg.settle_s.max(self.cfg.recover_s)
+            } else {
+                self.cfg.settle_s
+            };
+            let settle = base + self.cfg.distrust_gain * self.distrust_s;
+            if local_now - since >= settle {
+                PreviewState::Used
+            } else {
+                PreviewState::Settling
+            }
+        } else {
+            self.consistent_since = None;
+            self.distrust_s += self.dt;
+            PreviewState::Inconsistent
+        }
+    }
+
+    /// Resample the preview on the tick grid after sender time `t` into `out`, the samples
+    /// beyond `cap_after_s` clamped to the bound of the measured channels `meas`.
+    fn resample(&mut self, t: f64, meas: &[f64; 6]) {
+        let (lo, hi) = self.cap_bounds(meas);
+        let mut limited = false;
+        let from = (self.cfg.cap_after_s / self.dt - 1e-9).floor().max(0.0) as usize;
+        for i in 0..self.out.len() {
+            let mut s = self.at(t + (i + 1) as f64 * self.dt);
+            for c in (0..6).filter(|_| i >= from) {
+                let v = s[c].clamp(lo[c], hi[c]);
+                limited |= v != s[c];
+                s[c] = v;
+            }
+            self.out[i] = VehicleMotion::from_acceleration(
+                Vector3::new(s[0], s[1], s[2]),
+                Vector3::new(s[3], s[4], s[5]),
+            );
+        }
+        self.counters.limited_ticks += limited as u64;
     }
 
     /// Sender time of the preview's last sample.

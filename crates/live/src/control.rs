@@ -1,15 +1,7 @@
-//! The control interface of `washout drive`: a line protocol on a local TCP port.
-//!
-//! One client at a time (a second connection is answered `err busy` and closed). Commands,
-//! one per line (ASCII, `\n` or `\r\n`, at most [`LINE_MAX`] bytes):
-//!
-//! | command | effect | answer |
-//! |---|---|---|
-//! | `mode classical` / `mode mpc` | bumpless switch of the cueing algorithm | `ok mode mpc` |
-//! | `park` | wash out to neutral, then park (the drive keeps running) | `ok parking` |
-//! | `engage` | engage again after a park | `ok engaging` |
-//! | `status` | | `ok state=... mode=... ticks=...` |
-//! | `quit` | wash out, park and end the drive | `ok quitting` |
+//! The control interface of `washout drive`: a line protocol on a local TCP port, one client
+//! at a time (a second connection is answered `err busy` and closed). The commands and their
+//! answers are specified in docs/live-operation.md, "Control port"; [`parse`] reads them, at
+//! most [`LINE_MAX`] bytes a line (ASCII, `\n` or `\r\n`).
 //!
 //! Every line is answered with exactly one line starting `ok ` or `err `. Sockets are
 //! non-blocking and polled once per tick; reads go into a fixed buffer and answers are
@@ -39,7 +31,7 @@ use std::time::{Duration, Instant};
 
 use washout_cueing::Mode;
 
-use crate::run::AppError;
+use crate::error::LiveError;
 
 /// Longest command line accepted, bytes.
 pub const LINE_MAX: usize = 128;
@@ -222,24 +214,28 @@ pub struct ControlServer {
 
 impl ControlServer {
     /// Listen on `addr` (non-blocking) with the default [`ControlLimits`].
-    pub fn bind(addr: SocketAddr) -> Result<ControlServer, AppError> {
+    pub fn bind(addr: SocketAddr) -> Result<ControlServer, LiveError> {
         ControlServer::bind_with(addr, ControlLimits::default())
     }
 
     /// Listen on `addr` (non-blocking) with `limits`.
-    pub fn bind_with(addr: SocketAddr, limits: ControlLimits) -> Result<ControlServer, AppError> {
+    pub fn bind_with(addr: SocketAddr, limits: ControlLimits) -> Result<ControlServer, LiveError> {
         if limits.lines_per_poll == 0
             || limits.bytes_per_poll == 0
             || limits.accepts_per_poll == 0
             || limits.idle_timeout.is_zero()
         {
-            return Err(format!("control port limits must be positive: {limits:?}").into());
+            return Err(LiveError::ControlLimits(format!("{limits:?}")));
         }
-        let listener = TcpListener::bind(addr)
-            .map_err(|e| format!("cannot listen for control connections on {addr}: {e}"))?;
+        let listener = TcpListener::bind(addr).map_err(|e| {
+            LiveError::io(
+                format!("cannot listen for control connections on {addr}"),
+                e,
+            )
+        })?;
         listener
             .set_nonblocking(true)
-            .map_err(|e| format!("control socket: {e}"))?;
+            .map_err(|e| LiveError::io("control socket", e))?;
         Ok(ControlServer {
             listener,
             client: None,
