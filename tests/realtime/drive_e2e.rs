@@ -1460,8 +1460,9 @@ struct Windowed {
     stalled: usize,
 }
 
-/// The longest interval between two recorded ticks of a window on schedule, s (1.5 ticks).
-const ON_SCHEDULE_S: f64 = 0.015;
+/// The longest interval between two recorded ticks of a window on schedule, s (2.5 ticks: the
+/// jitter of a loaded machine stays under it, a stall of the process does not).
+const ON_SCHEDULE_S: f64 = 0.025;
 
 fn relative_rms_windowed(recording: &Path, offline: &Path, sent_ticks: usize) -> Windowed {
     let read = |p: &Path, cols: &[String], engaged_only: bool| {
@@ -1662,15 +1663,15 @@ fn send_into_drive_matches_offline(format: &str, mode: &str, preview: bool, tol:
 
 #[test]
 fn send_wvm1_with_preview_into_an_mpc_drive_matches_offline() {
-    send_into_drive_matches_offline("wvm1", "mpc", true, 0.25);
+    send_into_drive_matches_offline("wvm1", "mpc", true, 0.05);
 }
 
 #[test]
 fn send_outsim_with_preview_into_a_drive_matches_offline() {
-    send_into_drive_matches_offline("outsim", "classical", true, 0.10);
+    send_into_drive_matches_offline("outsim", "classical", true, 0.05);
 }
 
 #[test]
 fn send_beamng_into_a_drive_matches_offline() {
-    send_into_drive_matches_offline("beamng", "classical", false, 0.10);
+    send_into_drive_matches_offline("beamng", "classical", false, 0.05);
 }
