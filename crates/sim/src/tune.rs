@@ -104,10 +104,13 @@ pub fn params() -> Vec<Param> {
     ]
 }
 
-/// A sustained acceleration the classical's translational channels must wash out, m/s².
+/// A sustained acceleration the classical's translational channels must wash out, m/s²: the
+/// level of sustained cornering in real driving (|a_y| above 1 m/s² for seconds).
 pub const SUSTAINED_ACCEL: f64 = 1.0;
-/// The largest displacement that sustained acceleration may leave on its axis, m (a third of
-/// the default platform's stroke).
+/// The largest displacement that sustained acceleration may leave on its axis, m: the
+/// excursion of the paper's own design point, whose double integrator closed at a double pole
+/// λ = −π leaves `A/λ²` = 0.101 m per m/s² of a sustained input (about a third of the default
+/// platform's stroke), so that a sustained cue leaves room for the onsets on top of it.
 pub const SUSTAINED_MAX_DISPLACEMENT_M: f64 = 0.1;
 
 /// The largest displacement on `axis` (0 x, 1 y, 2 z) of the classical washout `cfg` over 60 s
@@ -115,8 +118,9 @@ pub const SUSTAINED_MAX_DISPLACEMENT_M: f64 = 0.1;
 /// platform from a sustained input: a first-order split passes a step's onset, and a slow washout
 /// pole (a double pole at λ) turns it into a long excursion, `g [A e^(−ωt) − A e^(−|λ|t) + C t
 /// e^(−|λ|t)]` with `A = 1/(|λ| − ω)²`, `C = 1/(ω − |λ|)` per m/s² (gain g, split ω): 0.42 m at
-/// its peak for gain 0.65, a 0.25 Hz split and λ = −0.35, which no training drive needs to
-/// show for a simulator (a flight's sustained g, a phone's drifting vertical axis) to meet it.
+/// its peak for gain 0.65, a 0.25 Hz split and λ = −0.35. The check holds independently of
+/// the scenarios: a simulator meets sustained inputs (a flight's sustained g, a long climb)
+/// whether or not a training drive shows them.
 pub fn sustained_displacement(
     cfg: &ClassicalConfig,
     platform: &washout_kinematics::Platform,
