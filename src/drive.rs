@@ -166,3 +166,21 @@ pub fn main(args: DriveArgs) -> Result<(), AppError> {
     }
     Ok(result?)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        drive: DriveArgs,
+    }
+
+    #[test]
+    fn the_command_line_defaults_are_the_library_defaults() {
+        let cli = Cli::try_parse_from(["drive"]).unwrap();
+        assert_eq!(DriveConfig::from(&cli.drive), DriveConfig::default());
+    }
+}

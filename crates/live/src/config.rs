@@ -207,3 +207,73 @@ impl DriveConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn limits_error(cfg: DriveConfig) -> String {
+        cfg.check_limits().unwrap_err().to_string()
+    }
+
+    #[test]
+    fn settings_beyond_their_limits_name_the_option_the_value_and_the_limit() {
+        let e = limits_error(DriveConfig {
+            rate_hz: 5000.0,
+            ..DriveConfig::default()
+        });
+        assert_eq!(e, "--rate 5000 Hz: must lie in [1, 2000] Hz");
+        let e = limits_error(DriveConfig {
+            input_timeout_ms: 0,
+            ..DriveConfig::default()
+        });
+        assert_eq!(e, "--input-timeout-ms 0: must lie in 1..=60000 ms");
+        let e = limits_error(DriveConfig {
+            engage_timeout_s: f64::NAN,
+            ..DriveConfig::default()
+        });
+        assert!(e.starts_with("--engage-timeout-s NaN: "), "{e}");
+        assert!(DriveConfig::default().check_limits().is_ok());
+    }
+
+    #[test]
+    fn implausible_options_are_refused_unless_named() {
+        let platform = Platform::default_ifv();
+        let cfg = DriveConfig {
+            input_timeout_ms: 5000,
+            ..DriveConfig::default()
+        };
+        let limits = cfg.check_limits().unwrap();
+        let e = cfg
+            .check_plausible(&limits.tracking, &platform, limits.dt)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("--input-timeout-ms 5000: outside the plausible range 1..=1000 ms ("),
+            "{e}"
+        );
+        assert!(
+            e.ends_with("add `--allow-implausible input-timeout-ms`"),
+            "{e}"
+        );
+        let allowed = DriveConfig {
+            allow_implausible: vec!["--input-timeout-ms".into()],
+            ..cfg.clone()
+        };
+        assert!(allowed
+            .check_plausible(&limits.tracking, &platform, limits.dt)
+            .is_ok());
+        let unknown = DriveConfig {
+            allow_implausible: vec!["rate".into()],
+            ..cfg
+        };
+        let e = unknown
+            .check_plausible(&limits.tracking, &platform, limits.dt)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "--allow-implausible rate: not an option with a plausible range (one of input-timeout-ms, track-error-m, track-lag-ms, track-ticks)"
+        );
+    }
+}
