@@ -2,8 +2,9 @@
 //! over loopback (the emulated base, UDP input, the control port, stops, the preview channel,
 //! the soak), the operator console (in a headless browser too), bumpless switching and the
 //! allocation-free tick. Their outcome can depend on the machine keeping the loop's schedule,
-//! so they are not part of `cargo test --workspace`; `.ci/run` runs them with
-//! `cargo test --features realtime --test realtime`.
+//! so they are not part of `cargo test --workspace`; `.ci/run` runs them one at a time (each
+//! runs real-time processes that need the cores) with `cargo test --features realtime --test
+//! realtime -- --test-threads=1`.
 #[path = "../common/mod.rs"]
 mod common;
 
