@@ -13,9 +13,10 @@ use washout_sim::compare::{stem, CompareSetup};
 use washout_sim::{in_file, load, MotionSource};
 
 use crate::args::FileArgs;
-use crate::compare::{run_all, scenario_files};
+use crate::compare::run_all;
 use crate::run::AppError;
 use washout_sim::compare::change_percent;
+use washout_sim::compare::scenario_files;
 
 /// Arguments of `washout bound`. The configuration's perception model and the MPC's
 /// false-rotation and tilt-acceleration limits define the bound.
@@ -138,43 +139,12 @@ pub fn format_table(rows: &[BoundRow]) -> String {
 
 /// The table text: header, a rule, the scenario lines, a rule, the mean line, the legend.
 fn render(header: &[String], lines: &[Vec<String>]) -> String {
-    let mut width: Vec<usize> = header.iter().map(|h| h.len()).collect();
-    for l in lines {
-        for (i, c) in l.iter().enumerate() {
-            width[i] = width[i].max(c.len());
-        }
-    }
-    let mut out = String::new();
-    let row = |out: &mut String, cells: &[String]| {
-        for (i, c) in cells.iter().enumerate() {
-            if i == 0 {
-                let _ = write!(out, "{c:<w$}", w = width[i]);
-            } else {
-                let _ = write!(out, "  {c:>w$}", w = width[i]);
-            }
-        }
-        out.push('\n');
-    };
-    row(&mut out, header);
-    let total = width.iter().sum::<usize>() + 2 * (width.len() - 1);
-    let rule = "-".repeat(total);
-    out.push_str(&rule);
-    out.push('\n');
-    for (i, l) in lines.iter().enumerate() {
-        if i + 1 == lines.len() {
-            out.push_str(&rule);
-            out.push('\n');
-        }
-        row(&mut out, l);
-    }
-    out.push_str(
-        "still: perceived f RMSE with the platform held still; bound: lower bound on the perceived f \
+    let legend = "still: perceived f RMSE with the platform held still; bound: lower bound on the perceived f \
          RMSE of any washout within the limits\n(clairvoyant optimum of a relaxed problem, docs/commands.md \
          \"washout bound\"); stroke%: largest stroke fraction of the optimal trajectories combined \
          (true IK; mean row: the largest);\n<mode>_f: the mode's RMSE; bound_df%: bound vs \
-         classical, percent. RMSE in m/s².\n",
-    );
-    out
+         classical, percent. RMSE in m/s².\n";
+    crate::table::render(header, lines, 1, lines.len().saturating_sub(1)) + legend
 }
 
 /// Column names of the trajectory CSV of `washout bound --out`.

@@ -17,7 +17,7 @@ use washout_scenario::ScenarioSet;
 pub use washout_sim::compare::{
     compare_runs, compare_runs_with_rows, stem, CompareRow, CompareSetup,
 };
-use washout_sim::compare::{preview_share, select_set, table_lines, TableLine};
+use washout_sim::compare::{preview_share, scenario_files, select_set, table_lines, TableLine};
 use washout_sim::TickRecord;
 
 use crate::args::{FileArgs, PreviewArgs};
@@ -118,32 +118,6 @@ fn format_preview_share(rows: &[CompareRow], oracle: &[CompareRow]) -> String {
     }
     out.push_str("share: (classical - mpc) / (classical - mpc with the oracle preview) of the perceived f RMSE; 1 = all of the oracle's gain, - = the oracle gains nothing.\n");
     out
-}
-
-/// The library folder: `problems/scenarios` under the current directory if it exists, else
-/// under the source tree the binary was built from.
-pub fn default_library() -> PathBuf {
-    let local = PathBuf::from("problems/scenarios");
-    if local.is_dir() {
-        local
-    } else {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/scenarios")
-    }
-}
-
-/// The scenario files to use: `given`, or every `*.toml` of `library` (sorted).
-pub fn scenario_files(given: &[PathBuf], library: Option<&Path>) -> Result<Vec<PathBuf>, AppError> {
-    if !given.is_empty() {
-        return Ok(given.to_vec());
-    }
-    let dir = library
-        .map(Path::to_path_buf)
-        .unwrap_or_else(default_library);
-    let files = washout_scenario::library(&dir)?;
-    if files.is_empty() {
-        return Err(format!("no scenario files (*.toml) in {}", dir.display()).into());
-    }
-    Ok(files)
 }
 
 /// Run every scenario in every mode ([`compare_runs`]); results in the order scenario-major,
@@ -265,40 +239,7 @@ const LEGEND: &str =
 
 /// The table text: header, run lines, a rule, the mean lines, the legend.
 fn render(lines: &[Vec<String>], n_runs: usize) -> String {
-    let mut width = HEADER.map(str::len);
-    for l in lines {
-        for (i, c) in l.iter().enumerate() {
-            width[i] = width[i].max(c.chars().count());
-        }
-    }
-    let mut out = String::new();
-    let fmt_row = |out: &mut String, cells: &[String]| {
-        for (i, c) in cells.iter().enumerate() {
-            let pad = width[i] - c.chars().count();
-            if i < 2 {
-                let _ = write!(out, "{c}{}", " ".repeat(pad));
-            } else {
-                let _ = write!(out, "{}{c}", " ".repeat(pad));
-            }
-            out.push_str(if i + 1 < cells.len() { "  " } else { "" });
-        }
-        let trimmed = out.trim_end().len();
-        out.truncate(trimmed);
-        out.push('\n');
-    };
-    fmt_row(&mut out, &HEADER.map(String::from));
-    let total: usize = width.iter().sum::<usize>() + 2 * (width.len() - 1);
-    out.push_str(&"-".repeat(total));
-    out.push('\n');
-    for (i, l) in lines.iter().enumerate() {
-        if i == n_runs {
-            out.push_str(&"-".repeat(total));
-            out.push('\n');
-        }
-        fmt_row(&mut out, l);
-    }
-    out.push_str(LEGEND);
-    out
+    crate::table::render(&HEADER.map(String::from), lines, 2, n_runs) + LEGEND
 }
 
 /// One line per set: the geometric mean of the MPC / classical perceived-f RMSE ratios per axis
@@ -332,47 +273,10 @@ pub fn format_ratios(sets: &[washout_sim::compare::SetRatios]) -> String {
     out
 }
 
-/// Write the summaries as CSV (one line per run).
+/// Write the summaries as CSV (one line per run, [`washout_sim::compare::summaries_csv`]).
 pub fn write_csv(path: &Path, rows: &[CompareRow]) -> Result<(), AppError> {
-    let mut s = String::from(
-        "file,scenario,mode,duration_s,rate_hz,rmse_fx,rmse_fy,rmse_fz,corr_fx,corr_fy,corr_fz,\
-         rmse_wx,rmse_wy,rmse_wz,max_stroke_fraction,stroke_violations,pose_limit_violations,\
-         max_false_rotation_rate_deg_s,max_piston_speed,non_finite_outputs,fallbacks,\
-         tick_us_p50,tick_us_p99,tick_us_max\n",
-    );
-    let o = |c: Option<f64>| c.map(|v| v.to_string()).unwrap_or_default();
-    for r in rows {
-        let m = &r.summary;
-        let name = m.scenario.replace('"', "\"\"");
-        let _ = writeln!(
-            s,
-            "{},\"{name}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.file,
-            m.mode,
-            m.duration_s,
-            m.rate_hz,
-            m.rmse_perceived_f[0],
-            m.rmse_perceived_f[1],
-            m.rmse_perceived_f[2],
-            o(m.corr_perceived_f[0]),
-            o(m.corr_perceived_f[1]),
-            o(m.corr_perceived_f[2]),
-            m.rmse_perceived_w[0],
-            m.rmse_perceived_w[1],
-            m.rmse_perceived_w[2],
-            m.max_stroke_fraction,
-            m.stroke_violations,
-            m.pose_limit_violations,
-            m.max_false_rotation_rate_deg_s,
-            m.max_piston_speed,
-            m.non_finite_outputs,
-            m.fallbacks,
-            m.tick_us.p50,
-            m.tick_us.p99,
-            m.tick_us.max
-        );
-    }
-    std::fs::write(path, s).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
+    std::fs::write(path, washout_sim::compare::summaries_csv(rows))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()).into())
 }
 
 /// The HTML report of a comparison: the table and, per scenario, its plots from the runs'

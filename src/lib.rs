@@ -15,4 +15,5 @@ pub mod report;
 pub mod run;
 pub mod send;
 pub mod soak;
+pub mod table;
 pub mod tune;

@@ -75,10 +75,9 @@ pub fn main(args: RunArgs) -> Result<(), AppError> {
     if args.preview {
         l.config.mpc.preview = true;
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", slug(&l.name), args.mode)));
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out").join(format!("{}-{}", washout_sim::slug(&l.name), args.mode))
+    });
     std::fs::create_dir_all(&out).map_err(|e| AppError::io("create output folder", &out, e))?;
     if let Some(dir) = &args.export_qp {
         std::fs::create_dir_all(dir).map_err(|e| AppError::io("create", dir, e))?;
@@ -116,29 +115,6 @@ pub fn main(args: RunArgs) -> Result<(), AppError> {
         );
     }
     Ok(())
-}
-
-/// A scenario name as one folder name: ASCII letters and digits kept (lower case), every other
-/// run of characters (spaces, `/` as in `km/h`, commas) becomes one `-`.
-/// ```
-/// use washout::run::slug;
-/// assert_eq!(slug("ISO 3888-1 double lane change, 80 km/h"), "iso-3888-1-double-lane-change-80-km-h");
-/// ```
-pub fn slug(name: &str) -> String {
-    let mut out = String::new();
-    for c in name.chars() {
-        if c.is_ascii_alphanumeric() {
-            out.push(c.to_ascii_lowercase());
-        } else if !out.is_empty() && !out.ends_with('-') {
-            out.push('-');
-        }
-    }
-    let s = out.trim_end_matches('-').to_string();
-    if s.is_empty() {
-        "run".into()
-    } else {
-        s
-    }
 }
 
 /// Write `timeseries.csv`, `summary.json`, the plots and `report.html` (the summary and the

@@ -5,33 +5,16 @@
 //! with ([`washout_live::formats`]).
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use nalgebra::Vector3;
-use washout_kinematics::G;
-use washout_live::formats::beamng::encode_beamng;
 use washout_live::formats::key::InputKey;
-use washout_live::formats::outsim::encode_outsim;
-use washout_live::formats::preview_wire::encode_preview;
-use washout_live::formats::wvm::MotionPacket;
 use washout_live::input::Replay;
 use washout_live::preview::PreviewMaker;
+use washout_live::send::{SendConfig, SendFormat, Sender};
 use washout_live::timing::{seconds_option, MAX_OPTION_S};
-use washout_sim::closed_loop::PREVIEW_EVERY_S;
 use washout_sim::{load, MotionSource};
 
 use crate::run::AppError;
-
-/// The wire format `washout send` speaks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SendFormat {
-    /// Our `WVM1` (`WVM2` with `--input-key`).
-    Wvm1,
-    /// BeamNG MotionSim `BNG1`.
-    Beamng,
-    /// Live for Speed OutSim (64 bytes).
-    Outsim,
-}
 
 /// Arguments of `washout send`.
 #[derive(Debug, Clone, clap::Args)]
@@ -48,8 +31,8 @@ pub struct SendArgs {
     /// Local address to send from.
     #[arg(long, default_value = "0.0.0.0:0")]
     pub bind: SocketAddr,
-    /// Packet format.
-    #[arg(long, value_enum, default_value = "wvm1")]
+    /// Packet format: wvm1, beamng or outsim.
+    #[arg(long, default_value = "wvm1")]
     pub format: SendFormat,
     /// Also send a `WVP1` preview of the next S seconds every 50 ms (not with beamng).
     #[arg(long)]
@@ -101,21 +84,19 @@ pub fn main(args: SendArgs) -> Result<(), AppError> {
         .map_err(|e| format!("cannot bind the sending socket {}: {e}", args.bind))?;
     let start = Instant::now();
     tracing::info!(to = %args.to, format = ?args.format, rate_hz = args.rate, preview_s = ?args.preview_s, "sending");
-    let mut sender = Sender {
-        args: &args,
-        socket,
-        key,
-        maker,
-        pass: replay.duration() + 1.0 / args.rate,
-        heading: 0.0,
-        sent: 0,
-        previews: 0,
+    let cfg = SendConfig {
+        to: args.to,
+        format: args.format,
+        rate_hz: args.rate,
+        repeat: args.repeat,
+        duration_s: args.duration_s,
     };
+    let mut sender = Sender::new(cfg, socket, key, maker, &replay);
     sender.play(&replay, start)?;
     println!(
         "sent {} packets and {} previews to {} in {:.2} s",
-        sender.sent,
-        sender.previews,
+        sender.sent(),
+        sender.previews(),
         args.to,
         start.elapsed().as_secs_f64()
     );
@@ -163,110 +144,4 @@ fn preview_maker(
             .map_err(|e| format!("--preview-lie-surge / --preview-lie-ahead-s: {e}"))?;
     }
     Ok(maker)
-}
-
-/// The sending side of `washout send`.
-struct Sender<'a> {
-    args: &'a SendArgs,
-    socket: UdpSocket,
-    key: Option<InputKey>,
-    maker: Option<PreviewMaker>,
-    /// One pass of the drive, s.
-    pass: f64,
-    /// OutSim's heading, integrated from the yaw rate, rad.
-    heading: f64,
-    sent: u64,
-    previews: u32,
-}
-
-impl Sender<'_> {
-    /// Send the drive in real time from `start`, packet `k` at `start + k / rate`.
-    fn play(&mut self, replay: &Replay, start: Instant) -> Result<(), AppError> {
-        let rate = self.args.rate;
-        let period = Duration::from_secs_f64(1.0 / rate);
-        let every = ((PREVIEW_EVERY_S * rate).round() as u64).max(1);
-        for k in 0u64.. {
-            let t = k as f64 / rate;
-            if self.args.duration_s.is_some_and(|d| t > d) {
-                break;
-            }
-            let sample = replay.at(t);
-            if sample.finished {
-                break;
-            }
-            let m = sample.motion;
-            let a = m.specific_force - Vector3::new(0.0, 0.0, G);
-            self.motion(k, t, &a, &m.angular_velocity)?;
-            if k % every == 0 {
-                self.preview(t)?;
-            }
-            let next = start + period.mul_f64((k + 1) as f64);
-            if let Some(wait) = next.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
-            }
-        }
-        Ok(())
-    }
-
-    fn send(&self, b: &[u8]) -> Result<(), AppError> {
-        self.socket
-            .send_to(b, self.args.to)
-            .map(|_| ())
-            .map_err(|e| format!("cannot send to {}: {e}", self.args.to).into())
-    }
-
-    /// Packet `k` at time `t`: acceleration `a` (without gravity) and angular velocity `w`.
-    fn motion(
-        &mut self,
-        k: u64,
-        t: f64,
-        a: &Vector3<f64>,
-        w: &Vector3<f64>,
-    ) -> Result<(), AppError> {
-        match self.args.format {
-            SendFormat::Wvm1 => {
-                let p = MotionPacket {
-                    seq: k as u32,
-                    t,
-                    accel: [a.x, a.y, a.z],
-                    omega: [w.x, w.y, w.z],
-                };
-                match &self.key {
-                    Some(key) => self.send(&p.encode_authenticated(key))?,
-                    None => self.send(&p.encode())?,
-                }
-            }
-            SendFormat::Beamng => self.send(&encode_beamng(a, w))?,
-            SendFormat::Outsim => {
-                self.send(&encode_outsim(t, self.heading, a, w))?;
-                self.heading =
-                    (self.heading + w.z / self.args.rate).rem_euclid(std::f64::consts::TAU);
-            }
-        }
-        self.sent += 1;
-        Ok(())
-    }
-
-    /// The preview at time `t`, when `--preview-s` is given.
-    fn preview(&mut self, t: f64) -> Result<(), AppError> {
-        let Some(mk) = self.maker.as_mut() else {
-            return Ok(());
-        };
-        let source_t = if self.args.repeat {
-            t.rem_euclid(self.pass)
-        } else {
-            t
-        };
-        // OutSim time stamps are whole milliseconds: stamp the preview on the same clock.
-        let t0 = if self.args.format == SendFormat::Outsim {
-            (t * 1e3).round() * 1e-3
-        } else {
-            t
-        };
-        let frame = mk.frame(t0, source_t);
-        let bytes = encode_preview(self.previews, &frame, self.key.as_ref());
-        self.send(&bytes)?;
-        self.previews = self.previews.wrapping_add(1);
-        Ok(())
-    }
 }

@@ -12,9 +12,10 @@ use washout_sim::tune::{classical_table, search, splice_classical, start_point};
 use washout_sim::tune_mpc::search_mpc;
 
 use crate::args::FileArgs;
-use crate::compare::{format_table, scenario_files};
+use crate::compare::format_table;
 use crate::predictor_cmd::{fmt_tau, PredictorKind};
 use crate::run::AppError;
+use washout_sim::compare::scenario_files;
 
 /// Arguments of `washout tune`.
 #[derive(Debug, Clone, clap::Args)]

@@ -12,6 +12,9 @@
 //! * the vehicle input: [`input`] (a replayed scenario or a UDP stream) in the wire
 //!   [`formats`] (one module per format, decoder and encoder side by side);
 //! * [`load`](mod@load): a scenario or recorded drive with its platform and controller configuration;
+//! * [`log`](mod@log): the process's log writer, which never blocks or panics on a slow or broken
+//!   stderr;
+//! * [`send`]: playing a drive over UDP in real time as a vehicle simulator would;
 //! * [`soak`]: the live loop's reliability suite, driving the `washout` binary's own commands;
 //! * [`error`]: the typed errors ([`LiveError`]).
 #![deny(missing_docs)]
@@ -25,11 +28,13 @@ pub mod formats;
 pub mod guard;
 pub mod input;
 pub mod load;
+pub mod log;
 pub mod pipeline;
 pub mod preview;
 pub mod report;
 pub mod rig_url;
 mod secret;
+pub mod send;
 pub mod soak;
 pub mod stats;
 pub mod stop;

@@ -75,8 +75,7 @@ impl HostPreview {
     }
 }
 
-/// Interval of the previews `washout send` issues, s (20 Hz).
-pub const PREVIEW_EVERY_S: f64 = 0.05;
+pub use washout_live::send::PREVIEW_EVERY_S;
 
 /// What a run produced.
 #[derive(Debug, Clone)]

@@ -234,6 +234,84 @@ pub enum SelectError {
     /// None of the files is in the set.
     #[error("no scenario in the {0} set among the files given")]
     Empty(ScenarioSet),
+    /// The library folder holds no scenario file.
+    #[error("no scenario files (*.toml) in {}", .0.display())]
+    EmptyLibrary(PathBuf),
+}
+
+/// The library folder: `problems/scenarios` under the current directory if it exists, else
+/// under the source tree this crate was built from.
+pub fn default_library() -> PathBuf {
+    let local = PathBuf::from("problems/scenarios");
+    if local.is_dir() {
+        local
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../problems/scenarios")
+    }
+}
+
+/// The scenario files to use: `given`, or every `*.toml` of `library` (default
+/// [`default_library`]), sorted.
+pub fn scenario_files(
+    given: &[PathBuf],
+    library: Option<&Path>,
+) -> Result<Vec<PathBuf>, SelectError> {
+    if !given.is_empty() {
+        return Ok(given.to_vec());
+    }
+    let dir = library
+        .map(Path::to_path_buf)
+        .unwrap_or_else(default_library);
+    let files = washout_scenario::library(&dir)?;
+    if files.is_empty() {
+        return Err(SelectError::EmptyLibrary(dir));
+    }
+    Ok(files)
+}
+
+/// The runs' summaries as CSV text, one line per run (the columns of `washout compare --csv`,
+/// docs/commands.md).
+pub fn summaries_csv(rows: &[CompareRow]) -> String {
+    use std::fmt::Write;
+    let mut s = String::from(
+        "file,scenario,mode,duration_s,rate_hz,rmse_fx,rmse_fy,rmse_fz,corr_fx,corr_fy,corr_fz,\
+         rmse_wx,rmse_wy,rmse_wz,max_stroke_fraction,stroke_violations,pose_limit_violations,\
+         max_false_rotation_rate_deg_s,max_piston_speed,non_finite_outputs,fallbacks,\
+         tick_us_p50,tick_us_p99,tick_us_max\n",
+    );
+    let o = |c: Option<f64>| c.map(|v| v.to_string()).unwrap_or_default();
+    for r in rows {
+        let m = &r.summary;
+        let name = m.scenario.replace('"', "\"\"");
+        let _ = writeln!(
+            s,
+            "{},\"{name}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.file,
+            m.mode,
+            m.duration_s,
+            m.rate_hz,
+            m.rmse_perceived_f[0],
+            m.rmse_perceived_f[1],
+            m.rmse_perceived_f[2],
+            o(m.corr_perceived_f[0]),
+            o(m.corr_perceived_f[1]),
+            o(m.corr_perceived_f[2]),
+            m.rmse_perceived_w[0],
+            m.rmse_perceived_w[1],
+            m.rmse_perceived_w[2],
+            m.max_stroke_fraction,
+            m.stroke_violations,
+            m.pose_limit_violations,
+            m.max_false_rotation_rate_deg_s,
+            m.max_piston_speed,
+            m.non_finite_outputs,
+            m.fallbacks,
+            m.tick_us.p50,
+            m.tick_us.p99,
+            m.tick_us.max
+        );
+    }
+    s
 }
 
 /// The files of `files` in `set` (each scenario file's `set` key; `None`: every file).

@@ -84,3 +84,26 @@ pub fn in_file(file: &std::path::Path, error: &dyn std::fmt::Display) -> String 
         format!("{name}: {msg}")
     }
 }
+
+/// A scenario name as one folder name: ASCII letters and digits kept (lower case), every other
+/// run of characters (spaces, `/` as in `km/h`, commas) becomes one `-`.
+/// ```
+/// use washout_sim::slug;
+/// assert_eq!(slug("ISO 3888-1 double lane change, 80 km/h"), "iso-3888-1-double-lane-change-80-km-h");
+/// ```
+pub fn slug(name: &str) -> String {
+    let mut out = String::new();
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c.to_ascii_lowercase());
+        } else if !out.is_empty() && !out.ends_with('-') {
+            out.push('-');
+        }
+    }
+    let s = out.trim_end_matches('-').to_string();
+    if s.is_empty() {
+        "run".into()
+    } else {
+        s
+    }
+}
